@@ -1,0 +1,379 @@
+//! The first checking phase: everything that can be known from the task file and the files
+//! it uses, without reading any demonstration.
+
+mod controller;
+mod demos;
+mod frames;
+mod layout;
+mod model;
+mod scene;
+pub mod scope;
+pub mod values;
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::rc::Rc;
+
+use taskc_lang::{Entry, Span, Table, Value};
+
+use crate::errors::SemanticError;
+use crate::source::{
+    FileDiagnostic, FileId, Loader, SourceFile, parse_file, resolve_relative, syntax_of,
+};
+use crate::task::{Controller, Task};
+use scope::Scope;
+use values::{Checker, Dim};
+
+/// The outcome of checking one task file.
+#[derive(Debug)]
+pub struct Compilation {
+    /// Every file read, the checked one first.
+    pub files: Vec<SourceFile>,
+    /// Diagnostics of every file, in file order and then source order.
+    pub diagnostics: Vec<FileDiagnostic>,
+    /// The checked task, when the file is a task (not a library) and has no errors.
+    pub task: Option<Task>,
+}
+
+impl Compilation {
+    pub fn has_errors(&self) -> bool {
+        self.diagnostics
+            .iter()
+            .any(|diagnostic| diagnostic.diagnostic.is_error())
+    }
+
+    pub fn file(&self, id: FileId) -> &SourceFile {
+        &self.files[id.0]
+    }
+}
+
+/// The file to check could not be read at all.
+#[derive(Debug)]
+pub struct LoadError {
+    pub path: PathBuf,
+    pub error: std::io::Error,
+}
+
+impl std::fmt::Display for LoadError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let reason = crate::source::describe_io_error(&self.error);
+        write!(f, "cannot read {}: {reason}", self.path.display())
+    }
+}
+
+impl std::error::Error for LoadError {}
+
+/// Checks the task file at `path` and every file it uses.
+pub fn check_path(path: &Path, loader: &dyn Loader) -> Result<Compilation, LoadError> {
+    let path = crate::source::normalize_path(path);
+    let text = loader.read(&path).map_err(|error| LoadError {
+        path: path.clone(),
+        error,
+    })?;
+    let mut session = Session {
+        loader,
+        files: Vec::new(),
+        diagnostics: Vec::new(),
+        libraries: HashMap::new(),
+        loading: Vec::new(),
+    };
+    let file = session.add_file(path.clone(), text);
+    let parsed = parse_file(&session.files[file.0]);
+    let syntax_errors = parsed.has_errors();
+    session.push_all(file, parsed.diagnostics);
+    session.loading.push(path.clone());
+    let scope = session.scope_of(file, &parsed.ast);
+    let mut checker = Checker {
+        file,
+        scope: &scope,
+        diagnostics: &mut session.diagnostics,
+        errors: 0,
+    };
+    let task = if is_library(&parsed.ast) {
+        None
+    } else {
+        check_task(&mut checker, &parsed.ast, &path)
+    };
+    let semantic_errors = checker.errors > 0;
+    let mut diagnostics = session.diagnostics;
+    diagnostics
+        .sort_by_key(|diagnostic| (diagnostic.file, diagnostic.diagnostic.primary_span().start));
+    let failed =
+        syntax_errors || semantic_errors || diagnostics.iter().any(|d| d.diagnostic.is_error());
+    Ok(Compilation {
+        files: session.files,
+        diagnostics,
+        task: if failed { None } else { task },
+    })
+}
+
+/// A file with nothing but `use` and `let` is a library of constants, not a task.
+fn is_library(ast: &Table) -> bool {
+    ast.entries
+        .iter()
+        .all(|entry| matches!(entry.key.node.as_str(), "use" | "let"))
+}
+
+struct Session<'l> {
+    loader: &'l dyn Loader,
+    files: Vec<SourceFile>,
+    diagnostics: Vec<FileDiagnostic>,
+    /// Libraries already loaded, by path: a file used twice is read once.
+    libraries: HashMap<PathBuf, Rc<Scope>>,
+    /// The chain of files being loaded, to find files that use themselves.
+    loading: Vec<PathBuf>,
+}
+
+impl Session<'_> {
+    fn add_file(&mut self, path: PathBuf, text: String) -> FileId {
+        let syntax = syntax_of(&path);
+        self.files.push(SourceFile { path, text, syntax });
+        FileId(self.files.len() - 1)
+    }
+
+    fn push_all(&mut self, file: FileId, diagnostics: Vec<taskc_lang::Diagnostic>) {
+        self.diagnostics.extend(
+            diagnostics
+                .into_iter()
+                .map(|diagnostic| FileDiagnostic { file, diagnostic }),
+        );
+    }
+
+    fn report(&mut self, file: FileId, error: SemanticError) {
+        self.diagnostics.push(FileDiagnostic {
+            file,
+            diagnostic: error.into_diagnostic(),
+        });
+    }
+
+    /// The constants and namespaces visible in a file.
+    fn scope_of(&mut self, file: FileId, ast: &Table) -> Scope {
+        let mut scope = Scope::default();
+        if let Some(uses) = ast.table("use") {
+            for entry in &uses.entries {
+                if let Some(library) = self.use_library(file, entry) {
+                    scope.namespaces.push((entry.key.node.clone(), library));
+                }
+            }
+        }
+        if let Some(lets) = ast.table("let") {
+            let mut checker = Checker {
+                file,
+                scope: &scope,
+                diagnostics: &mut self.diagnostics,
+                errors: 0,
+            };
+            let constants = resolve_constants(&mut checker, lets);
+            scope.constants = constants;
+        }
+        scope
+    }
+
+    fn use_library(&mut self, from: FileId, entry: &Entry) -> Option<Rc<Scope>> {
+        let Value::Str(relative) = &entry.value.node else {
+            return None;
+        };
+        let path = resolve_relative(&self.files[from.0].path, relative);
+        if let Some(start) = self.loading.iter().position(|loading| *loading == path) {
+            let chain: Vec<String> = self.loading[start..]
+                .iter()
+                .chain(std::iter::once(&path))
+                .map(|step| format!("`{}`", step.display()))
+                .collect();
+            let what = format!(
+                "`{}` (it uses {})",
+                path.display(),
+                chain[1..].join(", which uses ")
+            );
+            let help =
+                "remove one of the `use` lines, or move what both files need into a third file";
+            self.report(
+                from,
+                SemanticError::Cycle {
+                    span: entry.value.span,
+                    what,
+                    help,
+                },
+            );
+            return None;
+        }
+        if let Some(library) = self.libraries.get(&path) {
+            return Some(library.clone());
+        }
+        let text = match self.loader.read(&path) {
+            Ok(text) => text,
+            Err(error) => {
+                let reason = crate::source::describe_io_error(&error);
+                let shown = path.display().to_string();
+                self.report(
+                    from,
+                    SemanticError::Unreadable {
+                        span: entry.value.span,
+                        path: shown,
+                        reason,
+                    },
+                );
+                return None;
+            }
+        };
+        let file = self.add_file(path.clone(), text);
+        let parsed = parse_file(&self.files[file.0]);
+        self.push_all(file, parsed.diagnostics);
+        self.loading.push(path.clone());
+        let library = Rc::new(self.scope_of(file, &parsed.ast));
+        self.loading.pop();
+        self.libraries.insert(path, library.clone());
+        Some(library)
+    }
+}
+
+/// Resolves the `let` constants of a file in order of dependency, reporting cycles.
+fn resolve_constants(checker: &mut Checker<'_>, lets: &Table) -> Vec<(String, scope::Quantity)> {
+    #[derive(Clone, Copy, PartialEq)]
+    enum State {
+        Pending,
+        Visiting,
+        Done,
+    }
+    fn visit(
+        index: usize,
+        lets: &Table,
+        states: &mut Vec<State>,
+        resolved: &mut Vec<Option<scope::Quantity>>,
+        checker: &mut Checker<'_>,
+    ) {
+        if states[index] != State::Pending {
+            if states[index] == State::Visiting {
+                let entry = &lets.entries[index];
+                let what = format!("the constant `{}`", entry.key.node);
+                let help = "write one of the values out instead of naming the other constant";
+                checker.report(SemanticError::Cycle {
+                    span: entry.value.span,
+                    what,
+                    help,
+                });
+            }
+            return;
+        }
+        states[index] = State::Visiting;
+        let entry = &lets.entries[index];
+        let value = match &entry.value.node {
+            Value::Name(target) if !target.contains('.') => {
+                match lets
+                    .entries
+                    .iter()
+                    .position(|candidate| candidate.key.node == *target)
+                {
+                    Some(target_index) => {
+                        visit(target_index, lets, states, resolved, checker);
+                        resolved[target_index]
+                            .clone()
+                            .map(|quantity| scope::Quantity {
+                                span: entry.value.span,
+                                unit_span: None,
+                                ..quantity
+                            })
+                    }
+                    None => checker.resolve(&entry.value),
+                }
+            }
+            _ => checker.resolve(&entry.value),
+        };
+        resolved[index] = value;
+        states[index] = State::Done;
+    }
+
+    let count = lets.entries.len();
+    let mut states = vec![State::Pending; count];
+    let mut resolved: Vec<Option<scope::Quantity>> = vec![None; count];
+    for index in 0..count {
+        visit(index, lets, &mut states, &mut resolved, checker);
+    }
+    lets.entries
+        .iter()
+        .zip(resolved)
+        .filter_map(|(entry, quantity)| Some((entry.key.node.clone(), quantity?)))
+        .collect()
+}
+
+/// Where a missing key is reported: on the table's key, or at the start of the file.
+#[derive(Clone, Copy)]
+pub(crate) struct Place<'a> {
+    pub span: Span,
+    pub within: &'a str,
+    /// The table was partly dropped after an error: its missing keys are not reported.
+    pub recovered: bool,
+}
+
+impl Checker<'_> {
+    /// The entry `key` of `table`, reporting it missing when it is required.
+    pub(crate) fn required<'t>(
+        &mut self,
+        table: &'t Table,
+        key: &str,
+        place: Place<'_>,
+        example: &'static str,
+    ) -> Option<&'t Entry> {
+        let entry = table.get(key);
+        if entry.is_none() && !place.recovered {
+            self.report(SemanticError::Missing {
+                span: place.span,
+                what: format!("`{key}`"),
+                within: place.within.to_string(),
+                example,
+            });
+        }
+        entry
+    }
+}
+
+fn check_task(checker: &mut Checker<'_>, ast: &Table, path: &Path) -> Option<Task> {
+    let root = Place {
+        span: ast
+            .get("task")
+            .map_or(Span::default(), |entry| entry.key.span),
+        within: "the task file",
+        recovered: ast.recovered,
+    };
+    let name = checker
+        .required(ast, "task", root, "task my_task")
+        .and_then(|entry| checker.name(entry).map(str::to_string));
+    let dt = checker
+        .required(ast, "dt", root, "dt = 0.1 s")
+        .and_then(|entry| checker.positive(entry, Dim::Of(crate::units::Kind::Time)));
+    let derivatives = match ast.get("derivatives") {
+        Some(entry) => checker
+            .count(entry, Dim::Plain, 0, 1)
+            .map(|order| order as usize),
+        None => Some(1),
+    };
+    let layout = layout::check(checker, ast, root, derivatives.unwrap_or(1));
+    let frames = frames::check(checker, ast, root, layout.as_deref());
+    let demos = demos::check(checker, ast, root);
+    let model = model::check(checker, ast, root, dt);
+    let controller = match ast.get("controller") {
+        Some(entry) => controller::check(checker, entry, dt, layout.as_deref()),
+        None => Some(Controller::default()),
+    };
+    let scene = match ast.get("scene") {
+        Some(entry) => scene::check(checker, entry).map(Some),
+        None => Some(None),
+    };
+    let mut blocks = layout?;
+    if let Some(demos_table) = ast.table("demos") {
+        layout::apply_columns(checker, demos_table, &mut blocks);
+    }
+    Some(Task {
+        file: checker.file,
+        path: path.to_path_buf(),
+        name: name?,
+        dt: dt?,
+        derivatives: derivatives?,
+        blocks,
+        frames: frames?,
+        demos: demos?,
+        model: model?,
+        controller: controller?,
+        scene: scene?,
+    })
+}

@@ -1,0 +1,115 @@
+//! The model section: K, tying, initialisation, EM limits, HSMM durations.
+
+use taskc_lang::{Table, Value};
+
+use crate::check::Place;
+use crate::check::values::{Checker, Dim};
+use crate::task::{Init, Model, Topology};
+
+/// The most Gaussians a model may have.
+pub const MAX_K: u64 = 1000;
+/// The most EM iterations.
+pub const MAX_ITERATIONS: u64 = 100_000;
+/// The most steps of a duration or a horizon.
+pub const MAX_STEPS: u64 = 100_000;
+/// Seeds are kept exactly representable in the JSON of plans and models.
+pub const MAX_SEED: u64 = (1 << 53) - 1;
+
+pub(crate) fn check(
+    checker: &mut Checker<'_>,
+    ast: &Table,
+    root: Place<'_>,
+    dt: Option<f64>,
+) -> Option<Model> {
+    let entry = checker.required(ast, "model", root, "model { k = 7 }")?;
+    let Value::Table(table) = &entry.value.node else {
+        return None;
+    };
+    let place = Place {
+        span: entry.key.span,
+        within: "`model`",
+        recovered: table.recovered,
+    };
+    let k = checker
+        .required(table, "k", place, "k = 7")
+        .and_then(|entry| {
+            Some((
+                checker.count(entry, Dim::Plain, 1, MAX_K)? as usize,
+                entry.value.span,
+            ))
+        });
+    let mut ok = k.is_some();
+    let table = Some(table);
+    let alpha = checker.optional(table, "alpha", &mut ok, |c, e| {
+        c.scalar_in(e, Dim::Plain, 0.0, 1.0)
+    });
+    let seed = checker.optional(table, "seed", &mut ok, |c, e| {
+        c.count(e, Dim::Plain, 0, MAX_SEED)
+    });
+    let cov_reg = checker.optional(table, "cov_reg", &mut ok, |c, e| {
+        c.scalar_in(e, Dim::Plain, 0.0, f64::INFINITY)
+    });
+    let init = checker.optional(table, "init", &mut ok, |c, e| match c.name(e)? {
+        "kbins" => Some(Init::KBins),
+        _ => Some(Init::KMeans),
+    });
+    let topology = checker.optional(table, "topology", &mut ok, |c, e| match c.name(e)? {
+        "ergodic" => Some(Topology::Ergodic),
+        _ => Some(Topology::LeftRight),
+    });
+
+    let em = table.and_then(|table| table.table("em"));
+    let min_iter = checker.optional(em, "min_iter", &mut ok, |c, e| {
+        c.count(e, Dim::Plain, 0, MAX_ITERATIONS)
+    });
+    let max_iter = checker.optional(em, "max_iter", &mut ok, |c, e| {
+        c.count(e, Dim::Plain, 1, MAX_ITERATIONS)
+    });
+    if let (Some(min), Some(max), Some(entry)) =
+        (min_iter, max_iter, em.and_then(|em| em.get("min_iter")))
+        && min > max
+    {
+        ok &= checker.require(
+            false,
+            entry,
+            min as f64,
+            &format!("at most `max_iter` ({max})"),
+            None,
+        );
+    }
+    let tol = checker.optional(em, "tol", &mut ok, |c, e| c.positive(e, Dim::Plain));
+
+    let semi_tied = table.and_then(|table| table.table("semi_tied"));
+    let b0 = checker.optional(semi_tied, "b0", &mut ok, |c, e| c.positive(e, Dim::Plain));
+    let sweeps = checker.optional(semi_tied, "sweeps", &mut ok, |c, e| {
+        c.count(e, Dim::Plain, 1, 1000)
+    });
+
+    // Durations need the time step; when it is wrong, that is already reported.
+    let dt = dt?;
+    let hsmm = table.and_then(|table| table.table("hsmm"));
+    let d_max = checker.optional(hsmm, "d_max", &mut ok, |c, e| {
+        let steps = c.count(e, Dim::Duration { dt }, 1, MAX_STEPS)?;
+        Some((steps as usize, e.value.span))
+    });
+    let duration_floor = checker.optional(hsmm, "duration_floor", &mut ok, |c, e| {
+        c.scalar_in(e, Dim::Duration { dt }, 0.0, MAX_STEPS as f64)
+    });
+    let (k, k_span) = k?;
+    ok.then_some(Model {
+        k,
+        k_span,
+        alpha,
+        init,
+        seed,
+        cov_reg,
+        min_iter: min_iter.map(|v| v as usize),
+        max_iter: max_iter.map(|v| v as usize),
+        tol,
+        b0,
+        sweeps: sweeps.map(|v| v as usize),
+        topology,
+        d_max,
+        duration_floor,
+    })
+}

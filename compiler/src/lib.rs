@@ -1,0 +1,14 @@
+//! The taskc compiler: what a task file means.
+//!
+//! It resolves names and units, checks every value against what the model, the planner and
+//! the controller accept, and reports each problem as a located diagnostic. It is the only
+//! crate that knows both the task language and the runtime.
+
+pub mod check;
+pub mod errors;
+pub mod source;
+pub mod task;
+pub mod units;
+
+pub use check::{Compilation, LoadError, check_path};
+pub use source::{FileDiagnostic, FileId, FsLoader, Loader, MemoryLoader, SourceFile};

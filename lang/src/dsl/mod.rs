@@ -1,0 +1,4 @@
+//! The `.task` surface syntax.
+
+pub mod lexer;
+pub mod parser;

@@ -1,0 +1,376 @@
+//! The canonical pretty printer, to either syntax.
+//!
+//! Printing a normalised AST and reading the text back gives the same AST, in both
+//! syntaxes; printing is idempotent. Layout follows fixed rules: two-space indents, a
+//! root-level section always spans lines, a nested table or a named item stays on one line
+//! when it fits in [`WIDTH`] columns and carries no comments. Comments and blank lines the
+//! author wrote are kept.
+
+use std::fmt::Write;
+
+use crate::ast::{Entry, List, Number, Table, Trivia, Value};
+use crate::schema::{ROOT, Shape};
+
+/// Lines are kept within this many columns where a table can be put on one line.
+pub const WIDTH: usize = 90;
+
+/// Prints the AST as a `.task` file.
+pub fn to_dsl(root: &Table) -> String {
+    let mut out = String::new();
+    let mut previous_was_block = false;
+    let mut first = true;
+    for entry in &root.entries {
+        let named = is_named(&entry.key.node);
+        match (&entry.value.node, named) {
+            (Value::Table(group), true) => {
+                for item in &group.entries {
+                    let text = dsl_named_item(&entry.key.node, item);
+                    let block = text.contains('\n');
+                    separate(&mut out, &item.trivia, first, previous_was_block || block);
+                    write_comments(&mut out, &item.trivia.comments, "");
+                    out.push_str(&text);
+                    push_trailing(&mut out, &item.trivia);
+                    out.push('\n');
+                    previous_was_block = block;
+                    first = false;
+                }
+            }
+            (value, _) => {
+                let text = match value {
+                    Value::Table(table) => format!("{} {}", entry.key.node, dsl_block(table, 0)),
+                    _ if entry.key.node == "task" => format!("task {}", dsl_value(value)),
+                    _ => format!("{} = {}", entry.key.node, dsl_value(value)),
+                };
+                let block = text.contains('\n');
+                separate(&mut out, &entry.trivia, first, previous_was_block || block);
+                write_comments(&mut out, &entry.trivia.comments, "");
+                out.push_str(&text);
+                push_trailing(&mut out, &entry.trivia);
+                out.push('\n');
+                previous_was_block = block;
+                first = false;
+            }
+        }
+    }
+    if !root.trailing_comments.is_empty() {
+        if !first {
+            out.push('\n');
+        }
+        write_comments(&mut out, &root.trailing_comments, "");
+    }
+    out
+}
+
+fn is_named(key: &str) -> bool {
+    ROOT.iter()
+        .any(|field| field.key == key && matches!(field.shape, Shape::Map { named: true, .. }))
+}
+
+/// `use "path" as ns`, `let name = value`, `frame name { ... }`.
+fn dsl_named_item(kind: &str, item: &Entry) -> String {
+    let name = &item.key.node;
+    match (&item.value.node, kind) {
+        (Value::Str(path), "use") => format!("use {} as {name}", dsl_string(path)),
+        (Value::Table(table), _) => {
+            let inline = format!("{kind} {name} {}", dsl_inline_table(table));
+            if fits_inline(table) && inline.len() <= WIDTH {
+                inline
+            } else {
+                format!("{kind} {name} {}", dsl_block(table, 0))
+            }
+        }
+        (value, _) => format!("{kind} {name} = {}", dsl_value(value)),
+    }
+}
+
+/// A blank line before an entry when its author left one, and around multi-line blocks.
+fn separate(out: &mut String, trivia: &Trivia, first: bool, around_block: bool) {
+    if !first && (trivia.blank_before || around_block) {
+        out.push('\n');
+    }
+}
+
+/// Comment lines as the author wrote them; an empty one is a blank line.
+fn write_comments(out: &mut String, comments: &[String], indent: &str) {
+    for comment in comments {
+        if comment.is_empty() {
+            out.push('\n');
+        } else {
+            let _ = writeln!(out, "{indent}{comment}");
+        }
+    }
+}
+
+fn push_trailing(out: &mut String, trivia: &Trivia) {
+    if let Some(comment) = &trivia.trailing {
+        let _ = write!(out, " {comment}");
+    }
+}
+
+/// Whether a table may be written on one line: only plain values, no comments.
+fn fits_inline(table: &Table) -> bool {
+    table.trailing_comments.is_empty()
+        && table.entries.iter().all(|entry| {
+            entry.trivia.comments.is_empty()
+                && entry.trivia.trailing.is_none()
+                && match &entry.value.node {
+                    Value::Table(inner) => fits_inline(inner),
+                    _ => true,
+                }
+        })
+}
+
+fn dsl_inline_table(table: &Table) -> String {
+    if table.entries.is_empty() {
+        return "{}".to_string();
+    }
+    let parts: Vec<String> = table.entries.iter().map(dsl_entry_inline).collect();
+    format!("{{ {} }}", parts.join(", "))
+}
+
+fn dsl_entry_inline(entry: &Entry) -> String {
+    match &entry.value.node {
+        Value::Table(table) => format!("{} {}", entry.key.node, dsl_inline_table(table)),
+        value => format!("{} = {}", entry.key.node, dsl_value(value)),
+    }
+}
+
+/// A `{ ... }` block over several lines; `depth` is the nesting of the line it opens on.
+fn dsl_block(table: &Table, depth: usize) -> String {
+    let indent = "  ".repeat(depth + 1);
+    let mut out = String::from("{\n");
+    for (index, entry) in table.entries.iter().enumerate() {
+        if index > 0 && entry.trivia.blank_before {
+            out.push('\n');
+        }
+        write_comments(&mut out, &entry.trivia.comments, &indent);
+        out.push_str(&indent);
+        match &entry.value.node {
+            Value::Table(inner) => {
+                let inline = dsl_entry_inline(entry);
+                if fits_inline(inner) && indent.len() + inline.len() <= WIDTH {
+                    out.push_str(&inline);
+                } else {
+                    let _ = write!(out, "{} {}", entry.key.node, dsl_block(inner, depth + 1));
+                }
+            }
+            value => {
+                let _ = write!(out, "{} = {}", entry.key.node, dsl_value(value));
+            }
+        }
+        push_trailing(&mut out, &entry.trivia);
+        out.push('\n');
+    }
+    if !table.trailing_comments.is_empty() {
+        write_comments(&mut out, &table.trailing_comments, &indent);
+    }
+    out.push_str(&"  ".repeat(depth));
+    out.push('}');
+    out
+}
+
+fn dsl_value(value: &Value) -> String {
+    match value {
+        Value::Number(number) => number_text(number),
+        Value::List(list) => list_text(list, dsl_value),
+        Value::Str(text) => dsl_string(text),
+        Value::Name(name) => name.clone(),
+        Value::Bool(flag) => flag.to_string(),
+        Value::Table(table) => dsl_inline_table(table),
+        // Files with errors are not formatted; this keeps the printer total.
+        Value::Error => "?".to_string(),
+    }
+}
+
+fn number_text(number: &Number) -> String {
+    let mut text = float_text(number.value);
+    if let Some(unit) = &number.unit {
+        text.push(' ');
+        text.push_str(unit.node.symbol());
+    }
+    text
+}
+
+fn list_text(list: &List, item_text: fn(&Value) -> String) -> String {
+    let items: Vec<String> = list
+        .items
+        .iter()
+        .map(|item| item_text(&item.node))
+        .collect();
+    let mut text = format!("[{}]", items.join(", "));
+    if let Some(unit) = &list.unit {
+        text.push(' ');
+        text.push_str(unit.node.symbol());
+    }
+    text
+}
+
+/// The shortest text that reads back as exactly `value`: whole numbers without a fraction,
+/// others in Rust's round-trip form (`0.1`, `1e-6`).
+pub fn float_text(value: f64) -> String {
+    if value.fract() == 0.0 && value.abs() < 1e15 {
+        return format!("{value}");
+    }
+    let plain = format!("{value:?}");
+    let exponent = format!("{value:e}");
+    if exponent.len() < plain.len() {
+        exponent
+    } else {
+        plain
+    }
+}
+
+fn dsl_string(text: &str) -> String {
+    let mut out = String::with_capacity(text.len() + 2);
+    out.push('"');
+    for c in text.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            '\t' => out.push_str("\\t"),
+            _ => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
+/// Prints the AST as a `.toml` file.
+pub fn to_toml(root: &Table) -> String {
+    let mut out = String::new();
+    toml_table(&mut out, root, &[]);
+    if !root.trailing_comments.is_empty() {
+        if !out.is_empty() {
+            out.push('\n');
+        }
+        write_comments(&mut out, &root.trailing_comments, "");
+    }
+    out
+}
+
+/// Writes the plain entries of `table`, then each sub-table under its own header. Tables
+/// nested deeper than two keys (such as one limit) are written inline.
+fn toml_table(out: &mut String, table: &Table, path: &[&str]) {
+    let is_header = |entry: &Entry| matches!(entry.value.node, Value::Table(_)) && path.len() < 2;
+    for entry in table.entries.iter().filter(|entry| !is_header(entry)) {
+        if entry.trivia.blank_before && !out.is_empty() && !out.ends_with("]\n") {
+            out.push('\n');
+        }
+        write_comments(out, &entry.trivia.comments, "");
+        let _ = write!(
+            out,
+            "{} = {}",
+            entry.key.node,
+            toml_value(&entry.value.node)
+        );
+        push_trailing(out, &entry.trivia);
+        out.push('\n');
+    }
+    for entry in table.entries.iter().filter(|entry| is_header(entry)) {
+        let Value::Table(inner) = &entry.value.node else {
+            continue;
+        };
+        let mut inner_path = path.to_vec();
+        inner_path.push(&entry.key.node);
+        let has_plain = inner
+            .entries
+            .iter()
+            .any(|child| !matches!(child.value.node, Value::Table(_)) || inner_path.len() >= 2);
+        let needs_header = has_plain || inner.entries.is_empty();
+        // A header has no room after it for the comment a DSL block had after its `}`.
+        let mut comments = entry.trivia.comments.clone();
+        comments.extend(entry.trivia.trailing.clone());
+        if !out.is_empty() && (needs_header || !comments.is_empty()) {
+            out.push('\n');
+        }
+        write_comments(out, &comments, "");
+        if needs_header {
+            let _ = writeln!(out, "[{}]", inner_path.join("."));
+        }
+        toml_table(out, inner, &inner_path);
+        if !inner.trailing_comments.is_empty() {
+            write_comments(out, &inner.trailing_comments, "");
+        }
+    }
+}
+
+fn toml_value(value: &Value) -> String {
+    match value {
+        Value::Number(Number { value, unit: None }) => float_text(*value),
+        Value::Number(number) => toml_string(&number_text(number)),
+        Value::List(list) if list.unit.is_some() => toml_string(&list_text(list, dsl_value)),
+        Value::List(list) => list_text(list, toml_value),
+        Value::Str(text) => toml_string(text),
+        Value::Name(name) => toml_string(name),
+        Value::Bool(flag) => flag.to_string(),
+        Value::Table(table) => {
+            let parts: Vec<String> = table
+                .entries
+                .iter()
+                .map(|entry| format!("{} = {}", entry.key.node, toml_value(&entry.value.node)))
+                .collect();
+            if parts.is_empty() {
+                "{}".to_string()
+            } else {
+                format!("{{ {} }}", parts.join(", "))
+            }
+        }
+        Value::Error => "\"?\"".to_string(),
+    }
+}
+
+fn toml_string(text: &str) -> String {
+    let mut out = String::with_capacity(text.len() + 2);
+    out.push('"');
+    for c in text.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            '\t' => out.push_str("\\t"),
+            c if c.is_control() => {
+                let _ = write!(out, "\\u{:04X}", c as u32);
+            }
+            _ => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn float_text_reads_back_exactly() {
+        for value in [
+            0.0,
+            7.0,
+            -3.0,
+            0.1,
+            1e-6,
+            2.5e-3,
+            1e300,
+            -0.25,
+            123456.789,
+            1.0 / 3.0,
+            5e-324,
+        ] {
+            let text = float_text(value);
+            assert_eq!(text.parse::<f64>().unwrap(), value, "{text}");
+        }
+        assert_eq!(float_text(7.0), "7");
+        assert_eq!(float_text(1e-6), "1e-6");
+        assert_eq!(float_text(1e-4), "1e-4");
+        assert_eq!(float_text(0.002), "2e-3");
+        assert_eq!(float_text(0.1), "0.1");
+    }
+
+    #[test]
+    fn strings_escape_for_each_syntax() {
+        assert_eq!(dsl_string("a\"b\\c"), r#""a\"b\\c""#);
+        assert_eq!(toml_string("a\u{1}"), r#""a\u0001""#);
+    }
+}

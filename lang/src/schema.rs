@@ -1,0 +1,456 @@
+//! The keys a task file may contain: one table that drives unknown-key errors with
+//! suggestions, value-shape checks, the canonical order the formatter writes, and the JSON
+//! Schema of the TOML form.
+//!
+//! Meaning (units, ranges, references) is checked later, by `taskc-compiler`.
+
+/// What a key's value must look like.
+#[derive(Debug)]
+pub enum Shape {
+    /// A number or a list of numbers with an optional unit after it (`0.1 s`,
+    /// `[0, 0, 90] deg`), or the name of a constant (`baxter.joint_min`). In TOML a value
+    /// with a unit is a string: `"0.1 s"`.
+    Quantity,
+    /// A whole number, or the name of a constant.
+    Integer,
+    /// A list of whole numbers: demonstration indices.
+    Integers,
+    /// An identifier.
+    Name,
+    /// One of a fixed set of names.
+    Choice(&'static [&'static str]),
+    /// A state block's space: `R1` .. `R9`, `R12`, ... or `quat`.
+    Space,
+    /// A string literal: a path or a column prefix.
+    Str,
+    Bool,
+    /// A list of column names (bare names or strings).
+    Names,
+    /// A table with fixed keys.
+    Section(&'static [Field]),
+    /// A table whose keys the user chooses (frame names, block names). `named` items are
+    /// written `KEY NAME ...` in the DSL, one statement each.
+    Map {
+        item: &'static Shape,
+        what: &'static str,
+        named: bool,
+    },
+    /// Either a single value or a table of values by block name (`r = 9` or
+    /// `r { position = 9 }`).
+    ValueOrMap {
+        value: &'static Shape,
+        item: &'static Shape,
+        what: &'static str,
+    },
+}
+
+#[derive(Debug)]
+pub struct Field {
+    pub key: &'static str,
+    pub shape: Shape,
+    pub doc: &'static str,
+}
+
+const fn field(key: &'static str, shape: Shape, doc: &'static str) -> Field {
+    Field { key, shape, doc }
+}
+
+pub const INIT_OPTIONS: &[&str] = &["kmeans", "kbins"];
+pub const TOPOLOGY_OPTIONS: &[&str] = &["left_right", "ergodic"];
+pub const SOLVER_OPTIONS: &[&str] = &["riccati", "batch", "qp"];
+pub const FRAME_SOURCES: &[&str] = &["columns", "pose", "identity"];
+
+/// The root of a task file, in the order the formatter writes it.
+pub const ROOT: &[Field] = &[
+    field(
+        "task",
+        Shape::Name,
+        "The task's name. A file without it is a library of constants for `use`.",
+    ),
+    field(
+        "use",
+        Shape::Map {
+            item: &Shape::Str,
+            what: "namespace",
+            named: true,
+        },
+        "Other task files whose constants are available as `NAMESPACE.NAME`: `use \"robots/baxter.task\" as baxter`. Paths are relative to this file.",
+    ),
+    field(
+        "let",
+        Shape::Map {
+            item: &Shape::Quantity,
+            what: "constant",
+            named: true,
+        },
+        "Named constants, usable wherever a quantity is expected: `let joint_min = [...] rad`.",
+    ),
+    field(
+        "dt",
+        Shape::Quantity,
+        "Time step of the demonstrations and of the reproduction, e.g. `0.1 s`.",
+    ),
+    field(
+        "derivatives",
+        Shape::Integer,
+        "Derivative order of the state: 0 (positions only) or 1 (positions and their first derivatives). Default 1.",
+    ),
+    field(
+        "state",
+        Shape::Map {
+            item: &Shape::Space,
+            what: "state block",
+            named: false,
+        },
+        "The state layout, in order: each block is `R1`..`Rn` (Euclidean) or `quat` (unit quaternion w, x, y, z).",
+    ),
+    field(
+        "frame",
+        Shape::Map {
+            item: &Shape::Section(FRAME),
+            what: "frame",
+            named: true,
+        },
+        "Task frames (Sec. III): each is a pose read from demonstration columns, a constant pose, or the identity.",
+    ),
+    field(
+        "demos",
+        Shape::Section(DEMOS),
+        "Where the demonstrations are and how they are split.",
+    ),
+    field(
+        "model",
+        Shape::Section(MODEL),
+        "The task-parameterized semi-tied HSMM to learn.",
+    ),
+    field(
+        "controller",
+        Shape::Section(CONTROLLER),
+        "The linear quadratic tracking controller that reproduces the skill.",
+    ),
+    field(
+        "scene",
+        Shape::Section(SCENE),
+        "An optional scene of the bundled simulator.",
+    ),
+];
+
+const FRAME: &[Field] = &[
+    field(
+        "from",
+        Shape::Choice(FRAME_SOURCES),
+        "Where the pose comes from: `columns` of every demonstration, a constant `pose`, or `identity`.",
+    ),
+    field(
+        "prefix",
+        Shape::Str,
+        "Column prefix for `from = columns`; default the frame's name (`NAME.p.x` .. `NAME.q.z`).",
+    ),
+    field(
+        "varying",
+        Shape::Bool,
+        "For `from = columns`: whether the pose may change from row to row (footnote 2). Default false: one pose per demonstration.",
+    ),
+    field(
+        "position",
+        Shape::Quantity,
+        "For `from = pose`: the origin, e.g. `[0.6, -0.2, 0] m`.",
+    ),
+    field(
+        "quat",
+        Shape::Quantity,
+        "For `from = pose`: the orientation as a unit quaternion `[w, x, y, z]`.",
+    ),
+    field(
+        "rpy",
+        Shape::Quantity,
+        "For `from = pose`: the orientation as roll, pitch, yaw about fixed x, y, z axes, e.g. `[0, 0, 90] deg`.",
+    ),
+];
+
+const DEMOS: &[Field] = &[
+    field(
+        "files",
+        Shape::Str,
+        "Glob pattern of the demonstration CSV files, relative to the task file. Files are numbered from 1 in sorted order.",
+    ),
+    field(
+        "train",
+        Shape::Integers,
+        "Demonstrations to train on, by number. Default: all that are not in `test`.",
+    ),
+    field(
+        "test",
+        Shape::Integers,
+        "Demonstrations held out for evaluation.",
+    ),
+    field(
+        "columns",
+        Shape::Map {
+            item: &Shape::Names,
+            what: "state block",
+            named: false,
+        },
+        "Column names of each block, overriding the defaults (`position.x`, `orientation.w`, ...).",
+    ),
+    field(
+        "rate_columns",
+        Shape::Map {
+            item: &Shape::Names,
+            what: "state block",
+            named: false,
+        },
+        "Column names of each block's first derivative; missing rates are computed by finite differences.",
+    ),
+];
+
+const MODEL: &[Field] = &[
+    field("k", Shape::Integer, "Number of Gaussians (HSMM states) K."),
+    field(
+        "alpha",
+        Shape::Quantity,
+        "Covariance tying factor of Eq. 10, from 0 (full covariances) to 1 (semi-tied).",
+    ),
+    field(
+        "init",
+        Shape::Choice(INIT_OPTIONS),
+        "Initialisation: `kmeans` (seeded k-means++) or `kbins` (equal time bins).",
+    ),
+    field(
+        "seed",
+        Shape::Integer,
+        "Seed of every random choice in training.",
+    ),
+    field(
+        "cov_reg",
+        Shape::Quantity,
+        "Regulariser added to the diagonal of every sample covariance.",
+    ),
+    field(
+        "em",
+        Shape::Section(EM),
+        "Limits of expectation-maximisation.",
+    ),
+    field(
+        "semi_tied",
+        Shape::Section(SEMI_TIED),
+        "The semi-tied update of B = H^-1 (Eqs. 5-9).",
+    ),
+    field(
+        "topology",
+        Shape::Choice(TOPOLOGY_OPTIONS),
+        "HMM transition structure: `left_right` or `ergodic`.",
+    ),
+    field("hsmm", Shape::Section(HSMM), "Explicit state durations."),
+];
+
+const EM: &[Field] = &[
+    field(
+        "min_iter",
+        Shape::Integer,
+        "Iterations always run before convergence is tested.",
+    ),
+    field("max_iter", Shape::Integer, "Iterations at most."),
+    field(
+        "tol",
+        Shape::Quantity,
+        "Convergence threshold on the relative change of the log-likelihood.",
+    ),
+];
+
+const SEMI_TIED: &[Field] = &[
+    field(
+        "b0",
+        Shape::Quantity,
+        "Initial scale of B = b0 I (the paper uses 0.1).",
+    ),
+    field(
+        "sweeps",
+        Shape::Integer,
+        "Row-by-row sweeps over B per EM iteration.",
+    ),
+];
+
+const HSMM: &[Field] = &[
+    field(
+        "d_max",
+        Shape::Quantity,
+        "Longest duration the forward variable considers, in `steps` or a time unit.",
+    ),
+    field(
+        "duration_floor",
+        Shape::Quantity,
+        "Floor added to every duration's standard deviation, in `steps` or a time unit.",
+    ),
+];
+
+const CONTROLLER: &[Field] = &[
+    field(
+        "horizon",
+        Shape::Quantity,
+        "Length of the reproduction, in `steps` or a time unit.",
+    ),
+    field(
+        "r",
+        Shape::ValueOrMap {
+            value: &Shape::Quantity,
+            item: &Shape::Quantity,
+            what: "state block",
+        },
+        "Control weight R of Eq. 17: one number for all coordinates, or one per block.",
+    ),
+    field(
+        "q_reg",
+        Shape::Quantity,
+        "Regulariser lambda in Q_t = (Sigma_t + lambda I)^-1.",
+    ),
+    field(
+        "solver",
+        Shape::Choice(SOLVER_OPTIONS),
+        "`riccati` (recursive), `batch` (lifted) or `qp` (osqp, with limits).",
+    ),
+    field(
+        "limits",
+        Shape::Map {
+            item: &Shape::Section(LIMIT),
+            what: "state block",
+            named: false,
+        },
+        "Box limits on blocks' values, e.g. `position = { min = [0.3, -1.2, 0] m, max = [0.9, -0.6, 0.5] m }`.",
+    ),
+    field(
+        "rate_limits",
+        Shape::Map {
+            item: &Shape::Section(LIMIT),
+            what: "state block",
+            named: false,
+        },
+        "Box limits on blocks' first derivatives, e.g. `position = { abs = 0.5 m/s }`.",
+    ),
+    field(
+        "control_limits",
+        Shape::Map {
+            item: &Shape::Section(LIMIT),
+            what: "state block",
+            named: false,
+        },
+        "Box limits on the control (the acceleration of each block).",
+    ),
+];
+
+const LIMIT: &[Field] = &[
+    field(
+        "min",
+        Shape::Quantity,
+        "Lower bound: one value or one per coordinate.",
+    ),
+    field(
+        "max",
+        Shape::Quantity,
+        "Upper bound: one value or one per coordinate.",
+    ),
+    field(
+        "abs",
+        Shape::Quantity,
+        "Symmetric bound: min = -abs, max = abs.",
+    ),
+];
+
+const SCENE: &[Field] = &[
+    field(
+        "seed",
+        Shape::Integer,
+        "Seed of the scene's random configurations.",
+    ),
+    field(
+        "valve",
+        Shape::Section(VALVE_SCENE),
+        "A valve wheel to turn (Sec. IV-B).",
+    ),
+    field(
+        "pick_place",
+        Shape::Section(PICK_PLACE_SCENE),
+        "An object to carry over an obstacle (Sec. IV-C).",
+    ),
+];
+
+const VALVE_SCENE: &[Field] = &[
+    field(
+        "center",
+        Shape::Quantity,
+        "Centre of the wheel, e.g. `[0.75, -1.09, 0.2] m`.",
+    ),
+    field("axis", Shape::Quantity, "Axis the wheel turns about."),
+    field(
+        "radius",
+        Shape::Quantity,
+        "Distance of the handle from the axis.",
+    ),
+    field(
+        "initial_angle",
+        Shape::Quantity,
+        "Handle angle at the start.",
+    ),
+    field("goal_angle", Shape::Quantity, "Handle angle to turn to."),
+];
+
+const PICK_PLACE_SCENE: &[Field] = &[
+    field(
+        "object",
+        Shape::Quantity,
+        "Position of the object on the table.",
+    ),
+    field("object_yaw", Shape::Quantity, "Yaw of the object."),
+    field(
+        "obstacle",
+        Shape::Quantity,
+        "Centre of the obstacle box's top face.",
+    ),
+    field(
+        "obstacle_size",
+        Shape::Quantity,
+        "Size of the obstacle box, `[x, y, z]`.",
+    ),
+    field("target", Shape::Quantity, "Position of the target cross."),
+];
+
+/// The fields of a table shape, if it has fixed keys.
+pub fn fields(shape: &Shape) -> Option<&'static [Field]> {
+    match shape {
+        Shape::Section(fields) => Some(fields),
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn walk(fields: &[Field], path: &str, seen: &mut Vec<String>) {
+        let mut keys: Vec<&str> = fields.iter().map(|field| field.key).collect();
+        let before = keys.len();
+        keys.sort_unstable();
+        keys.dedup();
+        assert_eq!(keys.len(), before, "duplicate key in {path}");
+        for field in fields {
+            assert!(!field.doc.is_empty(), "{path}.{} has no doc", field.key);
+            let here = format!("{path}.{}", field.key);
+            seen.push(here.clone());
+            match &field.shape {
+                Shape::Section(inner) => walk(inner, &here, seen),
+                Shape::Map {
+                    item: Shape::Section(inner),
+                    ..
+                } => walk(inner, &here, seen),
+                _ => {}
+            }
+        }
+    }
+
+    #[test]
+    fn keys_are_unique_and_documented() {
+        let mut seen = Vec::new();
+        walk(ROOT, "", &mut seen);
+        assert!(seen.len() > 40);
+    }
+}

@@ -1,0 +1,227 @@
+//! The two surface syntaxes agree, the formatter is canonical, and no input crashes the
+//! parser or the checker.
+
+use std::path::Path;
+
+use proptest::prelude::*;
+use taskc_compiler::{MemoryLoader, check_path};
+use taskc_lang::{Syntax, Table, format, parse};
+
+const BUNDLED: &[&str] = &["tasks/valve", "tasks/pick_place"];
+
+fn read(path: &str) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|error| panic!("{path}: {error}"))
+}
+
+fn parse_clean(source: &str, syntax: Syntax) -> Table {
+    let parsed = parse(source, syntax);
+    assert!(parsed.diagnostics.is_empty(), "{:#?}", parsed.diagnostics);
+    parsed.ast
+}
+
+#[test]
+fn each_bundled_task_and_its_toml_twin_parse_to_the_same_ast() {
+    for stem in BUNDLED {
+        let dsl = parse_clean(&read(&format!("{stem}.task")), Syntax::Dsl);
+        let toml = parse_clean(&read(&format!("{stem}.toml")), Syntax::Toml);
+        assert_eq!(dsl, toml, "{stem}.task and {stem}.toml differ");
+    }
+}
+
+#[test]
+fn bundled_files_are_formatted_and_formatting_is_idempotent() {
+    for stem in BUNDLED {
+        for (extension, syntax) in [("task", Syntax::Dsl), ("toml", Syntax::Toml)] {
+            let path = format!("{stem}.{extension}");
+            let source = read(&path);
+            let once = format(&parse_clean(&source, syntax), syntax);
+            assert_eq!(once, source, "{path} is not in canonical form");
+            let twice = format(&parse_clean(&once, syntax), syntax);
+            assert_eq!(twice, once, "formatting {path} twice changes it");
+        }
+    }
+}
+
+#[test]
+fn converting_to_the_other_syntax_and_back_keeps_the_ast_and_the_comments() {
+    for stem in BUNDLED {
+        let source = read(&format!("{stem}.task"));
+        let ast = parse_clean(&source, Syntax::Dsl);
+        let as_toml = format(&ast, Syntax::Toml);
+        let from_toml = parse_clean(&as_toml, Syntax::Toml);
+        assert_eq!(from_toml, ast, "{stem}: .task -> .toml changes the AST");
+        let back = format(&from_toml, Syntax::Dsl);
+        assert_eq!(
+            parse_clean(&back, Syntax::Dsl),
+            ast,
+            "{stem}: .toml -> .task changes the AST"
+        );
+        for line in source
+            .lines()
+            .filter(|line| line.trim_start().starts_with('#'))
+        {
+            assert!(
+                as_toml.contains(line.trim()),
+                "{stem}: comment lost in TOML: {line}"
+            );
+        }
+    }
+}
+
+#[test]
+fn spans_point_at_what_they_describe_in_both_syntaxes() {
+    for (path, syntax, expected) in [
+        ("tasks/valve.task", Syntax::Dsl, "0.1 s"),
+        ("tasks/valve.toml", Syntax::Toml, "0.1 s"),
+    ] {
+        let source = read(path);
+        let ast = parse_clean(&source, syntax);
+        let dt = ast.get("dt").unwrap();
+        assert_eq!(&source[dt.key.span.range()], "dt");
+        assert_eq!(&source[dt.value.span.range()], expected, "{path}");
+    }
+}
+
+/// Checks a text as a task file in memory; it must not panic, whatever it is.
+fn check_text(text: &str, syntax: Syntax) {
+    let name = format!("fuzz.{}", syntax.extension());
+    let loader = MemoryLoader::default()
+        .with(&name, text)
+        .with("robots/baxter.task", read("tasks/robots/baxter.task"));
+    let compilation = check_path(Path::new(&name), &loader).expect("in memory");
+    for item in &compilation.diagnostics {
+        // Rendering must not panic either, whatever the spans.
+        let file = compilation.file(item.file);
+        let _ = taskc_lang::render(
+            &item.diagnostic,
+            "fuzz",
+            &file.text,
+            taskc_lang::RenderStyle::Plain,
+        );
+    }
+}
+
+/// A formatted clean file reads back to the same AST, in both syntaxes.
+fn round_trips(text: &str, syntax: Syntax) -> Result<(), TestCaseError> {
+    let parsed = parse(text, syntax);
+    if parsed.has_errors() {
+        return Ok(());
+    }
+    for target in [Syntax::Dsl, Syntax::Toml] {
+        let printed = format(&parsed.ast, target);
+        let again = parse(&printed, target);
+        prop_assert!(
+            !again.has_errors(),
+            "printed text has errors: {:?}\n{printed}",
+            again.diagnostics
+        );
+        prop_assert_eq!(&again.ast, &parsed.ast, "{}", printed);
+    }
+    Ok(())
+}
+
+#[derive(Clone, Debug)]
+enum Mutation {
+    Delete { at: usize, len: usize },
+    Insert { at: usize, text: String },
+    Truncate { at: usize },
+    DuplicateLine { line: usize },
+    SwapLines { first: usize, second: usize },
+}
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    let fragment = prop_oneof![
+        Just("{".to_string()),
+        Just("}".to_string()),
+        Just("[".to_string()),
+        Just("]".to_string()),
+        Just("\"".to_string()),
+        Just("=".to_string()),
+        Just(" m".to_string()),
+        Just(" deg/s^2".to_string()),
+        Just("\n".to_string()),
+        Just("#".to_string()),
+        Just("frame x { from = pose }\n".to_string()),
+        Just("[[x]]\n".to_string()),
+        "[a-z_]{1,8}",
+        "-?[0-9]{1,4}(\\.[0-9]{1,3})?(e-?[0-9])?",
+        any::<char>().prop_map(|c| c.to_string()),
+    ];
+    prop_oneof![
+        (any::<usize>(), 1..20usize).prop_map(|(at, len)| Mutation::Delete { at, len }),
+        (any::<usize>(), fragment).prop_map(|(at, text)| Mutation::Insert { at, text }),
+        any::<usize>().prop_map(|at| Mutation::Truncate { at }),
+        any::<usize>().prop_map(|line| Mutation::DuplicateLine { line }),
+        (any::<usize>(), any::<usize>())
+            .prop_map(|(first, second)| Mutation::SwapLines { first, second }),
+    ]
+}
+
+fn char_boundary(text: &str, at: usize) -> usize {
+    let mut at = at % (text.len() + 1);
+    while !text.is_char_boundary(at) {
+        at -= 1;
+    }
+    at
+}
+
+fn apply(text: &str, mutation: &Mutation) -> String {
+    match mutation {
+        Mutation::Delete { at, len } => {
+            let start = char_boundary(text, *at);
+            let end = char_boundary(text, (start + len).min(text.len()));
+            format!("{}{}", &text[..start], &text[end.max(start)..])
+        }
+        Mutation::Insert { at, text: inserted } => {
+            let at = char_boundary(text, *at);
+            format!("{}{inserted}{}", &text[..at], &text[at..])
+        }
+        Mutation::Truncate { at } => text[..char_boundary(text, *at)].to_string(),
+        Mutation::DuplicateLine { line } => {
+            let mut lines: Vec<&str> = text.lines().collect();
+            if !lines.is_empty() {
+                let index = line % lines.len();
+                lines.insert(index, lines[index]);
+            }
+            lines.join("\n")
+        }
+        Mutation::SwapLines { first, second } => {
+            let mut lines: Vec<&str> = text.lines().collect();
+            if !lines.is_empty() {
+                let count = lines.len();
+                lines.swap(first % count, second % count);
+            }
+            lines.join("\n")
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_text_never_panics(bytes in proptest::collection::vec(any::<u8>(), 0..400)) {
+        let text = String::from_utf8_lossy(&bytes);
+        check_text(&text, Syntax::Dsl);
+        check_text(&text, Syntax::Toml);
+    }
+
+    #[test]
+    fn mutated_bundled_files_never_panic_and_clean_ones_round_trip(
+        which in 0..4usize,
+        mutations in proptest::collection::vec(mutation(), 1..4),
+    ) {
+        let (path, syntax) = [
+            ("tasks/valve.task", Syntax::Dsl),
+            ("tasks/valve.toml", Syntax::Toml),
+            ("tasks/pick_place.task", Syntax::Dsl),
+            ("tasks/pick_place.toml", Syntax::Toml),
+        ][which];
+        let mut text = read(path);
+        for mutation in &mutations {
+            text = apply(&text, mutation);
+        }
+        check_text(&text, syntax);
+        round_trips(&text, syntax)?;
+    }
+}
