@@ -211,7 +211,7 @@ impl SemanticError {
                 "E0106",
                 format!("`{key}` needs {expected}, but this is {found}"),
             )
-            .with_label(span, format!("{found}"))
+            .with_label(span, found)
             .with_help(format!("give {expected}")),
             SemanticError::UnknownName {
                 span,

@@ -15,13 +15,21 @@ use crate::span::{Span, Spanned};
 
 /// Normalises the raw root table of a file whose text is `source`.
 pub fn normalize(raw: Table, source: &str, errors: &mut Vec<SyntaxError>) -> Table {
-    let mut normalizer = Normalizer { source, errors };
+    // When the top level could not be read whole (a bracket missing, a TOML error), an entry
+    // may be missing from any table only because it was lost: mark them all recovered.
+    let broken = raw.recovered;
+    let mut normalizer = Normalizer {
+        source,
+        errors,
+        broken,
+    };
     normalizer.section(raw, ROOT, "at the top level")
 }
 
 struct Normalizer<'a> {
     source: &'a str,
     errors: &'a mut Vec<SyntaxError>,
+    broken: bool,
 }
 
 impl Normalizer<'_> {
@@ -29,7 +37,7 @@ impl Normalizer<'_> {
         let mut table = Table {
             entries: Vec::with_capacity(raw.entries.len()),
             trailing_comments: raw.trailing_comments,
-            recovered: raw.recovered,
+            recovered: raw.recovered || self.broken,
         };
         for entry in raw.entries {
             let Some(field) = fields.iter().find(|field| field.key == entry.key.node) else {
@@ -62,7 +70,7 @@ impl Normalizer<'_> {
         let mut table = Table {
             entries: Vec::with_capacity(raw.entries.len()),
             trailing_comments: raw.trailing_comments,
-            recovered: raw.recovered,
+            recovered: raw.recovered || self.broken,
         };
         for entry in raw.entries {
             if !is_identifier(&entry.key.node) {

@@ -422,6 +422,65 @@ pub fn fields(shape: &Shape) -> Option<&'static [Field]> {
     }
 }
 
+/// The key reference as a Markdown table, for the README: one row per key, with the
+/// shape of its value and its documentation.
+pub fn reference_markdown() -> String {
+    let mut out = String::from("| key | value | meaning |\n|---|---|---|\n");
+    rows(ROOT, "", &mut out);
+    out
+}
+
+fn rows(fields: &[Field], prefix: &str, out: &mut String) {
+    for field in fields {
+        let path = format!("{prefix}{}", field.key);
+        let (shape, nested) = describe(&field.shape);
+        out.push_str(&format!(
+            "| `{path}` | {shape} | {} |\n",
+            field.doc.replace('|', "\\|")
+        ));
+        if let Some((inner, segment)) = nested {
+            rows(inner, &format!("{path}.{segment}"), out);
+        }
+    }
+}
+
+/// A shape in words, and the fields under it with the path segment that leads to them.
+fn describe(shape: &Shape) -> (String, Option<(&'static [Field], String)>) {
+    match shape {
+        Shape::Quantity => ("quantity".into(), None),
+        Shape::Integer => ("whole number".into(), None),
+        Shape::Integers => ("list of whole numbers".into(), None),
+        Shape::Name => ("name".into(), None),
+        Shape::Choice(options) => (
+            options
+                .iter()
+                .map(|o| format!("`{o}`"))
+                .collect::<Vec<_>>()
+                .join(" \\| "),
+            None,
+        ),
+        Shape::Space => ("`R1`..`Rn` \\| `quat`".into(), None),
+        Shape::Str => ("string".into(), None),
+        Shape::Bool => ("`true` \\| `false`".into(), None),
+        Shape::Names => ("list of column names".into(), None),
+        Shape::Section(fields) => ("table".into(), Some((fields, String::new()))),
+        Shape::Map { item, what, .. } => {
+            let (item_text, _) = describe(item);
+            let placeholder = what.replace(' ', "_").to_uppercase();
+            let nested = fields(item).map(|inner| (inner, format!("{placeholder}.")));
+            (format!("table of {item_text} by {what} name"), nested)
+        }
+        Shape::ValueOrMap { value, item, what } => {
+            let (value_text, _) = describe(value);
+            let (item_text, _) = describe(item);
+            (
+                format!("{value_text}, or table of {item_text} by {what} name"),
+                None,
+            )
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

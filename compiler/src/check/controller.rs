@@ -66,9 +66,8 @@ pub(crate) fn check(
             }
         }
     }
-    if dt.is_none() {
-        return None;
-    }
+    // Durations need the time step; when it is wrong, that is already reported.
+    dt?;
     ok.then_some(Controller {
         horizon,
         r,
