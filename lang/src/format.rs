@@ -221,6 +221,12 @@ pub fn float_text(value: f64) -> String {
 }
 
 fn dsl_string(text: &str) -> String {
+    quoted(text, false)
+}
+
+/// A double-quoted string with `"`, `\`, newline and tab escaped. TOML also forbids raw
+/// control characters, which become `\uXXXX`; the DSL keeps them as they are.
+fn quoted(text: &str, escape_controls: bool) -> String {
     let mut out = String::with_capacity(text.len() + 2);
     out.push('"');
     for c in text.chars() {
@@ -229,6 +235,9 @@ fn dsl_string(text: &str) -> String {
             '\\' => out.push_str("\\\\"),
             '\n' => out.push_str("\\n"),
             '\t' => out.push_str("\\t"),
+            c if escape_controls && c.is_control() => {
+                let _ = write!(out, "\\u{:04X}", c as u32);
+            }
             _ => out.push(c),
         }
     }
@@ -321,22 +330,7 @@ fn toml_value(value: &Value) -> String {
 }
 
 fn toml_string(text: &str) -> String {
-    let mut out = String::with_capacity(text.len() + 2);
-    out.push('"');
-    for c in text.chars() {
-        match c {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            '\n' => out.push_str("\\n"),
-            '\t' => out.push_str("\\t"),
-            c if c.is_control() => {
-                let _ = write!(out, "\\u{:04X}", c as u32);
-            }
-            _ => out.push(c),
-        }
-    }
-    out.push('"');
-    out
+    quoted(text, true)
 }
 
 #[cfg(test)]

@@ -79,7 +79,6 @@ pub fn check_path(path: &Path, loader: &dyn Loader) -> Result<Compilation, LoadE
     };
     let file = session.add_file(path.clone(), text);
     let parsed = parse_file(&session.files[file.0]);
-    let syntax_errors = parsed.has_errors();
     session.push_all(file, parsed.diagnostics);
     session.loading.push(path.clone());
     let scope = session.scope_of(file, &parsed.ast);
@@ -87,19 +86,16 @@ pub fn check_path(path: &Path, loader: &dyn Loader) -> Result<Compilation, LoadE
         file,
         scope: &scope,
         diagnostics: &mut session.diagnostics,
-        errors: 0,
     };
     let task = if is_library(&parsed.ast) {
         None
     } else {
         check_task(&mut checker, &parsed.ast, &path)
     };
-    let semantic_errors = checker.errors > 0;
     let mut diagnostics = session.diagnostics;
     diagnostics
         .sort_by_key(|diagnostic| (diagnostic.file, diagnostic.diagnostic.primary_span().start));
-    let failed =
-        syntax_errors || semantic_errors || diagnostics.iter().any(|d| d.diagnostic.is_error());
+    let failed = diagnostics.iter().any(|item| item.diagnostic.is_error());
     Ok(Compilation {
         files: session.files,
         diagnostics,
@@ -161,7 +157,6 @@ impl Session<'_> {
                 file,
                 scope: &scope,
                 diagnostics: &mut self.diagnostics,
-                errors: 0,
             };
             let constants = resolve_constants(&mut checker, lets);
             scope.constants = constants;

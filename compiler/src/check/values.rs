@@ -36,13 +36,10 @@ pub struct Checker<'a> {
     pub file: FileId,
     pub scope: &'a Scope,
     pub diagnostics: &'a mut Vec<FileDiagnostic>,
-    /// Errors reported by this checker.
-    pub errors: usize,
 }
 
 impl Checker<'_> {
     pub fn report(&mut self, error: SemanticError) {
-        self.errors += 1;
         self.diagnostics.push(FileDiagnostic {
             file: self.file,
             diagnostic: error.into_diagnostic(),

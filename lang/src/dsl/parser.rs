@@ -384,14 +384,7 @@ impl<'t> Parser<'t> {
                     self.bump();
                     break token.span;
                 }
-                Tok::Eof | Tok::RBrace => {
-                    self.errors.push(SyntaxError::Unclosed {
-                        open,
-                        delimiter: '[',
-                        at_end: token.span,
-                    });
-                    return Err(Failed);
-                }
+                Tok::Eof | Tok::RBrace => return Err(self.unclosed_list(open, token.span)),
                 _ => {}
             }
             items.push(self.value(depth + 1)?);
@@ -402,14 +395,7 @@ impl<'t> Parser<'t> {
                     self.bump();
                 }
                 Tok::RBracket => {}
-                Tok::Eof | Tok::RBrace => {
-                    self.errors.push(SyntaxError::Unclosed {
-                        open,
-                        delimiter: '[',
-                        at_end: token.span,
-                    });
-                    return Err(Failed);
-                }
+                Tok::Eof | Tok::RBrace => return Err(self.unclosed_list(open, token.span)),
                 _ => return Err(self.expected("`,` or `]`")),
             }
         };
@@ -428,6 +414,15 @@ impl<'t> Parser<'t> {
             Some(Err(_)) => Value::Error,
         };
         Ok(Spanned::new(value, span))
+    }
+
+    fn unclosed_list(&mut self, open: Span, at_end: Span) -> Failed {
+        self.errors.push(SyntaxError::Unclosed {
+            open,
+            delimiter: '[',
+            at_end,
+        });
+        Failed
     }
 
     /// Newlines and comments inside brackets carry no meaning.
