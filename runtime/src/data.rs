@@ -1,0 +1,279 @@
+//! Demonstration files: one CSV per demonstration, a header of column names, one row per
+//! time step, the frames' poses as columns of the same file (`NAME.p.x` .. `NAME.q.z`).
+//! Errors name the file, the row and the column.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::DMatrix;
+use thiserror::Error;
+
+use crate::frames::{Frame, FramePoses, Pose};
+use crate::layout::Layout;
+use crate::observations::Demonstration;
+
+/// Demonstration files larger than this are refused before they are read.
+pub const MAX_FILE_BYTES: u64 = 256 << 20;
+
+/// How far a quaternion read from a file may be from unit norm before it is an error.
+pub const QUATERNION_TOLERANCE: f64 = 1e-3;
+
+#[derive(Clone, Debug, PartialEq, Error)]
+pub enum DataError {
+    #[error("cannot read {}: {reason}", path.display())]
+    Unreadable { path: PathBuf, reason: String },
+    #[error("{} is {size} bytes, more than the {MAX_FILE_BYTES} a demonstration may have", path.display())]
+    TooLarge { path: PathBuf, size: u64 },
+    #[error("{} has no rows of data", path.display())]
+    Empty { path: PathBuf },
+    #[error("{}: the column `{column}` appears twice in the header", path.display())]
+    DuplicateColumn { path: PathBuf, column: String },
+    #[error("{}: column `{column}` is missing", path.display())]
+    MissingColumn { path: PathBuf, column: String },
+    #[error("{}, row {row}: {found} values where the header has {expected}", path.display())]
+    Ragged { path: PathBuf, row: usize, expected: usize, found: usize },
+    #[error("{}, row {row}, column `{column}`: `{text}` is not a number", path.display())]
+    NotANumber { path: PathBuf, row: usize, column: String, text: String },
+    #[error("{}, row {row}, column `{column}`: the value is not finite", path.display())]
+    NotFinite { path: PathBuf, row: usize, column: String },
+    #[error("{}, row {row}: the quaternion in columns `{columns}` has norm {norm:.6}, not 1 (normalise it?)", path.display())]
+    NotUnit { path: PathBuf, row: usize, columns: String, norm: f64 },
+    #[error("{}, frame `{frame}`: the pose changes at row {row}, but the frame is not declared `varying`", path.display())]
+    VaryingFrame { path: PathBuf, frame: String, row: usize },
+    #[error("{}: {rows} rows are too few to compute derivatives", path.display())]
+    TooShort { path: PathBuf, rows: usize },
+}
+
+/// A CSV file read as numbers: the header and the rows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CsvTable {
+    pub path: PathBuf,
+    pub header: Vec<String>,
+    /// Row-major values; rows are numbered from 1 after the header in messages.
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl CsvTable {
+    pub fn read(path: &Path) -> Result<CsvTable, DataError> {
+        let unreadable = |reason: String| DataError::Unreadable { path: path.to_path_buf(), reason };
+        let size = std::fs::metadata(path).map_err(|error| unreadable(error.to_string()))?.len();
+        if size > MAX_FILE_BYTES {
+            return Err(DataError::TooLarge { path: path.to_path_buf(), size });
+        }
+        let text = std::fs::read_to_string(path).map_err(|error| unreadable(error.to_string()))?;
+        CsvTable::parse(path, &text)
+    }
+
+    pub fn parse(path: &Path, text: &str) -> Result<CsvTable, DataError> {
+        let mut reader = csv::ReaderBuilder::new().flexible(true).trim(csv::Trim::All).from_reader(text.as_bytes());
+        let unreadable = |error: csv::Error| DataError::Unreadable { path: path.to_path_buf(), reason: error.to_string() };
+        let header: Vec<String> = reader.headers().map_err(unreadable)?.iter().map(str::to_string).collect();
+        for (index, name) in header.iter().enumerate() {
+            if header[..index].contains(name) {
+                return Err(DataError::DuplicateColumn { path: path.to_path_buf(), column: name.clone() });
+            }
+        }
+        let mut rows = Vec::new();
+        for (index, record) in reader.records().enumerate() {
+            let row = index + 1;
+            let record = record.map_err(unreadable)?;
+            if record.len() != header.len() {
+                return Err(DataError::Ragged { path: path.to_path_buf(), row, expected: header.len(), found: record.len() });
+            }
+            let mut values = Vec::with_capacity(record.len());
+            for (text, column) in record.iter().zip(&header) {
+                let value: f64 = text.parse().map_err(|_| DataError::NotANumber {
+                    path: path.to_path_buf(),
+                    row,
+                    column: column.clone(),
+                    text: text.to_string(),
+                })?;
+                if !value.is_finite() {
+                    return Err(DataError::NotFinite { path: path.to_path_buf(), row, column: column.clone() });
+                }
+                values.push(value);
+            }
+            rows.push(values);
+        }
+        if rows.is_empty() {
+            return Err(DataError::Empty { path: path.to_path_buf() });
+        }
+        Ok(CsvTable { path: path.to_path_buf(), header, rows })
+    }
+
+    pub fn column_index(&self, name: &str) -> Result<usize, DataError> {
+        self.header
+            .iter()
+            .position(|column| column == name)
+            .ok_or_else(|| DataError::MissingColumn { path: self.path.clone(), column: name.to_string() })
+    }
+
+    /// The values of several columns, one vector per row.
+    fn columns(&self, names: &[String]) -> Result<Vec<Vec<f64>>, DataError> {
+        let indices: Vec<usize> = names.iter().map(|name| self.column_index(name)).collect::<Result<_, _>>()?;
+        Ok(self.rows.iter().map(|row| indices.iter().map(|&i| row[i]).collect()).collect())
+    }
+}
+
+/// Where one frame's pose comes from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FrameSource {
+    /// `PREFIX.p.x` .. `PREFIX.q.z`; `varying` allows the pose to change from row to row.
+    Columns { name: String, prefix: String, varying: bool },
+    Constant(Pose),
+    Identity,
+}
+
+/// How a demonstration file maps onto a layout: the columns of each block, in layout order,
+/// those of its rates (`None`: computed by finite differences), and the frames.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ColumnMap {
+    pub values: Vec<Vec<String>>,
+    pub rates: Vec<Option<Vec<String>>>,
+    pub frames: Vec<FrameSource>,
+}
+
+/// Reads a demonstration from a parsed file.
+pub fn demonstration(table: &CsvTable, layout: &Layout, map: &ColumnMap, dt: f64) -> Result<Demonstration, DataError> {
+    let rows = table.rows.len();
+    let mut trajectory = DMatrix::zeros(layout.dim(), rows);
+    let value_dim = layout.value_dim();
+    let segments = layout.segments();
+    for segment in segments.iter().filter(|segment| segment.order == 0) {
+        let names = &map.values[segment.block];
+        let values = table.columns(names)?;
+        for (t, row) in values.iter().enumerate() {
+            if segment.space == crate::layout::Space::Quaternion {
+                check_unit(table, t + 1, names, row)?;
+            }
+            for (c, value) in row.iter().enumerate() {
+                trajectory[(segment.offset + c, t)] = *value;
+            }
+        }
+        if layout.derivatives() == 0 {
+            continue;
+        }
+        let rate_offset = value_dim + segment.offset;
+        match &map.rates[segment.block] {
+            Some(rate_names) => {
+                for (t, row) in table.columns(rate_names)?.iter().enumerate() {
+                    for (c, value) in row.iter().enumerate() {
+                        trajectory[(rate_offset + c, t)] = *value;
+                    }
+                }
+            }
+            None => {
+                if rows < 2 {
+                    return Err(DataError::TooShort { path: table.path.clone(), rows });
+                }
+                for c in 0..segment.space.dim() {
+                    let series: Vec<f64> = (0..rows).map(|t| trajectory[(segment.offset + c, t)]).collect();
+                    for (t, rate) in differentiate(&series, dt).into_iter().enumerate() {
+                        trajectory[(rate_offset + c, t)] = rate;
+                    }
+                }
+            }
+        }
+    }
+    let frames = map.frames.iter().map(|source| frame_poses(table, source)).collect::<Result<_, _>>()?;
+    Ok(Demonstration { trajectory, frames })
+}
+
+/// Central differences inside, one-sided at the ends.
+pub fn differentiate(series: &[f64], dt: f64) -> Vec<f64> {
+    let n = series.len();
+    (0..n)
+        .map(|t| match t {
+            0 => (series[1] - series[0]) / dt,
+            _ if t == n - 1 => (series[n - 1] - series[n - 2]) / dt,
+            _ => (series[t + 1] - series[t - 1]) / (2.0 * dt),
+        })
+        .collect()
+}
+
+fn check_unit(table: &CsvTable, row: usize, names: &[String], q: &[f64]) -> Result<(), DataError> {
+    let norm = q.iter().map(|c| c * c).sum::<f64>().sqrt();
+    if (norm - 1.0).abs() > QUATERNION_TOLERANCE {
+        return Err(DataError::NotUnit { path: table.path.clone(), row, columns: names.join(", "), norm });
+    }
+    Ok(())
+}
+
+/// The column names of a frame's pose.
+pub fn pose_columns(prefix: &str) -> Vec<String> {
+    ["p.x", "p.y", "p.z", "q.w", "q.x", "q.y", "q.z"].iter().map(|suffix| format!("{prefix}.{suffix}")).collect()
+}
+
+fn frame_poses(table: &CsvTable, source: &FrameSource) -> Result<FramePoses, DataError> {
+    let (name, prefix, varying) = match source {
+        FrameSource::Identity => return Ok(FramePoses::Constant(Frame::identity())),
+        FrameSource::Constant(pose) => return Ok(FramePoses::Constant(Frame::new(*pose))),
+        FrameSource::Columns { name, prefix, varying } => (name, prefix, *varying),
+    };
+    let names = pose_columns(prefix);
+    let values = table.columns(&names)?;
+    let mut frames = Vec::with_capacity(values.len());
+    for (t, row) in values.iter().enumerate() {
+        check_unit(table, t + 1, &names[3..], &row[3..])?;
+        if !varying && row != &values[0] {
+            return Err(DataError::VaryingFrame { path: table.path.clone(), frame: name.clone(), row: t + 1 });
+        }
+        let quat = crate::quat::normalize([row[3], row[4], row[5], row[6]]);
+        frames.push(Frame::new(Pose { position: [row[0], row[1], row[2]], quat }));
+    }
+    Ok(if varying { FramePoses::Varying(frames) } else { FramePoses::Constant(frames.swap_remove(0)) })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::layout::{Block, Space};
+
+    fn layout() -> Layout {
+        Layout::new(vec![Block { name: "p".into(), space: Space::Euclidean(2) }], 1).unwrap()
+    }
+
+    fn map() -> ColumnMap {
+        ColumnMap {
+            values: vec![vec!["p.x".into(), "p.y".into()]],
+            rates: vec![None],
+            frames: vec![FrameSource::Columns { name: "f".into(), prefix: "f".into(), varying: false }],
+        }
+    }
+
+    fn parse(text: &str) -> Result<CsvTable, DataError> {
+        CsvTable::parse(Path::new("d.csv"), text)
+    }
+
+    const FRAME: &str = "f.p.x,f.p.y,f.p.z,f.q.w,f.q.x,f.q.y,f.q.z";
+
+    #[test]
+    fn reads_values_rates_and_frames() {
+        let text = format!("p.x,p.y,{FRAME}\n0,0,1,2,3,1,0,0,0\n1,2,1,2,3,1,0,0,0\n2,4,1,2,3,1,0,0,0\n");
+        let demo = demonstration(&parse(&text).unwrap(), &layout(), &map(), 0.5).unwrap();
+        assert_eq!(demo.trajectory.column(1).as_slice(), [1.0, 2.0, 2.0, 4.0]);
+        let FramePoses::Constant(frame) = &demo.frames[0] else { panic!() };
+        assert_eq!(frame.pose.position, [1.0, 2.0, 3.0]);
+    }
+
+    #[test]
+    fn errors_name_the_file_row_and_column() {
+        let missing = demonstration(&parse("p.x\n1\n").unwrap(), &layout(), &map(), 0.1).unwrap_err();
+        assert_eq!(missing.to_string(), "d.csv: column `p.y` is missing");
+        assert_eq!(parse("a,b\n1,2\n3\n").unwrap_err().to_string(), "d.csv, row 2: 1 values where the header has 2");
+        assert_eq!(parse("a,b\n1,x\n").unwrap_err().to_string(), "d.csv, row 1, column `b`: `x` is not a number");
+        assert_eq!(parse("a,b\n1,NaN\n").unwrap_err().to_string(), "d.csv, row 1, column `b`: the value is not finite");
+        assert!(matches!(parse("a,a\n1,2\n"), Err(DataError::DuplicateColumn { .. })));
+        assert!(matches!(parse("a,b\n"), Err(DataError::Empty { .. })));
+        let moving = format!("p.x,p.y,{FRAME}\n0,0,1,2,3,1,0,0,0\n0,0,1,2,4,1,0,0,0\n");
+        let error = demonstration(&parse(&moving).unwrap(), &layout(), &map(), 0.1).unwrap_err();
+        assert!(matches!(error, DataError::VaryingFrame { row: 2, .. }), "{error}");
+        let not_unit = format!("p.x,p.y,{FRAME}\n0,0,1,2,3,2,0,0,0\n0,0,1,2,3,2,0,0,0\n");
+        let error = demonstration(&parse(&not_unit).unwrap(), &layout(), &map(), 0.1).unwrap_err();
+        assert!(error.to_string().contains("normalise it?"), "{error}");
+    }
+
+    #[test]
+    fn derivatives_are_central_differences() {
+        assert_eq!(differentiate(&[0.0, 1.0, 4.0, 9.0], 1.0), [1.0, 2.0, 4.0, 5.0]);
+    }
+}

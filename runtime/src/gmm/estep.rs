@@ -1,0 +1,319 @@
+//! The E-step: log-densities of every datapoint under every component, summed over frames
+//! in the log domain (the product of Eq. 12), and the responsibilities `h_ti`.
+//!
+//! A frame's components are evaluated one of two ways. Fully tied (alpha = 1) they share B,
+//! so each datapoint is projected once, `z = B x`, and each component costs D operations:
+//! `(x - mu)^T B^T diag^-1 B (x - mu) = sum_d (z_d - (B mu)_d)^2 / diag_d`. Otherwise each
+//! component has its own Cholesky factor `Sigma = L L^T` and whitener `P = L^-1`, and the
+//! Mahalanobis distance is `|P (x - mu)|^2`.
+//!
+//! With full covariances, most pairs of a datapoint and a far component do not matter, and
+//! the E-step skips them without changing the result beyond double precision. Two cheap
+//! lower bounds of the Mahalanobis distance give an upper bound of each pair's log joint
+//! density: `|d|^2 / lambda_max(Sigma)`, and the first rows of `P d`, which involve only the
+//! first coordinates of d because P is lower triangular (their squares are part of the
+//! sum). A pair is skipped when its bound is more than [`MARGIN`] below the exact value of
+//! the datapoint's most likely component; its responsibility would be below `e^-60` (about
+//! 1e-26) of the largest, which [`responsibilities`] sets to zero anyway.
+
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+
+use crate::error::TrainError;
+use crate::gaussian::LN_2PI;
+use crate::gmm::TpGmm;
+use crate::observations::Observations;
+
+/// Responsibilities below `e^-MARGIN` of a datapoint's largest are taken as zero.
+pub const MARGIN: f64 = 60.0;
+
+/// Rows of `P d` that the bound of a pair computes.
+const PREFIX_ROWS: usize = 8;
+
+/// One frame of a fully tied model: `B`, each component's `B mu_i` and `1 / diag_i`.
+struct TiedFrame {
+    b: DMatrix<f64>,
+    projected_means: Vec<DVector<f64>>,
+    inverse_diagonals: Vec<DVector<f64>>,
+}
+
+/// One frame of a model with full covariances.
+struct FullFrame {
+    means: Vec<DVector<f64>>,
+    /// `P_i = L_i^-1`, lower triangular.
+    whiteners: Vec<DMatrix<f64>>,
+    /// An upper bound of the largest eigenvalue of each covariance.
+    spreads: Vec<f64>,
+}
+
+enum Frames {
+    Tied(Vec<TiedFrame>),
+    Full(Vec<FullFrame>),
+}
+
+/// A model prepared for evaluation.
+pub struct Evaluator {
+    frames: Frames,
+    /// `-1/2 sum_j (D ln 2 pi + ln |Sigma_ij|)` of each component.
+    log_norms: Vec<f64>,
+    /// `sum_j tr(Sigma_ij^-1)` of each component, for the regulariser's prior term.
+    precision_traces: Vec<f64>,
+    parallel: bool,
+}
+
+impl Evaluator {
+    pub fn new(model: &TpGmm, parallel: bool) -> Result<Evaluator, TrainError> {
+        let k = model.priors.len();
+        let tied = model.alpha == 1.0 && model.frames.iter().all(|frame| frame.semi_tied.is_some());
+        let mut log_norms = vec![0.0; k];
+        let mut precision_traces = vec![0.0; k];
+        let frames = if tied {
+            let mut frames = Vec::with_capacity(model.frames.len());
+            for frame in &model.frames {
+                let semi_tied = frame.semi_tied.as_ref().expect("checked above");
+                let dim = semi_tied.b.nrows() as f64;
+                let log_det_b = semi_tied.log_abs_det_b;
+                let mut inverse_diagonals = Vec::with_capacity(k);
+                for (i, diagonal) in semi_tied.diagonals.iter().enumerate() {
+                    let log_det = diagonal.iter().map(|v| v.ln()).sum::<f64>() - 2.0 * log_det_b;
+                    log_norms[i] -= 0.5 * (dim * LN_2PI + log_det);
+                    let inverse = diagonal.map(|v| 1.0 / v);
+                    precision_traces[i] += (0..semi_tied.b.nrows())
+                        .map(|d| semi_tied.b.row(d).norm_squared() * inverse[d])
+                        .sum::<f64>();
+                    inverse_diagonals.push(inverse);
+                }
+                frames.push(TiedFrame {
+                    projected_means: frame.means.iter().map(|mean| &semi_tied.b * mean).collect(),
+                    b: semi_tied.b.clone(),
+                    inverse_diagonals,
+                });
+            }
+            Frames::Tied(frames)
+        } else {
+            let mut frames = Vec::with_capacity(model.frames.len());
+            for (j, frame) in model.frames.iter().enumerate() {
+                let dim = frame.means[0].len();
+                let factors: Vec<Result<(DMatrix<f64>, f64, f64), TrainError>> = map_indices(k, parallel, |i| {
+                    let covariance = &frame.covariances[i];
+                    let not_pd = TrainError::NotPositiveDefinite { component: i + 1, frame: j + 1, cov_reg: f64::NAN };
+                    let l = crate::dense::cholesky(covariance).ok_or(not_pd.clone())?;
+                    let log_det = 2.0 * l.diagonal().iter().map(|d| d.ln()).sum::<f64>();
+                    let whitener = crate::dense::invert_lower(&l);
+                    if !log_det.is_finite() || whitener.iter().any(|v| !v.is_finite()) {
+                        return Err(not_pd);
+                    }
+                    Ok((whitener, log_det, spread_bound(covariance)))
+                });
+                let mut whiteners = Vec::with_capacity(k);
+                let mut spreads = Vec::with_capacity(k);
+                for (i, factor) in factors.into_iter().enumerate() {
+                    let (whitener, log_det, spread) = factor?;
+                    log_norms[i] -= 0.5 * (dim as f64 * LN_2PI + log_det);
+                    precision_traces[i] += whitener.norm_squared();
+                    whiteners.push(whitener);
+                    spreads.push(spread);
+                }
+                frames.push(FullFrame { means: frame.means.clone(), whiteners, spreads });
+            }
+            Frames::Full(frames)
+        };
+        Ok(Evaluator { frames, log_norms, precision_traces, parallel })
+    }
+
+    pub fn components(&self) -> usize {
+        self.log_norms.len()
+    }
+
+    /// `sum_i sum_j tr(Sigma_ij^-1)`.
+    pub fn precision_trace(&self) -> f64 {
+        self.precision_traces.iter().sum()
+    }
+
+    /// `sum_j ln N(x_t^(j) | mu_i^(j), Sigma_i^(j))` for every component i (rows) and
+    /// datapoint t (columns), exactly: the emissions of an HMM.
+    pub fn log_densities(&self, data: &Observations) -> DMatrix<f64> {
+        let n = data.points();
+        let rows: Vec<Vec<f64>> = match &self.frames {
+            Frames::Tied(frames) => {
+                // (B X)^T, N x D: each latent coordinate over all datapoints, contiguous.
+                let projected: Vec<DMatrix<f64>> =
+                    frames.iter().zip(data.frames()).map(|(f, x)| (&f.b * x).transpose()).collect();
+                map_indices(self.components(), self.parallel, |i| tied_row(frames, &projected, i, self.log_norms[i]))
+            }
+            Frames::Full(frames) => map_indices(self.components(), self.parallel, |i| {
+                let all: Vec<usize> = (0..n).collect();
+                full_values(frames, data, i, &all, self.log_norms[i])
+            }),
+        };
+        from_rows(&rows, n)
+    }
+
+    /// `ln pi_i + sum_j ln N(...)` for every component and datapoint, with the pairs that
+    /// provably do not matter left at `-inf` (see the module documentation).
+    pub fn log_joint(&self, data: &Observations, log_priors: &[f64]) -> DMatrix<f64> {
+        match &self.frames {
+            Frames::Tied(_) => {
+                let mut values = self.log_densities(data);
+                for (i, mut row) in values.row_iter_mut().enumerate() {
+                    row.add_scalar_mut(log_priors[i]);
+                }
+                values
+            }
+            Frames::Full(frames) => self.pruned_log_joint(frames, data, log_priors),
+        }
+    }
+
+    fn pruned_log_joint(&self, frames: &[FullFrame], data: &Observations, log_priors: &[f64]) -> DMatrix<f64> {
+        let (k, n) = (self.components(), data.points());
+        let constants: Vec<f64> = (0..k).map(|i| log_priors[i] + self.log_norms[i]).collect();
+        // Upper bounds of every pair's log joint density.
+        let bounds: Vec<Vec<f64>> = map_indices(k, self.parallel, |i| {
+            let mut row = vec![constants[i]; n];
+            for (frame, x) in frames.iter().zip(data.frames()) {
+                subtract_distance_bounds(&mut row, x, &frame.means[i], &frame.whiteners[i], frame.spreads[i]);
+            }
+            row
+        });
+        let mut out = DMatrix::from_element(k, n, f64::NEG_INFINITY);
+        // First, the component of best bound of each datapoint, exactly.
+        let first: Vec<usize> = (0..n)
+            .map(|t| (0..k).max_by(|&a, &b| bounds[a][t].total_cmp(&bounds[b][t])).unwrap_or(0))
+            .collect();
+        let chosen: Vec<Vec<usize>> = (0..k).map(|i| (0..n).filter(|&t| first[t] == i).collect()).collect();
+        self.fill(frames, data, &constants, &chosen, &mut out);
+        let best: Vec<f64> = (0..n).map(|t| out[(first[t], t)]).collect();
+        // Then every other pair whose bound comes within the margin of that value.
+        let candidates: Vec<Vec<usize>> = (0..k)
+            .map(|i| (0..n).filter(|&t| first[t] != i && bounds[i][t] >= best[t] - MARGIN).collect())
+            .collect();
+        self.fill(frames, data, &constants, &candidates, &mut out);
+        out
+    }
+
+    /// Exact values for the datapoints `columns[i]` of each component i.
+    fn fill(&self, frames: &[FullFrame], data: &Observations, constants: &[f64], columns: &[Vec<usize>], out: &mut DMatrix<f64>) {
+        let values: Vec<Vec<f64>> = map_indices(self.components(), self.parallel, |i| {
+            if columns[i].is_empty() {
+                Vec::new()
+            } else {
+                full_values(frames, data, i, &columns[i], constants[i])
+            }
+        });
+        for (i, row) in values.iter().enumerate() {
+            for (&t, &value) in columns[i].iter().zip(row) {
+                out[(i, t)] = value;
+            }
+        }
+    }
+}
+
+/// Component i's values at every datapoint of a tied model; `projected` holds each frame's
+/// `(B X)^T`.
+fn tied_row(frames: &[TiedFrame], projected: &[DMatrix<f64>], i: usize, constant: f64) -> Vec<f64> {
+    let n = projected[0].nrows();
+    let mut row = vec![constant; n];
+    for (frame, z) in frames.iter().zip(projected) {
+        let mean = frame.projected_means[i].as_slice();
+        let inverse = frame.inverse_diagonals[i].as_slice();
+        crate::kernels::scaled_distances(&mut row, z.as_slice(), mean, inverse);
+    }
+    row
+}
+
+/// `row[t] -= 1/2 lb_t`, where `lb_t` is a lower bound of the Mahalanobis distance of
+/// datapoint t: the larger of `|d|^2 / spread` and the sum of squares of the first rows of
+/// `P d`, with `d = x_t - mean`.
+fn subtract_distance_bounds(row: &mut [f64], x: &DMatrix<f64>, mean: &DVector<f64>, whitener: &DMatrix<f64>, spread: f64) {
+    let dim = mean.len();
+    let prefix = dim.min(PREFIX_ROWS);
+    let (mean, p) = (mean.as_slice(), whitener.as_slice());
+    let mut diff = vec![0.0; dim];
+    for (value, point) in row.iter_mut().zip(x.as_slice().chunks_exact(dim)) {
+        let mut distance = 0.0;
+        for ((d, v), m) in diff.iter_mut().zip(point).zip(mean) {
+            *d = v - m;
+            distance += *d * *d;
+        }
+        let mut whitened = 0.0;
+        for r in 0..prefix {
+            let mut y = 0.0;
+            for (e, d) in diff.iter().enumerate().take(r + 1) {
+                y += p[r + e * dim] * d;
+            }
+            whitened += y * y;
+        }
+        *value -= 0.5 * whitened.max(distance / spread);
+    }
+}
+
+/// Component i's values at the datapoints `columns`, with full covariances.
+fn full_values(frames: &[FullFrame], data: &Observations, i: usize, columns: &[usize], constant: f64) -> Vec<f64> {
+    let mut values = vec![constant; columns.len()];
+    for (frame, x) in frames.iter().zip(data.frames()) {
+        let mean = &frame.means[i];
+        let mut centred = DMatrix::zeros(x.nrows(), columns.len());
+        for (c, &t) in columns.iter().enumerate() {
+            let mut column = centred.column_mut(c);
+            column.copy_from(&x.column(t));
+            column -= mean;
+        }
+        let whitened = crate::dense::product(&frame.whiteners[i], crate::dense::Op::Plain, &centred, crate::dense::Op::Plain);
+        for (value, column) in values.iter_mut().zip(whitened.column_iter()) {
+            *value -= 0.5 * column.norm_squared();
+        }
+    }
+    values
+}
+
+/// An upper bound of the largest eigenvalue of a symmetric positive definite matrix: the
+/// smaller of its Frobenius norm and its largest absolute row sum (Gershgorin).
+fn spread_bound(covariance: &DMatrix<f64>) -> f64 {
+    let frobenius = covariance.norm();
+    let gershgorin = covariance.row_iter().map(|row| row.iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max);
+    frobenius.min(gershgorin)
+}
+
+fn from_rows(rows: &[Vec<f64>], n: usize) -> DMatrix<f64> {
+    DMatrix::from_fn(rows.len(), n, |i, t| rows[i][t])
+}
+
+/// `f(0) .. f(count - 1)`, on the rayon pool when `parallel`; the order of the results,
+/// and so every later sum, is the same either way.
+pub(crate) fn map_indices<T: Send>(count: usize, parallel: bool, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
+    if parallel {
+        (0..count).into_par_iter().map(f).collect()
+    } else {
+        (0..count).map(f).collect()
+    }
+}
+
+/// Normalises log joint densities (K x N) into responsibilities, and returns the total
+/// log-likelihood `sum_t ln sum_i exp(value_ti)`. Responsibilities below `e^-MARGIN` of a
+/// datapoint's largest are set to zero, so that the M-step can skip them; their share of
+/// the sum is below double precision, so they are left out of it too.
+pub fn responsibilities(log_joint: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64), f64> {
+    let (k, n) = log_joint.shape();
+    let mut gamma = DMatrix::zeros(k, n);
+    let mut total = 0.0;
+    for t in 0..n {
+        let column = log_joint.column(t);
+        let max = column.max();
+        if !max.is_finite() {
+            return Err(max);
+        }
+        let out = &mut gamma.as_mut_slice()[t * k..(t + 1) * k];
+        let mut sum = 0.0;
+        for (value, h) in column.iter().zip(out.iter_mut()) {
+            if *value >= max - MARGIN {
+                *h = (value - max).exp();
+                sum += *h;
+            }
+        }
+        for h in out.iter_mut() {
+            *h /= sum;
+        }
+        total += max + sum.ln();
+    }
+    Ok((gamma, total))
+}

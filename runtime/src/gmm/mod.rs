@@ -1,0 +1,240 @@
+//! The task-parameterized semi-tied Gaussian mixture model (Secs. II and III): EM for a
+//! mixture whose covariances follow Eq. 10 with tying factor alpha, every component seen
+//! from P frames, responsibilities from the product over frames (Eq. 12).
+//!
+//! With one frame this is the plain (semi-tied) GMM of Alg. 1.
+
+pub mod estep;
+pub mod mstep;
+pub mod semi_tied;
+
+use std::time::Instant;
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::error::{SettingsError, TrainError};
+use crate::kmeans::{kbins, kmeans};
+use crate::observations::Observations;
+pub use estep::{Evaluator, responsibilities};
+pub use semi_tied::SemiTied;
+
+/// How the first responsibilities are found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Init {
+    /// Seeded k-means++ and Lloyd iterations on the datapoints seen from all frames.
+    KMeans,
+    /// Every demonstration cut into K bins of equal duration.
+    KBins,
+}
+
+/// Settings of EM, with the defaults of [`EmSettings::new`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct EmSettings {
+    /// Number of components K.
+    pub k: usize,
+    /// Tying factor of Eq. 10.
+    pub alpha: f64,
+    pub init: Init,
+    pub seed: u64,
+    /// Covariance regulariser (see [`mstep`]).
+    pub cov_reg: f64,
+    /// Iterations always run before convergence is tested.
+    pub min_iter: usize,
+    pub max_iter: usize,
+    /// EM stops when the objective per datapoint rises by less than this.
+    pub tol: f64,
+    /// B starts at `b0 I`.
+    pub b0: f64,
+    /// Row-by-row sweeps over B per EM iteration.
+    pub sweeps: usize,
+    /// Spread the E-step and the M-step over the rayon pool. The results are bit-identical
+    /// to a sequential run.
+    pub parallel: bool,
+}
+
+impl EmSettings {
+    /// The defaults: semi-tied (alpha = 1), k-means seeded with 0, the author's EM limits
+    /// (5 to 100 iterations, tolerance 1e-4 on the average log-likelihood), regulariser 1e-5,
+    /// B = 0.1 I and one sweep per iteration as in the paper's code.
+    pub fn new(k: usize) -> EmSettings {
+        EmSettings {
+            k,
+            alpha: 1.0,
+            init: Init::KMeans,
+            seed: 0,
+            cov_reg: 1e-5,
+            min_iter: 5,
+            max_iter: 100,
+            tol: 1e-4,
+            b0: 0.1,
+            sweeps: 1,
+            parallel: false,
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        if self.k == 0 {
+            return Err(SettingsError::NoComponents);
+        }
+        if !(0.0..=1.0).contains(&self.alpha) {
+            return Err(SettingsError::Alpha(self.alpha));
+        }
+        if !(self.cov_reg >= 0.0 && self.cov_reg.is_finite()) {
+            return Err(SettingsError::Regulariser(self.cov_reg));
+        }
+        if !(self.b0 > 0.0 && self.b0.is_finite()) {
+            return Err(SettingsError::InitialScale(self.b0));
+        }
+        if self.sweeps == 0 {
+            return Err(SettingsError::Sweeps);
+        }
+        if !(self.tol > 0.0) {
+            return Err(SettingsError::Tolerance(self.tol));
+        }
+        if self.max_iter == 0 || self.max_iter < self.min_iter {
+            return Err(SettingsError::Iterations { min: self.min_iter, max: self.max_iter });
+        }
+        Ok(())
+    }
+}
+
+/// One frame's view of the components.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameGaussians {
+    pub means: Vec<DVector<f64>>,
+    /// `Sigma_i^(j)` of Eq. 10.
+    pub covariances: Vec<DMatrix<f64>>,
+    /// `B`, `H` and the diagonal factors, when alpha > 0.
+    pub semi_tied: Option<SemiTied>,
+}
+
+/// A trained model: priors and, for every frame, the components' Gaussians.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TpGmm {
+    pub alpha: f64,
+    pub priors: Vec<f64>,
+    pub frames: Vec<FrameGaussians>,
+}
+
+impl TpGmm {
+    pub fn components(&self) -> usize {
+        self.priors.len()
+    }
+
+    pub fn dim(&self) -> usize {
+        self.frames[0].means[0].len()
+    }
+
+    /// Fills in the covariances of a fully tied model, `H diag_i H^T`, which training
+    /// leaves out while it iterates.
+    pub fn compose_covariances(&mut self) {
+        for frame in &mut self.frames {
+            if frame.covariances.is_empty()
+                && let Some(semi_tied) = &frame.semi_tied
+            {
+                frame.covariances = (0..self.priors.len()).map(|i| semi_tied.covariance(i)).collect();
+            }
+        }
+    }
+
+    /// The total log-likelihood `sum_t ln sum_i pi_i prod_j N(xi_t^(j) | ...)` of `data`.
+    pub fn log_likelihood(&self, data: &Observations) -> Result<f64, TrainError> {
+        let evaluator = Evaluator::new(self, false)?;
+        let log_priors: Vec<f64> = self.priors.iter().map(|p| p.ln()).collect();
+        let joint = evaluator.log_joint(data, &log_priors);
+        responsibilities(&joint)
+            .map(|(_, total)| total)
+            .map_err(|_| TrainError::NonFiniteLikelihood { iteration: 0 })
+    }
+}
+
+/// Why EM stopped.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Termination {
+    /// The objective per datapoint rose by less than the tolerance.
+    Converged { change: f64 },
+    MaxIterations,
+}
+
+/// What training did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrainingReport {
+    /// Average log-likelihood per datapoint of the parameters after each M-step, starting
+    /// with those of the initialisation.
+    pub log_likelihood: Vec<f64>,
+    /// The same plus the regulariser's log-prior per datapoint: what EM increases.
+    pub objective: Vec<f64>,
+    /// EM iterations (M-steps after the initial one).
+    pub iterations: usize,
+    pub termination: Termination,
+    pub seconds: f64,
+}
+
+/// Trains a model on `data` (Alg. 1 over P frames).
+pub fn train(data: &Observations, settings: &EmSettings) -> Result<(TpGmm, TrainingReport), TrainError> {
+    let started = Instant::now();
+    settings.validate()?;
+    let (k, n) = (settings.k, data.points());
+    if n < k {
+        return Err(TrainError::TooFewPoints { k, points: n });
+    }
+    let labels = initial_labels(data, settings)?;
+    let gamma = DMatrix::from_fn(k, n, |i, t| if labels[t] == i { 1.0 } else { 0.0 });
+    let mut model = mstep::m_step(data, &gamma, settings, None, 0)?;
+    let mut log_likelihood = Vec::new();
+    let mut objective = Vec::new();
+    let mut termination = Termination::MaxIterations;
+    let mut iterations = 0;
+    loop {
+        let evaluator = Evaluator::new(&model, settings.parallel).map_err(|error| with_regulariser(error, settings))?;
+        let log_priors: Vec<f64> = model.priors.iter().map(|p| p.ln()).collect();
+        let joint = evaluator.log_joint(data, &log_priors);
+        let (gamma, total) =
+            responsibilities(&joint).map_err(|_| TrainError::NonFiniteLikelihood { iteration: iterations })?;
+        let prior = -0.5 * settings.cov_reg * n as f64 / k as f64 * evaluator.precision_trace();
+        log_likelihood.push(total / n as f64);
+        objective.push((total + prior) / n as f64);
+        if let [.., before, last] = objective[..]
+            && iterations >= settings.min_iter
+            && last - before < settings.tol
+        {
+            termination = Termination::Converged { change: last - before };
+            break;
+        }
+        if iterations == settings.max_iter {
+            break;
+        }
+        iterations += 1;
+        model = mstep::m_step(data, &gamma, settings, Some(&model), iterations)?;
+    }
+    model.compose_covariances();
+    let report = TrainingReport {
+        log_likelihood,
+        objective,
+        iterations,
+        termination,
+        seconds: started.elapsed().as_secs_f64(),
+    };
+    Ok((model, report))
+}
+
+fn initial_labels(data: &Observations, settings: &EmSettings) -> Result<Vec<usize>, TrainError> {
+    match settings.init {
+        Init::KMeans => Ok(kmeans(&data.stacked(), settings.k, settings.seed, 100).labels),
+        Init::KBins => {
+            if let Some(&length) = data.lengths().iter().find(|&&length| length < settings.k) {
+                return Err(TrainError::ShortDemonstration { length, k: settings.k });
+            }
+            Ok(kbins(data.lengths(), settings.k))
+        }
+    }
+}
+
+fn with_regulariser(error: TrainError, settings: &EmSettings) -> TrainError {
+    match error {
+        TrainError::NotPositiveDefinite { component, frame, .. } => {
+            TrainError::NotPositiveDefinite { component, frame, cov_reg: settings.cov_reg }
+        }
+        other => other,
+    }
+}

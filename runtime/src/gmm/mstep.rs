@@ -1,0 +1,136 @@
+//! The M-step, shared by the mixture and the hidden (semi-)Markov models: priors, means and
+//! covariances of every component in every frame from responsibilities (Alg. 1, lines 4-14,
+//! repeated for each of the P frames as Sec. III prescribes).
+//!
+//! The regulariser is a fixed prior on each covariance, `ln p(Sigma) = -(c/2) tr(Sigma^-1)`
+//! with `c = cov_reg N / K`. Its maximum-a-posteriori update adds `c / n_i` to the diagonal
+//! of the sample covariance (Eq. 8): `cov_reg` itself for a component that holds its share
+//! `N / K` of the data, more for a smaller one. Because the prior is fixed, EM provably
+//! increases the log-likelihood plus the log-prior, which is what training reports as its
+//! objective; the semi-tied update works on these regularised covariances.
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::error::TrainError;
+use crate::gmm::estep::map_indices;
+use crate::gmm::semi_tied::{self, SemiTied};
+use crate::gmm::{EmSettings, FrameGaussians, TpGmm};
+use crate::observations::Observations;
+
+/// A component with less total responsibility than this has lost its support.
+pub const MIN_WEIGHT: f64 = 1e-8;
+
+/// The parameters that maximise the (penalised) EM auxiliary function for the
+/// responsibilities `gamma` (K x N). `previous` holds the last iteration's semi-tied bases to
+/// start from; without them B starts at `b0 I`.
+pub fn m_step(
+    data: &Observations,
+    gamma: &DMatrix<f64>,
+    settings: &EmSettings,
+    previous: Option<&TpGmm>,
+    iteration: usize,
+) -> Result<TpGmm, TrainError> {
+    let (k, n) = gamma.shape();
+    let weights: Vec<f64> = gamma.row_iter().map(|row| row.sum()).collect();
+    if let Some(i) = weights.iter().position(|&w| !(w > MIN_WEIGHT)) {
+        return Err(TrainError::EmptyComponent { component: i + 1, iteration });
+    }
+    let priors: Vec<f64> = weights.iter().map(|w| w / n as f64).collect();
+    let active: Vec<Vec<usize>> = gamma
+        .row_iter()
+        .map(|row| row.iter().enumerate().filter(|(_, h)| **h > 0.0).map(|(t, _)| t).collect())
+        .collect();
+    if std::env::var_os("TASKC_DEBUG_ACTIVE").is_some() { eprintln!("active pairs {}", active.iter().map(Vec::len).sum::<usize>()); }
+    let prior_strength = settings.cov_reg * n as f64 / k as f64;
+    let mut frames = Vec::with_capacity(data.frame_count());
+    for (j, x) in data.frames().iter().enumerate() {
+        let moments: Vec<(DVector<f64>, DMatrix<f64>)> = map_indices(k, settings.parallel, |i| {
+            let (mean, mut covariance) = weighted_moments(x, gamma, i, &active[i], weights[i]);
+            for d in 0..covariance.nrows() {
+                covariance[(d, d)] += prior_strength / weights[i];
+            }
+            (mean, covariance)
+        });
+        let (means, samples): (Vec<_>, Vec<_>) = moments.into_iter().unzip();
+        frames.push(tie(j, means, samples, &weights, settings, previous)?);
+    }
+    Ok(TpGmm { alpha: settings.alpha, priors, frames })
+}
+
+/// Eq. 10: full covariances for alpha = 0; otherwise the semi-tied update, blended with the
+/// sample covariances for 0 < alpha < 1. For alpha = 1 the covariances are left to be
+/// composed when training ends, since the E-step works from B and the diagonals alone.
+fn tie(
+    j: usize,
+    means: Vec<DVector<f64>>,
+    samples: Vec<DMatrix<f64>>,
+    weights: &[f64],
+    settings: &EmSettings,
+    previous: Option<&TpGmm>,
+) -> Result<FrameGaussians, TrainError> {
+    if settings.alpha == 0.0 {
+        return Ok(FrameGaussians { means, covariances: samples, semi_tied: None });
+    }
+    let dim = means[0].len();
+    let start = previous
+        .and_then(|model| model.frames[j].semi_tied.as_ref())
+        .map_or_else(|| DMatrix::identity(dim, dim) * settings.b0, |semi_tied| semi_tied.b.clone());
+    let semi_tied = semi_tied::update(start, &samples, weights, settings.sweeps)
+        .map_err(|_| TrainError::SingularBasis { frame: j + 1 })?;
+    let covariances = if settings.alpha < 1.0 {
+        blend(&semi_tied, &samples, settings.alpha)
+    } else {
+        Vec::new()
+    };
+    Ok(FrameGaussians { means, covariances, semi_tied: Some(semi_tied) })
+}
+
+/// `alpha H diag_i H^T + (1 - alpha) S_i` for every component (Eq. 10).
+pub fn blend(semi_tied: &SemiTied, samples: &[DMatrix<f64>], alpha: f64) -> Vec<DMatrix<f64>> {
+    samples
+        .iter()
+        .enumerate()
+        .map(|(i, sample)| semi_tied.covariance(i) * alpha + sample * (1.0 - alpha))
+        .collect()
+}
+
+/// Below this dimension the covariance's outer products are summed by a kernel of fixed
+/// size; above it, by one matrix product.
+const DIRECT_DIM: usize = 16;
+
+/// The weighted mean and sample covariance (Eq. 8) of component i over the datapoints
+/// `active` (those with a responsibility above zero).
+fn weighted_moments(x: &DMatrix<f64>, gamma: &DMatrix<f64>, i: usize, active: &[usize], weight: f64) -> (DVector<f64>, DMatrix<f64>) {
+    let dim = x.nrows();
+    let k = gamma.nrows();
+    let (points, responsibilities) = (x.as_slice(), gamma.as_slice());
+    let mut mean = vec![0.0; dim];
+    for &t in active {
+        let h = responsibilities[t * k + i];
+        for (m, v) in mean.iter_mut().zip(&points[t * dim..(t + 1) * dim]) {
+            *m += h * v;
+        }
+    }
+    mean.iter_mut().for_each(|m| *m /= weight);
+    // Rows `sqrt(h_t) (x_t - mean)`: the covariance is their Gram matrix over the weight.
+    let mut rows = vec![0.0; active.len() * dim];
+    for (row, &t) in rows.chunks_exact_mut(dim).zip(active) {
+        let root = responsibilities[t * k + i].sqrt();
+        for ((y, v), m) in row.iter_mut().zip(&points[t * dim..(t + 1) * dim]).zip(&mean) {
+            *y = root * (v - m);
+        }
+    }
+    let covariance = if dim <= DIRECT_DIM {
+        let mut sums = vec![0.0; dim * dim];
+        crate::kernels::dispatch_dim!(dim, D => crate::kernels::gram::<D>(&mut sums, &rows),
+            _ => crate::kernels::gram_any(&mut sums, &rows, dim));
+        DMatrix::from_vec(dim, dim, sums) / weight
+    } else {
+        // The rows as the columns of a D x m matrix Y: S = Y Y^T / n.
+        let y = DMatrix::from_vec(dim, active.len(), rows);
+        let mut covariance = DMatrix::zeros(dim, dim);
+        covariance.gemm(1.0 / weight, &y, &y.transpose(), 0.0);
+        covariance
+    };
+    (DVector::from_vec(mean), crate::gaussian::symmetrize(covariance))
+}
