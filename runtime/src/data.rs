@@ -30,15 +30,38 @@ pub enum DataError {
     #[error("{}: column `{column}` is missing", path.display())]
     MissingColumn { path: PathBuf, column: String },
     #[error("{}, row {row}: {found} values where the header has {expected}", path.display())]
-    Ragged { path: PathBuf, row: usize, expected: usize, found: usize },
+    Ragged {
+        path: PathBuf,
+        row: usize,
+        expected: usize,
+        found: usize,
+    },
     #[error("{}, row {row}, column `{column}`: `{text}` is not a number", path.display())]
-    NotANumber { path: PathBuf, row: usize, column: String, text: String },
+    NotANumber {
+        path: PathBuf,
+        row: usize,
+        column: String,
+        text: String,
+    },
     #[error("{}, row {row}, column `{column}`: the value is not finite", path.display())]
-    NotFinite { path: PathBuf, row: usize, column: String },
+    NotFinite {
+        path: PathBuf,
+        row: usize,
+        column: String,
+    },
     #[error("{}, row {row}: the quaternion in columns `{columns}` has norm {norm:.6}, not 1 (normalise it?)", path.display())]
-    NotUnit { path: PathBuf, row: usize, columns: String, norm: f64 },
+    NotUnit {
+        path: PathBuf,
+        row: usize,
+        columns: String,
+        norm: f64,
+    },
     #[error("{}, frame `{frame}`: the pose changes at row {row}, but the frame is not declared `varying`", path.display())]
-    VaryingFrame { path: PathBuf, frame: String, row: usize },
+    VaryingFrame {
+        path: PathBuf,
+        frame: String,
+        row: usize,
+    },
     #[error("{}: {rows} rows are too few to compute derivatives", path.display())]
     TooShort { path: PathBuf, rows: usize },
 }
@@ -54,22 +77,44 @@ pub struct CsvTable {
 
 impl CsvTable {
     pub fn read(path: &Path) -> Result<CsvTable, DataError> {
-        let unreadable = |reason: String| DataError::Unreadable { path: path.to_path_buf(), reason };
-        let size = std::fs::metadata(path).map_err(|error| unreadable(error.to_string()))?.len();
+        let unreadable = |reason: String| DataError::Unreadable {
+            path: path.to_path_buf(),
+            reason,
+        };
+        let size = std::fs::metadata(path)
+            .map_err(|error| unreadable(error.to_string()))?
+            .len();
         if size > MAX_FILE_BYTES {
-            return Err(DataError::TooLarge { path: path.to_path_buf(), size });
+            return Err(DataError::TooLarge {
+                path: path.to_path_buf(),
+                size,
+            });
         }
         let text = std::fs::read_to_string(path).map_err(|error| unreadable(error.to_string()))?;
         CsvTable::parse(path, &text)
     }
 
     pub fn parse(path: &Path, text: &str) -> Result<CsvTable, DataError> {
-        let mut reader = csv::ReaderBuilder::new().flexible(true).trim(csv::Trim::All).from_reader(text.as_bytes());
-        let unreadable = |error: csv::Error| DataError::Unreadable { path: path.to_path_buf(), reason: error.to_string() };
-        let header: Vec<String> = reader.headers().map_err(unreadable)?.iter().map(str::to_string).collect();
+        let mut reader = csv::ReaderBuilder::new()
+            .flexible(true)
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let unreadable = |error: csv::Error| DataError::Unreadable {
+            path: path.to_path_buf(),
+            reason: error.to_string(),
+        };
+        let header: Vec<String> = reader
+            .headers()
+            .map_err(unreadable)?
+            .iter()
+            .map(str::to_string)
+            .collect();
         for (index, name) in header.iter().enumerate() {
             if header[..index].contains(name) {
-                return Err(DataError::DuplicateColumn { path: path.to_path_buf(), column: name.clone() });
+                return Err(DataError::DuplicateColumn {
+                    path: path.to_path_buf(),
+                    column: name.clone(),
+                });
             }
         }
         let mut rows = Vec::new();
@@ -77,7 +122,12 @@ impl CsvTable {
             let row = index + 1;
             let record = record.map_err(unreadable)?;
             if record.len() != header.len() {
-                return Err(DataError::Ragged { path: path.to_path_buf(), row, expected: header.len(), found: record.len() });
+                return Err(DataError::Ragged {
+                    path: path.to_path_buf(),
+                    row,
+                    expected: header.len(),
+                    found: record.len(),
+                });
             }
             let mut values = Vec::with_capacity(record.len());
             for (text, column) in record.iter().zip(&header) {
@@ -88,29 +138,49 @@ impl CsvTable {
                     text: text.to_string(),
                 })?;
                 if !value.is_finite() {
-                    return Err(DataError::NotFinite { path: path.to_path_buf(), row, column: column.clone() });
+                    return Err(DataError::NotFinite {
+                        path: path.to_path_buf(),
+                        row,
+                        column: column.clone(),
+                    });
                 }
                 values.push(value);
             }
             rows.push(values);
         }
         if rows.is_empty() {
-            return Err(DataError::Empty { path: path.to_path_buf() });
+            return Err(DataError::Empty {
+                path: path.to_path_buf(),
+            });
         }
-        Ok(CsvTable { path: path.to_path_buf(), header, rows })
+        Ok(CsvTable {
+            path: path.to_path_buf(),
+            header,
+            rows,
+        })
     }
 
     pub fn column_index(&self, name: &str) -> Result<usize, DataError> {
         self.header
             .iter()
             .position(|column| column == name)
-            .ok_or_else(|| DataError::MissingColumn { path: self.path.clone(), column: name.to_string() })
+            .ok_or_else(|| DataError::MissingColumn {
+                path: self.path.clone(),
+                column: name.to_string(),
+            })
     }
 
     /// The values of several columns, one vector per row.
     fn columns(&self, names: &[String]) -> Result<Vec<Vec<f64>>, DataError> {
-        let indices: Vec<usize> = names.iter().map(|name| self.column_index(name)).collect::<Result<_, _>>()?;
-        Ok(self.rows.iter().map(|row| indices.iter().map(|&i| row[i]).collect()).collect())
+        let indices: Vec<usize> = names
+            .iter()
+            .map(|name| self.column_index(name))
+            .collect::<Result<_, _>>()?;
+        Ok(self
+            .rows
+            .iter()
+            .map(|row| indices.iter().map(|&i| row[i]).collect())
+            .collect())
     }
 }
 
@@ -118,7 +188,11 @@ impl CsvTable {
 #[derive(Clone, Debug, PartialEq)]
 pub enum FrameSource {
     /// `PREFIX.p.x` .. `PREFIX.q.z`; `varying` allows the pose to change from row to row.
-    Columns { name: String, prefix: String, varying: bool },
+    Columns {
+        name: String,
+        prefix: String,
+        varying: bool,
+    },
     Constant(Pose),
     Identity,
 }
@@ -133,7 +207,12 @@ pub struct ColumnMap {
 }
 
 /// Reads a demonstration from a parsed file.
-pub fn demonstration(table: &CsvTable, layout: &Layout, map: &ColumnMap, dt: f64) -> Result<Demonstration, DataError> {
+pub fn demonstration(
+    table: &CsvTable,
+    layout: &Layout,
+    map: &ColumnMap,
+    dt: f64,
+) -> Result<Demonstration, DataError> {
     let rows = table.rows.len();
     let mut trajectory = DMatrix::zeros(layout.dim(), rows);
     let value_dim = layout.value_dim();
@@ -163,10 +242,15 @@ pub fn demonstration(table: &CsvTable, layout: &Layout, map: &ColumnMap, dt: f64
             }
             None => {
                 if rows < 2 {
-                    return Err(DataError::TooShort { path: table.path.clone(), rows });
+                    return Err(DataError::TooShort {
+                        path: table.path.clone(),
+                        rows,
+                    });
                 }
                 for c in 0..segment.space.dim() {
-                    let series: Vec<f64> = (0..rows).map(|t| trajectory[(segment.offset + c, t)]).collect();
+                    let series: Vec<f64> = (0..rows)
+                        .map(|t| trajectory[(segment.offset + c, t)])
+                        .collect();
                     for (t, rate) in differentiate(&series, dt).into_iter().enumerate() {
                         trajectory[(rate_offset + c, t)] = rate;
                     }
@@ -174,7 +258,11 @@ pub fn demonstration(table: &CsvTable, layout: &Layout, map: &ColumnMap, dt: f64
             }
         }
     }
-    let frames = map.frames.iter().map(|source| frame_poses(table, source)).collect::<Result<_, _>>()?;
+    let frames = map
+        .frames
+        .iter()
+        .map(|source| frame_poses(table, source))
+        .collect::<Result<_, _>>()?;
     Ok(Demonstration { trajectory, frames })
 }
 
@@ -193,21 +281,33 @@ pub fn differentiate(series: &[f64], dt: f64) -> Vec<f64> {
 fn check_unit(table: &CsvTable, row: usize, names: &[String], q: &[f64]) -> Result<(), DataError> {
     let norm = q.iter().map(|c| c * c).sum::<f64>().sqrt();
     if (norm - 1.0).abs() > QUATERNION_TOLERANCE {
-        return Err(DataError::NotUnit { path: table.path.clone(), row, columns: names.join(", "), norm });
+        return Err(DataError::NotUnit {
+            path: table.path.clone(),
+            row,
+            columns: names.join(", "),
+            norm,
+        });
     }
     Ok(())
 }
 
 /// The column names of a frame's pose.
 pub fn pose_columns(prefix: &str) -> Vec<String> {
-    ["p.x", "p.y", "p.z", "q.w", "q.x", "q.y", "q.z"].iter().map(|suffix| format!("{prefix}.{suffix}")).collect()
+    ["p.x", "p.y", "p.z", "q.w", "q.x", "q.y", "q.z"]
+        .iter()
+        .map(|suffix| format!("{prefix}.{suffix}"))
+        .collect()
 }
 
 fn frame_poses(table: &CsvTable, source: &FrameSource) -> Result<FramePoses, DataError> {
     let (name, prefix, varying) = match source {
         FrameSource::Identity => return Ok(FramePoses::Constant(Frame::identity())),
         FrameSource::Constant(pose) => return Ok(FramePoses::Constant(Frame::new(*pose))),
-        FrameSource::Columns { name, prefix, varying } => (name, prefix, *varying),
+        FrameSource::Columns {
+            name,
+            prefix,
+            varying,
+        } => (name, prefix, *varying),
     };
     let names = pose_columns(prefix);
     let values = table.columns(&names)?;
@@ -215,12 +315,23 @@ fn frame_poses(table: &CsvTable, source: &FrameSource) -> Result<FramePoses, Dat
     for (t, row) in values.iter().enumerate() {
         check_unit(table, t + 1, &names[3..], &row[3..])?;
         if !varying && row != &values[0] {
-            return Err(DataError::VaryingFrame { path: table.path.clone(), frame: name.clone(), row: t + 1 });
+            return Err(DataError::VaryingFrame {
+                path: table.path.clone(),
+                frame: name.clone(),
+                row: t + 1,
+            });
         }
         let quat = crate::quat::normalize([row[3], row[4], row[5], row[6]]);
-        frames.push(Frame::new(Pose { position: [row[0], row[1], row[2]], quat }));
+        frames.push(Frame::new(Pose {
+            position: [row[0], row[1], row[2]],
+            quat,
+        }));
     }
-    Ok(if varying { FramePoses::Varying(frames) } else { FramePoses::Constant(frames.swap_remove(0)) })
+    Ok(if varying {
+        FramePoses::Varying(frames)
+    } else {
+        FramePoses::Constant(frames.swap_remove(0))
+    })
 }
 
 #[cfg(test)]
@@ -229,14 +340,25 @@ mod tests {
     use crate::layout::{Block, Space};
 
     fn layout() -> Layout {
-        Layout::new(vec![Block { name: "p".into(), space: Space::Euclidean(2) }], 1).unwrap()
+        Layout::new(
+            vec![Block {
+                name: "p".into(),
+                space: Space::Euclidean(2),
+            }],
+            1,
+        )
+        .unwrap()
     }
 
     fn map() -> ColumnMap {
         ColumnMap {
             values: vec![vec!["p.x".into(), "p.y".into()]],
             rates: vec![None],
-            frames: vec![FrameSource::Columns { name: "f".into(), prefix: "f".into(), varying: false }],
+            frames: vec![FrameSource::Columns {
+                name: "f".into(),
+                prefix: "f".into(),
+                varying: false,
+            }],
         }
     }
 
@@ -248,25 +370,44 @@ mod tests {
 
     #[test]
     fn reads_values_rates_and_frames() {
-        let text = format!("p.x,p.y,{FRAME}\n0,0,1,2,3,1,0,0,0\n1,2,1,2,3,1,0,0,0\n2,4,1,2,3,1,0,0,0\n");
+        let text =
+            format!("p.x,p.y,{FRAME}\n0,0,1,2,3,1,0,0,0\n1,2,1,2,3,1,0,0,0\n2,4,1,2,3,1,0,0,0\n");
         let demo = demonstration(&parse(&text).unwrap(), &layout(), &map(), 0.5).unwrap();
         assert_eq!(demo.trajectory.column(1).as_slice(), [1.0, 2.0, 2.0, 4.0]);
-        let FramePoses::Constant(frame) = &demo.frames[0] else { panic!() };
+        let FramePoses::Constant(frame) = &demo.frames[0] else {
+            panic!()
+        };
         assert_eq!(frame.pose.position, [1.0, 2.0, 3.0]);
     }
 
     #[test]
     fn errors_name_the_file_row_and_column() {
-        let missing = demonstration(&parse("p.x\n1\n").unwrap(), &layout(), &map(), 0.1).unwrap_err();
+        let missing =
+            demonstration(&parse("p.x\n1\n").unwrap(), &layout(), &map(), 0.1).unwrap_err();
         assert_eq!(missing.to_string(), "d.csv: column `p.y` is missing");
-        assert_eq!(parse("a,b\n1,2\n3\n").unwrap_err().to_string(), "d.csv, row 2: 1 values where the header has 2");
-        assert_eq!(parse("a,b\n1,x\n").unwrap_err().to_string(), "d.csv, row 1, column `b`: `x` is not a number");
-        assert_eq!(parse("a,b\n1,NaN\n").unwrap_err().to_string(), "d.csv, row 1, column `b`: the value is not finite");
-        assert!(matches!(parse("a,a\n1,2\n"), Err(DataError::DuplicateColumn { .. })));
+        assert_eq!(
+            parse("a,b\n1,2\n3\n").unwrap_err().to_string(),
+            "d.csv, row 2: 1 values where the header has 2"
+        );
+        assert_eq!(
+            parse("a,b\n1,x\n").unwrap_err().to_string(),
+            "d.csv, row 1, column `b`: `x` is not a number"
+        );
+        assert_eq!(
+            parse("a,b\n1,NaN\n").unwrap_err().to_string(),
+            "d.csv, row 1, column `b`: the value is not finite"
+        );
+        assert!(matches!(
+            parse("a,a\n1,2\n"),
+            Err(DataError::DuplicateColumn { .. })
+        ));
         assert!(matches!(parse("a,b\n"), Err(DataError::Empty { .. })));
         let moving = format!("p.x,p.y,{FRAME}\n0,0,1,2,3,1,0,0,0\n0,0,1,2,4,1,0,0,0\n");
         let error = demonstration(&parse(&moving).unwrap(), &layout(), &map(), 0.1).unwrap_err();
-        assert!(matches!(error, DataError::VaryingFrame { row: 2, .. }), "{error}");
+        assert!(
+            matches!(error, DataError::VaryingFrame { row: 2, .. }),
+            "{error}"
+        );
         let not_unit = format!("p.x,p.y,{FRAME}\n0,0,1,2,3,2,0,0,0\n0,0,1,2,3,2,0,0,0\n");
         let error = demonstration(&parse(&not_unit).unwrap(), &layout(), &map(), 0.1).unwrap_err();
         assert!(error.to_string().contains("normalise it?"), "{error}");
@@ -274,6 +415,9 @@ mod tests {
 
     #[test]
     fn derivatives_are_central_differences() {
-        assert_eq!(differentiate(&[0.0, 1.0, 4.0, 9.0], 1.0), [1.0, 2.0, 4.0, 5.0]);
+        assert_eq!(
+            differentiate(&[0.0, 1.0, 4.0, 9.0], 1.0),
+            [1.0, 2.0, 4.0, 5.0]
+        );
     }
 }

@@ -48,22 +48,44 @@ pub enum TrainError {
     Settings(#[from] SettingsError),
     #[error("there is no training data")]
     NoData,
-    #[error("the frames' data have different shapes: every frame must see the same {points} points of dimension {dim}")]
+    #[error(
+        "the frames' data have different shapes: every frame must see the same {points} points of dimension {dim}"
+    )]
     Shape { points: usize, dim: usize },
-    #[error("K = {k} needs at least {k} datapoints, but there are {points}: reduce K or add demonstrations")]
+    #[error(
+        "K = {k} needs at least {k} datapoints, but there are {points}: reduce K or add demonstrations"
+    )]
     TooFewPoints { k: usize, points: usize },
-    #[error("a demonstration is shorter ({length} points) than K = {k}: k-bins cannot give every component a bin; reduce K or use kmeans")]
+    #[error(
+        "a demonstration is shorter ({length} points) than K = {k}: k-bins cannot give every component a bin; reduce K or use kmeans"
+    )]
     ShortDemonstration { length: usize, k: usize },
-    #[error("datapoint {point} of frame {frame} has a value that is not finite (coordinate {coordinate})")]
-    NonFiniteData { frame: usize, point: usize, coordinate: usize },
-    #[error("component {component} lost all support at iteration {iteration}: reduce K or change the initialisation")]
+    #[error(
+        "datapoint {point} of frame {frame} has a value that is not finite (coordinate {coordinate})"
+    )]
+    NonFiniteData {
+        frame: usize,
+        point: usize,
+        coordinate: usize,
+    },
+    #[error(
+        "component {component} lost all support at iteration {iteration}: reduce K or change the initialisation"
+    )]
     EmptyComponent { component: usize, iteration: usize },
     #[error(
         "the covariance of component {component} in frame {frame} is not positive definite after regularisation: increase cov_reg (now {cov_reg:e}) or reduce K"
     )]
-    NotPositiveDefinite { component: usize, frame: usize, cov_reg: f64 },
-    #[error("the semi-tied basis B of frame {frame} became singular: increase cov_reg or lower alpha")]
+    NotPositiveDefinite {
+        component: usize,
+        frame: usize,
+        cov_reg: f64,
+    },
+    #[error(
+        "the semi-tied basis B of frame {frame} became singular: increase cov_reg or lower alpha"
+    )]
     SingularBasis { frame: usize },
-    #[error("the log-likelihood is not finite at iteration {iteration}: the data may be degenerate; increase cov_reg")]
+    #[error(
+        "the log-likelihood is not finite at iteration {iteration}: the data may be degenerate; increase cov_reg"
+    )]
     NonFiniteLikelihood { iteration: usize },
 }

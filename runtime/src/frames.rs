@@ -27,7 +27,10 @@ pub struct Pose {
 }
 
 impl Pose {
-    pub const IDENTITY: Pose = Pose { position: [0.0; 3], quat: quat::IDENTITY };
+    pub const IDENTITY: Pose = Pose {
+        position: [0.0; 3],
+        quat: quat::IDENTITY,
+    };
 
     /// A pose whose quaternion is normalised; one that is far from unit is an error.
     pub fn new(position: [f64; 3], quat: Quat) -> Result<Pose, FrameError> {
@@ -36,15 +39,24 @@ impl Pose {
         }
         let norm = quat::norm(quat);
         if (norm - 1.0).abs() > UNIT_TOLERANCE {
-            return Err(FrameError::NotUnit(quat[0], quat[1], quat[2], quat[3], norm));
+            return Err(FrameError::NotUnit(
+                quat[0], quat[1], quat[2], quat[3], norm,
+            ));
         }
-        Ok(Pose { position, quat: quat::normalize(quat) })
+        Ok(Pose {
+            position,
+            quat: quat::normalize(quat),
+        })
     }
 
     /// Interpolates positions linearly and orientations along the shorter arc.
     pub fn interpolate(&self, other: &Pose, t: f64) -> Pose {
-        let position = [0, 1, 2].map(|i| self.position[i] + t * (other.position[i] - self.position[i]));
-        Pose { position, quat: quat::slerp(self.quat, other.quat, t) }
+        let position =
+            [0, 1, 2].map(|i| self.position[i] + t * (other.position[i] - self.position[i]));
+        Pose {
+            position,
+            quat: quat::slerp(self.quat, other.quat, t),
+        }
     }
 }
 
@@ -89,7 +101,8 @@ impl Frame {
         let mut b = DVector::zeros(layout.dim());
         for segment in layout.segments() {
             if segment.space == Space::Euclidean(3) && segment.order == 0 {
-                b.rows_mut(segment.offset, 3).copy_from_slice(&self.pose.position);
+                b.rows_mut(segment.offset, 3)
+                    .copy_from_slice(&self.pose.position);
             }
         }
         b
@@ -110,7 +123,12 @@ impl Frame {
                     local[o..o + 3].copy_from_slice(seen.as_slice());
                 }
                 Space::Quaternion => {
-                    let q = nalgebra::Vector4::new(global[o], global[o + 1], global[o + 2], global[o + 3]);
+                    let q = nalgebra::Vector4::new(
+                        global[o],
+                        global[o + 1],
+                        global[o + 2],
+                        global[o + 3],
+                    );
                     let seen = self.quat_matrix.transpose() * q;
                     local[o..o + 4].copy_from_slice(seen.as_slice());
                 }
@@ -133,7 +151,8 @@ impl Frame {
                     global[o..o + 3].copy_from_slice(v.as_slice());
                 }
                 Space::Quaternion => {
-                    let q = nalgebra::Vector4::new(local[o], local[o + 1], local[o + 2], local[o + 3]);
+                    let q =
+                        nalgebra::Vector4::new(local[o], local[o + 1], local[o + 2], local[o + 3]);
                     let moved = self.quat_matrix * q;
                     global[o..o + 4].copy_from_slice(moved.as_slice());
                 }
@@ -144,6 +163,9 @@ impl Frame {
 }
 
 /// A frame's poses over one demonstration: one pose, or one per row (footnote 2).
+// The constant case is the common one; boxing it would cost an allocation per
+// demonstration to save a few hundred bytes.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum FramePoses {
     Constant(Frame),
@@ -162,8 +184,14 @@ impl FramePoses {
 /// A trajectory (D x T, one column per time step) seen from a frame.
 pub fn observe(layout: &Layout, trajectory: &DMatrix<f64>, frame: &FramePoses) -> DMatrix<f64> {
     let mut local = DMatrix::zeros(trajectory.nrows(), trajectory.ncols());
-    for (t, (column, mut out)) in trajectory.column_iter().zip(local.column_iter_mut()).enumerate() {
-        frame.at(t).to_local(layout, column.as_slice(), out.as_mut_slice());
+    for (t, (column, mut out)) in trajectory
+        .column_iter()
+        .zip(local.column_iter_mut())
+        .enumerate()
+    {
+        frame
+            .at(t)
+            .to_local(layout, column.as_slice(), out.as_mut_slice());
     }
     local
 }
@@ -178,7 +206,9 @@ pub fn observe(layout: &Layout, trajectory: &DMatrix<f64>, frame: &FramePoses) -
 pub fn align_hemispheres(layout: &Layout, trajectories: &mut [DMatrix<f64>]) {
     for segment in layout.quaternions() {
         let rate = layout.rate_offset(segment);
-        let read = |m: &DMatrix<f64>, t: usize| -> Quat { [0, 1, 2, 3].map(|i| m[(segment.offset + i, t)]) };
+        let read = |m: &DMatrix<f64>, t: usize| -> Quat {
+            [0, 1, 2, 3].map(|i| m[(segment.offset + i, t)])
+        };
         let negate = |m: &mut DMatrix<f64>, t: usize| {
             for i in 0..4 {
                 m[(segment.offset + i, t)] = -m[(segment.offset + i, t)];
@@ -223,8 +253,14 @@ mod tests {
     fn valve() -> Layout {
         Layout::new(
             vec![
-                Block { name: "position".into(), space: Space::Euclidean(3) },
-                Block { name: "orientation".into(), space: Space::Quaternion },
+                Block {
+                    name: "position".into(),
+                    space: Space::Euclidean(3),
+                },
+                Block {
+                    name: "orientation".into(),
+                    space: Space::Quaternion,
+                },
             ],
             1,
         )
@@ -234,7 +270,8 @@ mod tests {
     fn pose() -> impl Strategy<Value = Pose> {
         (
             proptest::array::uniform3(-2.0..2.0f64),
-            proptest::array::uniform4(-1.0..1.0f64).prop_filter("not near zero", |q| quat::norm(*q) > 0.1),
+            proptest::array::uniform4(-1.0..1.0f64)
+                .prop_filter("not near zero", |q| quat::norm(*q) > 0.1),
         )
             .prop_map(|(position, q)| Pose::new(position, quat::normalize(q)).unwrap())
     }
@@ -285,7 +322,12 @@ mod tests {
         let layout = valve();
         let frame = Frame::new(Pose::new([1.0, 2.0, 3.0], quat::IDENTITY).unwrap());
         let b = frame.b_vector(&layout);
-        assert_eq!(b.as_slice(), [1.0, 2.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(
+            b.as_slice(),
+            [
+                1.0, 2.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+            ]
+        );
         let mut local = vec![0.0; 14];
         let x: Vec<f64> = (0..14).map(|i| i as f64).collect();
         frame.to_local(&layout, &x, &mut local);
@@ -315,8 +357,29 @@ mod tests {
     }
 
     #[test]
+    fn a_varying_frame_is_applied_row_by_row() {
+        let layout = valve();
+        let poses: Vec<Frame> = (0..3)
+            .map(|t| Frame::new(Pose::new([t as f64, 0.0, 0.0], quat::IDENTITY).unwrap()))
+            .collect();
+        let mut trajectory = DMatrix::zeros(14, 3);
+        for t in 0..3 {
+            trajectory[(0, t)] = 10.0;
+            trajectory[(3, t)] = 1.0;
+        }
+        let local = observe(&layout, &trajectory, &FramePoses::Varying(poses));
+        assert_eq!(
+            [local[(0, 0)], local[(0, 1)], local[(0, 2)]],
+            [10.0, 9.0, 8.0]
+        );
+    }
+
+    #[test]
     fn poses_far_from_unit_are_refused() {
-        assert!(matches!(Pose::new([0.0; 3], [1.0, 1.0, 0.0, 0.0]), Err(FrameError::NotUnit(..))));
+        assert!(matches!(
+            Pose::new([0.0; 3], [1.0, 1.0, 0.0, 0.0]),
+            Err(FrameError::NotUnit(..))
+        ));
         assert!(Pose::new([f64::NAN, 0.0, 0.0], quat::IDENTITY).is_err());
     }
 }

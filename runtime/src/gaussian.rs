@@ -28,7 +28,13 @@ impl Factor {
     /// `None` when the matrix is not symmetric positive definite.
     pub fn new(covariance: DMatrix<f64>) -> Option<Factor> {
         let cholesky = covariance.cholesky()?;
-        let log_det = 2.0 * cholesky.l_dirty().diagonal().iter().map(|d| d.ln()).sum::<f64>();
+        let log_det = 2.0
+            * cholesky
+                .l_dirty()
+                .diagonal()
+                .iter()
+                .map(|d| d.ln())
+                .sum::<f64>();
         log_det.is_finite().then_some(Factor { cholesky, log_det })
     }
 
@@ -88,7 +94,9 @@ impl Gaussian {
     pub fn marginal(&self, dims: &[usize]) -> Gaussian {
         Gaussian {
             mean: DVector::from_iterator(dims.len(), dims.iter().map(|&d| self.mean[d])),
-            covariance: DMatrix::from_fn(dims.len(), dims.len(), |r, c| self.covariance[(dims[r], dims[c])]),
+            covariance: DMatrix::from_fn(dims.len(), dims.len(), |r, c| {
+                self.covariance[(dims[r], dims[c])]
+            }),
         }
     }
 
@@ -96,9 +104,16 @@ impl Gaussian {
     /// mean `mu_O + Sigma_OI Sigma_II^-1 (x - mu_I)`, covariance
     /// `Sigma_OO - Sigma_OI Sigma_II^-1 Sigma_IO`. `None` when `Sigma_II` is not positive
     /// definite.
-    pub fn condition(&self, input: &[usize], output: &[usize], x: &DVector<f64>) -> Option<Gaussian> {
+    pub fn condition(
+        &self,
+        input: &[usize],
+        output: &[usize],
+        x: &DVector<f64>,
+    ) -> Option<Gaussian> {
         let block = |rows: &[usize], cols: &[usize]| {
-            DMatrix::from_fn(rows.len(), cols.len(), |r, c| self.covariance[(rows[r], cols[c])])
+            DMatrix::from_fn(rows.len(), cols.len(), |r, c| {
+                self.covariance[(rows[r], cols[c])]
+            })
         };
         let input_factor = Factor::new(block(input, input))?;
         let cross = block(output, input);
@@ -108,7 +123,10 @@ impl Gaussian {
         let gain_t = input_factor.solve_matrix(&cross.transpose());
         let mean = mu_out + gain_t.transpose() * (x - mu_in);
         let covariance = block(output, output) - &cross * gain_t;
-        Some(Gaussian { mean, covariance: symmetrize(covariance) })
+        Some(Gaussian {
+            mean,
+            covariance: symmetrize(covariance),
+        })
     }
 }
 
@@ -159,7 +177,9 @@ pub(crate) mod tests {
         let x = DVector::from_vec(vec![0.3, -0.2, 0.7]);
         let conditioned = gaussian.condition(&input, &output, &x).unwrap();
         let precision = covariance.try_inverse().unwrap();
-        let p = |rows: &[usize], cols: &[usize]| DMatrix::from_fn(rows.len(), cols.len(), |r, c| precision[(rows[r], cols[c])]);
+        let p = |rows: &[usize], cols: &[usize]| {
+            DMatrix::from_fn(rows.len(), cols.len(), |r, c| precision[(rows[r], cols[c])])
+        };
         let expected_cov = p(&output, &output).try_inverse().unwrap();
         assert!((conditioned.covariance - &expected_cov).norm() < 1e-10);
         let mu_in = DVector::from_iterator(3, input.iter().map(|&d| mean[d]));
@@ -173,13 +193,19 @@ pub(crate) mod tests {
         assert!((log_sum_exp(&[0.0, 0.0]) - 2f64.ln()).abs() < 1e-15);
         assert!((log_sum_exp(&[-1000.0, -1000.0]) - (-1000.0 + 2f64.ln())).abs() < 1e-12);
         assert!((log_sum_exp(&[1000.0, 0.0]) - 1000.0).abs() < 1e-12);
-        assert_eq!(log_sum_exp(&[f64::NEG_INFINITY, f64::NEG_INFINITY]), f64::NEG_INFINITY);
+        assert_eq!(
+            log_sum_exp(&[f64::NEG_INFINITY, f64::NEG_INFINITY]),
+            f64::NEG_INFINITY
+        );
         assert_eq!(log_sum_exp(&[]), f64::NEG_INFINITY);
     }
 
     #[test]
     fn marginals_pick_coordinates() {
-        let gaussian = Gaussian::new(DVector::from_vec(vec![1.0, 2.0, 3.0]), DMatrix::from_fn(3, 3, |r, c| (r * 3 + c) as f64));
+        let gaussian = Gaussian::new(
+            DVector::from_vec(vec![1.0, 2.0, 3.0]),
+            DMatrix::from_fn(3, 3, |r, c| (r * 3 + c) as f64),
+        );
         let marginal = gaussian.marginal(&[2, 0]);
         assert_eq!(marginal.mean.as_slice(), [3.0, 1.0]);
         assert_eq!(marginal.covariance[(0, 1)], 6.0);

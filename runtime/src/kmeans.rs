@@ -32,7 +32,10 @@ fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
 /// `k` must be between 1 and the number of points.
 pub fn kmeans(points: &DMatrix<f64>, k: usize, seed: u64, max_iter: usize) -> Clustering {
     let n = points.ncols();
-    assert!(k >= 1 && k <= n, "kmeans needs 1 <= k <= points (callers check this)");
+    assert!(
+        k >= 1 && k <= n,
+        "kmeans needs 1 <= k <= points (callers check this)"
+    );
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut centroids = seed_centres(points, k, &mut rng);
     let mut labels = vec![usize::MAX; n];
@@ -46,7 +49,11 @@ pub fn kmeans(points: &DMatrix<f64>, k: usize, seed: u64, max_iter: usize) -> Cl
             break;
         }
     }
-    Clustering { labels, centroids, iterations }
+    Clustering {
+        labels,
+        centroids,
+        iterations,
+    }
 }
 
 fn seed_centres(points: &DMatrix<f64>, k: usize, rng: &mut ChaCha8Rng) -> DMatrix<f64> {
@@ -76,7 +83,10 @@ fn seed_centres(points: &DMatrix<f64>, k: usize, rng: &mut ChaCha8Rng) -> DMatri
         };
         centroids.set_column(c, &points.column(chosen));
         for (t, best) in nearest.iter_mut().enumerate() {
-            let d = squared_distance(points.column(t).as_slice(), points.column(chosen).as_slice());
+            let d = squared_distance(
+                points.column(t).as_slice(),
+                points.column(chosen).as_slice(),
+            );
             *best = best.min(d);
         }
     }
@@ -119,7 +129,10 @@ fn fill_empty_clusters(points: &DMatrix<f64>, centroids: &mut DMatrix<f64>, labe
             if counts[label] < 2 {
                 continue;
             }
-            let d = squared_distance(points.column(t).as_slice(), centroids.column(label).as_slice());
+            let d = squared_distance(
+                points.column(t).as_slice(),
+                centroids.column(label).as_slice(),
+            );
             if farthest.is_none_or(|(best, _)| d > best) {
                 farthest = Some((d, t));
             }
@@ -140,9 +153,9 @@ fn update_centroids(points: &DMatrix<f64>, labels: &[usize], centroids: &mut DMa
         column += points.column(t);
         counts[label] += 1;
     }
-    for c in 0..k {
-        if counts[c] > 0 {
-            centroids.set_column(c, &(sums.column(c) / counts[c] as f64));
+    for (c, &count) in counts.iter().enumerate() {
+        if count > 0 {
+            centroids.set_column(c, &(sums.column(c) / count as f64));
         }
     }
 }
@@ -167,7 +180,9 @@ mod tests {
     fn blobs() -> DMatrix<f64> {
         // Three tight blobs far apart, 10 points each, interleaved.
         let centres = [[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]];
-        DMatrix::from_fn(2, 30, |r, t| centres[t % 3][r] + 0.01 * ((t * 7 + r * 3) % 5) as f64)
+        DMatrix::from_fn(2, 30, |r, t| {
+            centres[t % 3][r] + 0.01 * ((t * 7 + r * 3) % 5) as f64
+        })
     }
 
     #[test]
@@ -227,6 +242,9 @@ mod tests {
         for &label in &labels {
             counts[label] += 1;
         }
-        assert!(counts.iter().all(|&c| c == 4 * 28 || c == 4 * 29), "{counts:?}");
+        assert!(
+            counts.iter().all(|&c| c == 4 * 28 || c == 4 * 29),
+            "{counts:?}"
+        );
     }
 }

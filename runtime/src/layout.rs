@@ -62,11 +62,17 @@ impl Layout {
             if block.space.dim() == 0 {
                 return Err(LayoutError::EmptyBlock(block.name.clone()));
             }
-            if blocks[..index].iter().any(|earlier| earlier.name == block.name) {
+            if blocks[..index]
+                .iter()
+                .any(|earlier| earlier.name == block.name)
+            {
                 return Err(LayoutError::DuplicateBlock(block.name.clone()));
             }
         }
-        Ok(Layout { blocks, derivatives })
+        Ok(Layout {
+            blocks,
+            derivatives,
+        })
     }
 
     pub fn blocks(&self) -> &[Block] {
@@ -94,7 +100,12 @@ impl Layout {
         for order in 0..=self.derivatives {
             let mut offset = order * value_dim;
             for (block, entry) in self.blocks.iter().enumerate() {
-                segments.push(Segment { block, space: entry.space, order, offset });
+                segments.push(Segment {
+                    block,
+                    space: entry.space,
+                    order,
+                    offset,
+                });
                 offset += entry.space.dim();
             }
         }
@@ -121,8 +132,14 @@ mod tests {
     pub fn valve() -> Layout {
         Layout::new(
             vec![
-                Block { name: "position".into(), space: Space::Euclidean(3) },
-                Block { name: "orientation".into(), space: Space::Quaternion },
+                Block {
+                    name: "position".into(),
+                    space: Space::Euclidean(3),
+                },
+                Block {
+                    name: "orientation".into(),
+                    space: Space::Quaternion,
+                },
             ],
             1,
         )
@@ -133,8 +150,11 @@ mod tests {
     fn the_valve_layout_has_fourteen_coordinates_in_paper_order() {
         let layout = valve();
         assert_eq!(layout.dim(), 14);
-        let offsets: Vec<(usize, usize, usize)> =
-            layout.segments().iter().map(|s| (s.block, s.order, s.offset)).collect();
+        let offsets: Vec<(usize, usize, usize)> = layout
+            .segments()
+            .iter()
+            .map(|s| (s.block, s.order, s.offset))
+            .collect();
         assert_eq!(offsets, [(0, 0, 0), (1, 0, 3), (0, 1, 7), (1, 1, 10)]);
         let quaternion = layout.quaternions().next().unwrap();
         assert_eq!(layout.rate_offset(quaternion), Some(10));
@@ -143,8 +163,17 @@ mod tests {
     #[test]
     fn invalid_layouts_are_refused() {
         assert_eq!(Layout::new(vec![], 1), Err(LayoutError::NoBlocks));
-        let block = Block { name: "a".into(), space: Space::Euclidean(2) };
-        assert_eq!(Layout::new(vec![block.clone(), block.clone()], 0), Err(LayoutError::DuplicateBlock("a".into())));
-        assert_eq!(Layout::new(vec![block], 2), Err(LayoutError::DerivativeOrder(2)));
+        let block = Block {
+            name: "a".into(),
+            space: Space::Euclidean(2),
+        };
+        assert_eq!(
+            Layout::new(vec![block.clone(), block.clone()], 0),
+            Err(LayoutError::DuplicateBlock("a".into()))
+        );
+        assert_eq!(
+            Layout::new(vec![block], 2),
+            Err(LayoutError::DerivativeOrder(2))
+        );
     }
 }

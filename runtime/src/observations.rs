@@ -33,12 +33,18 @@ impl Observations {
         if points == 0 || dim == 0 {
             return Err(TrainError::NoData);
         }
-        if frames.iter().any(|frame| frame.shape() != (dim, points)) || lengths.iter().sum::<usize>() != points {
+        if frames.iter().any(|frame| frame.shape() != (dim, points))
+            || lengths.iter().sum::<usize>() != points
+        {
             return Err(TrainError::Shape { points, dim });
         }
         for (j, frame) in frames.iter().enumerate() {
             if let Some(index) = frame.iter().position(|value| !value.is_finite()) {
-                return Err(TrainError::NonFiniteData { frame: j, point: index / dim, coordinate: index % dim });
+                return Err(TrainError::NonFiniteData {
+                    frame: j,
+                    point: index / dim,
+                    coordinate: index % dim,
+                });
             }
         }
         Ok(Observations { frames, lengths })
@@ -46,7 +52,10 @@ impl Observations {
 
     /// Sees every demonstration from each of its frames, then brings the quaternions of each
     /// frame's view into one hemisphere.
-    pub fn from_demonstrations(layout: &Layout, demonstrations: &[Demonstration]) -> Result<Observations, TrainError> {
+    pub fn from_demonstrations(
+        layout: &Layout,
+        demonstrations: &[Demonstration],
+    ) -> Result<Observations, TrainError> {
         let Some(first) = demonstrations.first() else {
             return Err(TrainError::NoData);
         };
@@ -55,12 +64,21 @@ impl Observations {
         for j in 0..frame_count {
             let mut views: Vec<DMatrix<f64>> = demonstrations
                 .iter()
-                .map(|demo| observe(layout, &demo.trajectory, &demo.frames[j.min(demo.frames.len().saturating_sub(1))]))
+                .map(|demo| {
+                    observe(
+                        layout,
+                        &demo.trajectory,
+                        &demo.frames[j.min(demo.frames.len().saturating_sub(1))],
+                    )
+                })
                 .collect();
             align_hemispheres(layout, &mut views);
             frames.push(concatenate(&views));
         }
-        let lengths = demonstrations.iter().map(|demo| demo.trajectory.ncols()).collect();
+        let lengths = demonstrations
+            .iter()
+            .map(|demo| demo.trajectory.ncols())
+            .collect();
         Observations::new(frames, lengths)
     }
 

@@ -32,7 +32,11 @@ pub fn norm(q: Quat) -> f64 {
 /// `q / |q|`; the identity for a zero quaternion, which has no direction to keep.
 pub fn normalize(q: Quat) -> Quat {
     let n = norm(q);
-    if n > 0.0 && n.is_finite() { q.map(|c| c / n) } else { IDENTITY }
+    if n > 0.0 && n.is_finite() {
+        q.map(|c| c / n)
+    } else {
+        IDENTITY
+    }
 }
 
 /// The left-multiplication matrix E of Eq. 20: `E(q) p = q p` for every quaternion p,
@@ -72,7 +76,10 @@ pub fn slerp(a: Quat, b: Quat, t: f64) -> Quat {
         return normalize(mixed);
     }
     let angle = cos.clamp(-1.0, 1.0).acos();
-    let (wa, wb) = (((1.0 - t) * angle).sin() / angle.sin(), (t * angle).sin() / angle.sin());
+    let (wa, wb) = (
+        ((1.0 - t) * angle).sin() / angle.sin(),
+        (t * angle).sin() / angle.sin(),
+    );
     normalize([0, 1, 2, 3].map(|i| wa * a[i] + wb * b[i]))
 }
 

@@ -16,7 +16,9 @@ use rand_chacha::ChaCha8Rng;
 pub fn latent_motion(points: usize, dim: usize, synergies: usize, seed: u64) -> DMatrix<f64> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let frequencies: Vec<f64> = (0..synergies).map(|_| rng.random_range(0.2..1.5)).collect();
-    let phases: Vec<f64> = (0..synergies).map(|_| rng.random_range(0.0..std::f64::consts::TAU)).collect();
+    let phases: Vec<f64> = (0..synergies)
+        .map(|_| rng.random_range(0.0..std::f64::consts::TAU))
+        .collect();
     let weights = DMatrix::from_fn(dim, synergies, |_, _| rng.random_range(-0.3..0.3));
     let duration = 11.0;
     let mut data = DMatrix::zeros(dim, points);
@@ -27,8 +29,12 @@ pub fn latent_motion(points: usize, dim: usize, synergies: usize, seed: u64) -> 
             .map(|k| (std::f64::consts::TAU * frequencies[k] * time + phases[k]).sin())
             .collect();
         for c in 1..dim {
-            let noise: f64 = (0..4).map(|_| rng.random_range(-1.0..1.0)).sum::<f64>() * 0.5 * 1e-3 * 3f64.sqrt();
-            data[(c, t)] = (0..synergies).map(|k| weights[(c, k)] * latent[k]).sum::<f64>() + noise;
+            let noise: f64 =
+                (0..4).map(|_| rng.random_range(-1.0..1.0)).sum::<f64>() * 0.5 * 1e-3 * 3f64.sqrt();
+            data[(c, t)] = (0..synergies)
+                .map(|k| weights[(c, k)] * latent[k])
+                .sum::<f64>()
+                + noise;
         }
     }
     data

@@ -14,7 +14,10 @@ fn fit(alpha: f64) -> (TpGmm, taskc_runtime::gmm::TrainingReport) {
 }
 
 fn assert_spd(matrix: &DMatrix<f64>) {
-    assert!((matrix - matrix.transpose()).amax() <= 1e-12 * matrix.amax(), "not symmetric");
+    assert!(
+        (matrix - matrix.transpose()).amax() <= 1e-12 * matrix.amax(),
+        "not symmetric"
+    );
     assert!(matrix.clone().cholesky().is_some(), "not positive definite");
 }
 
@@ -29,9 +32,16 @@ fn trains_for_every_alpha_into_spd_covariances() {
             frame.covariances.iter().for_each(assert_spd);
             assert_eq!(frame.semi_tied.is_some(), alpha > 0.0);
         }
-        assert!(matches!(report.termination, Termination::Converged { .. }), "alpha {alpha}: {report:?}");
+        assert!(
+            matches!(report.termination, Termination::Converged { .. }),
+            "alpha {alpha}: {report:?}"
+        );
         assert!(report.iterations >= 5, "alpha {alpha}: {report:?}");
-        eprintln!("alpha {alpha}: {} iterations, log-likelihood {:.4}", report.iterations, report.log_likelihood.last().unwrap());
+        eprintln!(
+            "alpha {alpha}: {} iterations, log-likelihood {:.4}",
+            report.iterations,
+            report.log_likelihood.last().unwrap()
+        );
     }
 }
 
@@ -50,7 +60,11 @@ fn the_objective_never_decreases() {
     for alpha in [0.0, 1.0] {
         let (_, report) = fit(alpha);
         for pair in report.objective.windows(2) {
-            assert!(pair[1] >= pair[0] - 1e-12 * pair[0].abs(), "alpha {alpha}: {:?}", report.objective);
+            assert!(
+                pair[1] >= pair[0] - 1e-12 * pair[0].abs(),
+                "alpha {alpha}: {:?}",
+                report.objective
+            );
         }
     }
 }
@@ -66,7 +80,10 @@ fn semi_tied_covariances_are_diagonal_in_each_frames_basis() {
             for r in 0..14 {
                 for c in 0..14 {
                     let expected = if r == c { diagonal[r] } else { 0.0 };
-                    assert!((rotated[(r, c)] - expected).abs() <= 1e-9 * scale, "({r}, {c})");
+                    assert!(
+                        (rotated[(r, c)] - expected).abs() <= 1e-9 * scale,
+                        "({r}, {c})"
+                    );
                 }
             }
         }

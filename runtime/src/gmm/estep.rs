@@ -19,6 +19,7 @@
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
+use crate::dense::Op;
 use crate::error::TrainError;
 use crate::gaussian::LN_2PI;
 use crate::gmm::TpGmm;
@@ -33,9 +34,14 @@ const PREFIX_ROWS: usize = 8;
 /// One frame of a fully tied model: `B`, each component's `B mu_i` and `1 / diag_i`.
 struct TiedFrame {
     b: DMatrix<f64>,
-    projected_means: Vec<DVector<f64>>,
-    inverse_diagonals: Vec<DVector<f64>>,
+    /// `B mu_i` of every component, D values each, one after the other.
+    projected_means: Vec<f64>,
+    /// `1 / diag_i`, laid out the same way.
+    inverse_diagonals: Vec<f64>,
 }
+
+/// A component's whitener `L^-1`, log-determinant and spread bound.
+type Whitened = (DMatrix<f64>, f64, f64);
 
 /// One frame of a model with full covariances.
 struct FullFrame {
@@ -73,7 +79,7 @@ impl Evaluator {
                 let semi_tied = frame.semi_tied.as_ref().expect("checked above");
                 let dim = semi_tied.b.nrows() as f64;
                 let log_det_b = semi_tied.log_abs_det_b;
-                let mut inverse_diagonals = Vec::with_capacity(k);
+                let mut inverse_diagonals = Vec::with_capacity(k * semi_tied.b.nrows());
                 for (i, diagonal) in semi_tied.diagonals.iter().enumerate() {
                     let log_det = diagonal.iter().map(|v| v.ln()).sum::<f64>() - 2.0 * log_det_b;
                     log_norms[i] -= 0.5 * (dim * LN_2PI + log_det);
@@ -81,10 +87,14 @@ impl Evaluator {
                     precision_traces[i] += (0..semi_tied.b.nrows())
                         .map(|d| semi_tied.b.row(d).norm_squared() * inverse[d])
                         .sum::<f64>();
-                    inverse_diagonals.push(inverse);
+                    inverse_diagonals.extend(inverse.iter());
                 }
                 frames.push(TiedFrame {
-                    projected_means: frame.means.iter().map(|mean| &semi_tied.b * mean).collect(),
+                    projected_means: frame
+                        .means
+                        .iter()
+                        .flat_map(|mean| (&semi_tied.b * mean).data.as_vec().clone())
+                        .collect(),
                     b: semi_tied.b.clone(),
                     inverse_diagonals,
                 });
@@ -94,9 +104,13 @@ impl Evaluator {
             let mut frames = Vec::with_capacity(model.frames.len());
             for (j, frame) in model.frames.iter().enumerate() {
                 let dim = frame.means[0].len();
-                let factors: Vec<Result<(DMatrix<f64>, f64, f64), TrainError>> = map_indices(k, parallel, |i| {
+                let factors: Vec<Result<Whitened, TrainError>> = map_indices(k, parallel, |i| {
                     let covariance = &frame.covariances[i];
-                    let not_pd = TrainError::NotPositiveDefinite { component: i + 1, frame: j + 1, cov_reg: f64::NAN };
+                    let not_pd = TrainError::NotPositiveDefinite {
+                        component: i + 1,
+                        frame: j + 1,
+                        cov_reg: f64::NAN,
+                    };
                     let l = crate::dense::cholesky(covariance).ok_or(not_pd.clone())?;
                     let log_det = 2.0 * l.diagonal().iter().map(|d| d.ln()).sum::<f64>();
                     let whitener = crate::dense::invert_lower(&l);
@@ -114,11 +128,20 @@ impl Evaluator {
                     whiteners.push(whitener);
                     spreads.push(spread);
                 }
-                frames.push(FullFrame { means: frame.means.clone(), whiteners, spreads });
+                frames.push(FullFrame {
+                    means: frame.means.clone(),
+                    whiteners,
+                    spreads,
+                });
             }
             Frames::Full(frames)
         };
-        Ok(Evaluator { frames, log_norms, precision_traces, parallel })
+        Ok(Evaluator {
+            frames,
+            log_norms,
+            precision_traces,
+            parallel,
+        })
     }
 
     pub fn components(&self) -> usize {
@@ -134,65 +157,123 @@ impl Evaluator {
     /// datapoint t (columns), exactly: the emissions of an HMM.
     pub fn log_densities(&self, data: &Observations) -> DMatrix<f64> {
         let n = data.points();
-        let rows: Vec<Vec<f64>> = match &self.frames {
-            Frames::Tied(frames) => {
-                // (B X)^T, N x D: each latent coordinate over all datapoints, contiguous.
-                let projected: Vec<DMatrix<f64>> =
-                    frames.iter().zip(data.frames()).map(|(f, x)| (&f.b * x).transpose()).collect();
-                map_indices(self.components(), self.parallel, |i| tied_row(frames, &projected, i, self.log_norms[i]))
+        match &self.frames {
+            Frames::Tied(frames) => self.tied_values(frames, data, &self.log_norms),
+            Frames::Full(frames) => {
+                let rows: Vec<Vec<f64>> = map_indices(self.components(), self.parallel, |i| {
+                    let all: Vec<usize> = (0..n).collect();
+                    full_values(frames, data, i, &all, self.log_norms[i])
+                });
+                from_rows(&rows, n)
             }
-            Frames::Full(frames) => map_indices(self.components(), self.parallel, |i| {
-                let all: Vec<usize> = (0..n).collect();
-                full_values(frames, data, i, &all, self.log_norms[i])
-            }),
-        };
-        from_rows(&rows, n)
+        }
+    }
+
+    /// `constants[i] - 1/2 sum_j (tied Mahalanobis distance)` for every component and
+    /// datapoint. Each frame's datapoints are projected once, `(B X)^T`, by one matrix
+    /// product that leaves each latent coordinate contiguous over the datapoints.
+    fn tied_values(
+        &self,
+        frames: &[TiedFrame],
+        data: &Observations,
+        constants: &[f64],
+    ) -> DMatrix<f64> {
+        let (k, n, dim) = (self.components(), data.points(), data.dim());
+        // Each frame's distances are one task when parallel; they are added in frame order.
+        let per_frame: Vec<Vec<Vec<f64>>> = map_indices(frames.len(), self.parallel, |j| {
+            let frame = &frames[j];
+            let z = crate::dense::product(data.frame(j), Op::Transposed, &frame.b, Op::Transposed);
+            (0..k)
+                .map(|i| {
+                    let mut row = vec![0.0; n];
+                    let mean = &frame.projected_means[i * dim..(i + 1) * dim];
+                    let inverse = &frame.inverse_diagonals[i * dim..(i + 1) * dim];
+                    crate::kernels::scaled_distances(&mut row, z.as_slice(), mean, inverse);
+                    row
+                })
+                .collect()
+        });
+        DMatrix::from_fn(k, n, |i, t| {
+            per_frame
+                .iter()
+                .fold(constants[i], |value, frame| value + frame[i][t])
+        })
     }
 
     /// `ln pi_i + sum_j ln N(...)` for every component and datapoint, with the pairs that
     /// provably do not matter left at `-inf` (see the module documentation).
     pub fn log_joint(&self, data: &Observations, log_priors: &[f64]) -> DMatrix<f64> {
         match &self.frames {
-            Frames::Tied(_) => {
-                let mut values = self.log_densities(data);
-                for (i, mut row) in values.row_iter_mut().enumerate() {
-                    row.add_scalar_mut(log_priors[i]);
-                }
-                values
+            Frames::Tied(frames) => {
+                let constants: Vec<f64> = self
+                    .log_norms
+                    .iter()
+                    .zip(log_priors)
+                    .map(|(a, b)| a + b)
+                    .collect();
+                self.tied_values(frames, data, &constants)
             }
             Frames::Full(frames) => self.pruned_log_joint(frames, data, log_priors),
         }
     }
 
-    fn pruned_log_joint(&self, frames: &[FullFrame], data: &Observations, log_priors: &[f64]) -> DMatrix<f64> {
+    fn pruned_log_joint(
+        &self,
+        frames: &[FullFrame],
+        data: &Observations,
+        log_priors: &[f64],
+    ) -> DMatrix<f64> {
         let (k, n) = (self.components(), data.points());
         let constants: Vec<f64> = (0..k).map(|i| log_priors[i] + self.log_norms[i]).collect();
         // Upper bounds of every pair's log joint density.
         let bounds: Vec<Vec<f64>> = map_indices(k, self.parallel, |i| {
             let mut row = vec![constants[i]; n];
             for (frame, x) in frames.iter().zip(data.frames()) {
-                subtract_distance_bounds(&mut row, x, &frame.means[i], &frame.whiteners[i], frame.spreads[i]);
+                subtract_distance_bounds(
+                    &mut row,
+                    x,
+                    &frame.means[i],
+                    &frame.whiteners[i],
+                    frame.spreads[i],
+                );
             }
             row
         });
         let mut out = DMatrix::from_element(k, n, f64::NEG_INFINITY);
         // First, the component of best bound of each datapoint, exactly.
         let first: Vec<usize> = (0..n)
-            .map(|t| (0..k).max_by(|&a, &b| bounds[a][t].total_cmp(&bounds[b][t])).unwrap_or(0))
+            .map(|t| {
+                (0..k)
+                    .max_by(|&a, &b| bounds[a][t].total_cmp(&bounds[b][t]))
+                    .unwrap_or(0)
+            })
             .collect();
-        let chosen: Vec<Vec<usize>> = (0..k).map(|i| (0..n).filter(|&t| first[t] == i).collect()).collect();
+        let chosen: Vec<Vec<usize>> = (0..k)
+            .map(|i| (0..n).filter(|&t| first[t] == i).collect())
+            .collect();
         self.fill(frames, data, &constants, &chosen, &mut out);
         let best: Vec<f64> = (0..n).map(|t| out[(first[t], t)]).collect();
         // Then every other pair whose bound comes within the margin of that value.
         let candidates: Vec<Vec<usize>> = (0..k)
-            .map(|i| (0..n).filter(|&t| first[t] != i && bounds[i][t] >= best[t] - MARGIN).collect())
+            .map(|i| {
+                (0..n)
+                    .filter(|&t| first[t] != i && bounds[i][t] >= best[t] - MARGIN)
+                    .collect()
+            })
             .collect();
         self.fill(frames, data, &constants, &candidates, &mut out);
         out
     }
 
     /// Exact values for the datapoints `columns[i]` of each component i.
-    fn fill(&self, frames: &[FullFrame], data: &Observations, constants: &[f64], columns: &[Vec<usize>], out: &mut DMatrix<f64>) {
+    fn fill(
+        &self,
+        frames: &[FullFrame],
+        data: &Observations,
+        constants: &[f64],
+        columns: &[Vec<usize>],
+        out: &mut DMatrix<f64>,
+    ) {
         let values: Vec<Vec<f64>> = map_indices(self.components(), self.parallel, |i| {
             if columns[i].is_empty() {
                 Vec::new()
@@ -208,23 +289,16 @@ impl Evaluator {
     }
 }
 
-/// Component i's values at every datapoint of a tied model; `projected` holds each frame's
-/// `(B X)^T`.
-fn tied_row(frames: &[TiedFrame], projected: &[DMatrix<f64>], i: usize, constant: f64) -> Vec<f64> {
-    let n = projected[0].nrows();
-    let mut row = vec![constant; n];
-    for (frame, z) in frames.iter().zip(projected) {
-        let mean = frame.projected_means[i].as_slice();
-        let inverse = frame.inverse_diagonals[i].as_slice();
-        crate::kernels::scaled_distances(&mut row, z.as_slice(), mean, inverse);
-    }
-    row
-}
-
 /// `row[t] -= 1/2 lb_t`, where `lb_t` is a lower bound of the Mahalanobis distance of
 /// datapoint t: the larger of `|d|^2 / spread` and the sum of squares of the first rows of
 /// `P d`, with `d = x_t - mean`.
-fn subtract_distance_bounds(row: &mut [f64], x: &DMatrix<f64>, mean: &DVector<f64>, whitener: &DMatrix<f64>, spread: f64) {
+fn subtract_distance_bounds(
+    row: &mut [f64],
+    x: &DMatrix<f64>,
+    mean: &DVector<f64>,
+    whitener: &DMatrix<f64>,
+    spread: f64,
+) {
     let dim = mean.len();
     let prefix = dim.min(PREFIX_ROWS);
     let (mean, p) = (mean.as_slice(), whitener.as_slice());
@@ -248,7 +322,13 @@ fn subtract_distance_bounds(row: &mut [f64], x: &DMatrix<f64>, mean: &DVector<f6
 }
 
 /// Component i's values at the datapoints `columns`, with full covariances.
-fn full_values(frames: &[FullFrame], data: &Observations, i: usize, columns: &[usize], constant: f64) -> Vec<f64> {
+fn full_values(
+    frames: &[FullFrame],
+    data: &Observations,
+    i: usize,
+    columns: &[usize],
+    constant: f64,
+) -> Vec<f64> {
     let mut values = vec![constant; columns.len()];
     for (frame, x) in frames.iter().zip(data.frames()) {
         let mean = &frame.means[i];
@@ -258,7 +338,7 @@ fn full_values(frames: &[FullFrame], data: &Observations, i: usize, columns: &[u
             column.copy_from(&x.column(t));
             column -= mean;
         }
-        let whitened = crate::dense::product(&frame.whiteners[i], crate::dense::Op::Plain, &centred, crate::dense::Op::Plain);
+        let whitened = crate::dense::product(&frame.whiteners[i], Op::Plain, &centred, Op::Plain);
         for (value, column) in values.iter_mut().zip(whitened.column_iter()) {
             *value -= 0.5 * column.norm_squared();
         }
@@ -270,7 +350,10 @@ fn full_values(frames: &[FullFrame], data: &Observations, i: usize, columns: &[u
 /// smaller of its Frobenius norm and its largest absolute row sum (Gershgorin).
 fn spread_bound(covariance: &DMatrix<f64>) -> f64 {
     let frobenius = covariance.norm();
-    let gershgorin = covariance.row_iter().map(|row| row.iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max);
+    let gershgorin = covariance
+        .row_iter()
+        .map(|row| row.iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max);
     frobenius.min(gershgorin)
 }
 
@@ -280,7 +363,11 @@ fn from_rows(rows: &[Vec<f64>], n: usize) -> DMatrix<f64> {
 
 /// `f(0) .. f(count - 1)`, on the rayon pool when `parallel`; the order of the results,
 /// and so every later sum, is the same either way.
-pub(crate) fn map_indices<T: Send>(count: usize, parallel: bool, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
+pub(crate) fn map_indices<T: Send>(
+    count: usize,
+    parallel: bool,
+    f: impl Fn(usize) -> T + Sync + Send,
+) -> Vec<T> {
     if parallel {
         (0..count).into_par_iter().map(f).collect()
     } else {

@@ -16,6 +16,7 @@ use crate::error::{SettingsError, TrainError};
 use crate::kmeans::{kbins, kmeans};
 use crate::observations::Observations;
 pub use estep::{Evaluator, responsibilities};
+pub use mstep::m_step;
 pub use semi_tied::SemiTied;
 
 /// How the first responsibilities are found.
@@ -88,11 +89,14 @@ impl EmSettings {
         if self.sweeps == 0 {
             return Err(SettingsError::Sweeps);
         }
-        if !(self.tol > 0.0) {
+        if self.tol.is_nan() || self.tol <= 0.0 {
             return Err(SettingsError::Tolerance(self.tol));
         }
         if self.max_iter == 0 || self.max_iter < self.min_iter {
-            return Err(SettingsError::Iterations { min: self.min_iter, max: self.max_iter });
+            return Err(SettingsError::Iterations {
+                min: self.min_iter,
+                max: self.max_iter,
+            });
         }
         Ok(())
     }
@@ -132,7 +136,9 @@ impl TpGmm {
             if frame.covariances.is_empty()
                 && let Some(semi_tied) = &frame.semi_tied
             {
-                frame.covariances = (0..self.priors.len()).map(|i| semi_tied.covariance(i)).collect();
+                frame.covariances = (0..self.priors.len())
+                    .map(|i| semi_tied.covariance(i))
+                    .collect();
             }
         }
     }
@@ -142,7 +148,7 @@ impl TpGmm {
         let evaluator = Evaluator::new(self, false)?;
         let log_priors: Vec<f64> = self.priors.iter().map(|p| p.ln()).collect();
         let joint = evaluator.log_joint(data, &log_priors);
-        responsibilities(&joint)
+        estep::responsibilities(&joint)
             .map(|(_, total)| total)
             .map_err(|_| TrainError::NonFiniteLikelihood { iteration: 0 })
     }
@@ -152,7 +158,9 @@ impl TpGmm {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Termination {
     /// The objective per datapoint rose by less than the tolerance.
-    Converged { change: f64 },
+    Converged {
+        change: f64,
+    },
     MaxIterations,
 }
 
@@ -170,9 +178,59 @@ pub struct TrainingReport {
     pub seconds: f64,
 }
 
-/// Trains a model on `data` (Alg. 1 over P frames).
-pub fn train(data: &Observations, settings: &EmSettings) -> Result<(TpGmm, TrainingReport), TrainError> {
-    let started = Instant::now();
+/// The log-likelihood and the objective (log-likelihood plus the regulariser's log-prior)
+/// of a model, each per datapoint, with the responsibilities they came from.
+#[derive(Clone, Debug)]
+pub struct Expectation {
+    pub responsibilities: DMatrix<f64>,
+    pub log_likelihood: f64,
+    pub objective: f64,
+}
+
+/// The E-step of Alg. 1 line 3, with Eq. 12 over the frames.
+pub fn expectation(
+    data: &Observations,
+    model: &TpGmm,
+    settings: &EmSettings,
+    iteration: usize,
+) -> Result<Expectation, TrainError> {
+    let (k, n) = (model.components(), data.points() as f64);
+    let evaluator = Evaluator::new(model, settings.parallel)
+        .map_err(|error| with_regulariser(error, settings))?;
+    let log_priors: Vec<f64> = model.priors.iter().map(|p| p.ln()).collect();
+    let joint = evaluator.log_joint(data, &log_priors);
+    let (responsibilities, total) = estep::responsibilities(&joint)
+        .map_err(|_| TrainError::NonFiniteLikelihood { iteration })?;
+    let prior = -0.5 * settings.cov_reg * n / k as f64 * evaluator.precision_trace();
+    Ok(Expectation {
+        responsibilities,
+        log_likelihood: total / n,
+        objective: (total + prior) / n,
+    })
+}
+
+/// One EM iteration from `model`: its E-step, then the M-step (Alg. 1 lines 3-14). Returns
+/// the new model and the expectation of the old one.
+pub fn em_iteration(
+    data: &Observations,
+    model: &TpGmm,
+    settings: &EmSettings,
+    iteration: usize,
+) -> Result<(TpGmm, Expectation), TrainError> {
+    let expectation = expectation(data, model, settings, iteration)?;
+    let next = mstep::m_step(
+        data,
+        &expectation.responsibilities,
+        settings,
+        Some(model),
+        iteration + 1,
+    )?;
+    Ok((next, expectation))
+}
+
+/// The model after the initialisation: the M-step of hard responsibilities from k-means or
+/// k-bins, with B starting at `b0 I`.
+pub fn initial_model(data: &Observations, settings: &EmSettings) -> Result<TpGmm, TrainError> {
     settings.validate()?;
     let (k, n) = (settings.k, data.points());
     if n < k {
@@ -180,32 +238,47 @@ pub fn train(data: &Observations, settings: &EmSettings) -> Result<(TpGmm, Train
     }
     let labels = initial_labels(data, settings)?;
     let gamma = DMatrix::from_fn(k, n, |i, t| if labels[t] == i { 1.0 } else { 0.0 });
-    let mut model = mstep::m_step(data, &gamma, settings, None, 0)?;
+    mstep::m_step(data, &gamma, settings, None, 0)
+}
+
+/// Trains a model on `data` (Alg. 1 over P frames): EM from the initialisation until the
+/// objective per datapoint rises by less than `tol` (after `min_iter` iterations) or
+/// `max_iter` iterations have run. The model returned is the one whose log-likelihood was
+/// last measured.
+pub fn train(
+    data: &Observations,
+    settings: &EmSettings,
+) -> Result<(TpGmm, TrainingReport), TrainError> {
+    let started = Instant::now();
+    let mut model = initial_model(data, settings)?;
     let mut log_likelihood = Vec::new();
     let mut objective = Vec::new();
     let mut termination = Termination::MaxIterations;
     let mut iterations = 0;
     loop {
-        let evaluator = Evaluator::new(&model, settings.parallel).map_err(|error| with_regulariser(error, settings))?;
-        let log_priors: Vec<f64> = model.priors.iter().map(|p| p.ln()).collect();
-        let joint = evaluator.log_joint(data, &log_priors);
-        let (gamma, total) =
-            responsibilities(&joint).map_err(|_| TrainError::NonFiniteLikelihood { iteration: iterations })?;
-        let prior = -0.5 * settings.cov_reg * n as f64 / k as f64 * evaluator.precision_trace();
-        log_likelihood.push(total / n as f64);
-        objective.push((total + prior) / n as f64);
+        let measured = expectation(data, &model, settings, iterations)?;
+        log_likelihood.push(measured.log_likelihood);
+        objective.push(measured.objective);
         if let [.., before, last] = objective[..]
             && iterations >= settings.min_iter
             && last - before < settings.tol
         {
-            termination = Termination::Converged { change: last - before };
+            termination = Termination::Converged {
+                change: last - before,
+            };
             break;
         }
         if iterations == settings.max_iter {
             break;
         }
         iterations += 1;
-        model = mstep::m_step(data, &gamma, settings, Some(&model), iterations)?;
+        model = mstep::m_step(
+            data,
+            &measured.responsibilities,
+            settings,
+            Some(&model),
+            iterations,
+        )?;
     }
     model.compose_covariances();
     let report = TrainingReport {
@@ -223,7 +296,10 @@ fn initial_labels(data: &Observations, settings: &EmSettings) -> Result<Vec<usiz
         Init::KMeans => Ok(kmeans(&data.stacked(), settings.k, settings.seed, 100).labels),
         Init::KBins => {
             if let Some(&length) = data.lengths().iter().find(|&&length| length < settings.k) {
-                return Err(TrainError::ShortDemonstration { length, k: settings.k });
+                return Err(TrainError::ShortDemonstration {
+                    length,
+                    k: settings.k,
+                });
             }
             Ok(kbins(data.lengths(), settings.k))
         }
@@ -232,9 +308,13 @@ fn initial_labels(data: &Observations, settings: &EmSettings) -> Result<Vec<usiz
 
 fn with_regulariser(error: TrainError, settings: &EmSettings) -> TrainError {
     match error {
-        TrainError::NotPositiveDefinite { component, frame, .. } => {
-            TrainError::NotPositiveDefinite { component, frame, cov_reg: settings.cov_reg }
-        }
+        TrainError::NotPositiveDefinite {
+            component, frame, ..
+        } => TrainError::NotPositiveDefinite {
+            component,
+            frame,
+            cov_reg: settings.cov_reg,
+        },
         other => other,
     }
 }

@@ -11,9 +11,10 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::dense::Op;
 use crate::error::TrainError;
 use crate::gmm::estep::map_indices;
-use crate::gmm::semi_tied::{self, SemiTied};
+use crate::gmm::semi_tied::{self, Scatter, SemiTied};
 use crate::gmm::{EmSettings, FrameGaussians, TpGmm};
 use crate::observations::Observations;
 
@@ -32,29 +33,57 @@ pub fn m_step(
 ) -> Result<TpGmm, TrainError> {
     let (k, n) = gamma.shape();
     let weights: Vec<f64> = gamma.row_iter().map(|row| row.sum()).collect();
-    if let Some(i) = weights.iter().position(|&w| !(w > MIN_WEIGHT)) {
-        return Err(TrainError::EmptyComponent { component: i + 1, iteration });
+    if let Some(i) = weights.iter().position(|&w| w.is_nan() || w <= MIN_WEIGHT) {
+        return Err(TrainError::EmptyComponent {
+            component: i + 1,
+            iteration,
+        });
     }
     let priors: Vec<f64> = weights.iter().map(|w| w / n as f64).collect();
     let active: Vec<Vec<usize>> = gamma
         .row_iter()
-        .map(|row| row.iter().enumerate().filter(|(_, h)| **h > 0.0).map(|(t, _)| t).collect())
+        .map(|row| {
+            row.iter()
+                .enumerate()
+                .filter(|(_, h)| **h > 0.0)
+                .map(|(t, _)| t)
+                .collect()
+        })
         .collect();
-    if std::env::var_os("TASKC_DEBUG_ACTIVE").is_some() { eprintln!("active pairs {}", active.iter().map(Vec::len).sum::<usize>()); }
     let prior_strength = settings.cov_reg * n as f64 / k as f64;
-    let mut frames = Vec::with_capacity(data.frame_count());
-    for (j, x) in data.frames().iter().enumerate() {
-        let moments: Vec<(DVector<f64>, DMatrix<f64>)> = map_indices(k, settings.parallel, |i| {
-            let (mean, mut covariance) = weighted_moments(x, gamma, i, &active[i], weights[i]);
-            for d in 0..covariance.nrows() {
-                covariance[(d, d)] += prior_strength / weights[i];
-            }
-            (mean, covariance)
+    // Frames are independent given the responsibilities: each is one task when parallel.
+    let frame_count = data.frame_count();
+    let frames: Vec<Result<FrameGaussians, TrainError>> =
+        map_indices(frame_count, settings.parallel && frame_count > 1, |j| {
+            let x = data.frame(j);
+            let components_in_parallel = settings.parallel && frame_count == 1;
+            let moments: Vec<(DVector<f64>, Scatter)> =
+                map_indices(k, components_in_parallel, |i| {
+                    let (mean, mut covariance, points) =
+                        weighted_moments(x, gamma, i, &active[i], weights[i]);
+                    let ridge = prior_strength / weights[i];
+                    for d in 0..covariance.nrows() {
+                        covariance[(d, d)] += ridge;
+                    }
+                    (
+                        mean,
+                        Scatter {
+                            covariance,
+                            points,
+                            weight: weights[i],
+                            ridge,
+                        },
+                    )
+                });
+            let (means, scatters): (Vec<_>, Vec<_>) = moments.into_iter().unzip();
+            tie(j, means, scatters, settings, previous)
         });
-        let (means, samples): (Vec<_>, Vec<_>) = moments.into_iter().unzip();
-        frames.push(tie(j, means, samples, &weights, settings, previous)?);
-    }
-    Ok(TpGmm { alpha: settings.alpha, priors, frames })
+    let frames = frames.into_iter().collect::<Result<Vec<_>, _>>()?;
+    Ok(TpGmm {
+        alpha: settings.alpha,
+        priors,
+        frames,
+    })
 }
 
 /// Eq. 10: full covariances for alpha = 0; otherwise the semi-tied update, blended with the
@@ -63,26 +92,44 @@ pub fn m_step(
 fn tie(
     j: usize,
     means: Vec<DVector<f64>>,
-    samples: Vec<DMatrix<f64>>,
-    weights: &[f64],
+    scatters: Vec<Scatter>,
     settings: &EmSettings,
     previous: Option<&TpGmm>,
 ) -> Result<FrameGaussians, TrainError> {
     if settings.alpha == 0.0 {
-        return Ok(FrameGaussians { means, covariances: samples, semi_tied: None });
+        let covariances = scatters
+            .into_iter()
+            .map(|scatter| scatter.covariance)
+            .collect();
+        return Ok(FrameGaussians {
+            means,
+            covariances,
+            semi_tied: None,
+        });
     }
     let dim = means[0].len();
     let start = previous
         .and_then(|model| model.frames[j].semi_tied.as_ref())
-        .map_or_else(|| DMatrix::identity(dim, dim) * settings.b0, |semi_tied| semi_tied.b.clone());
-    let semi_tied = semi_tied::update(start, &samples, weights, settings.sweeps)
+        .map_or_else(
+            || DMatrix::identity(dim, dim) * settings.b0,
+            |semi_tied| semi_tied.b.clone(),
+        );
+    let semi_tied = semi_tied::update(start, &scatters, settings.sweeps)
         .map_err(|_| TrainError::SingularBasis { frame: j + 1 })?;
     let covariances = if settings.alpha < 1.0 {
+        let samples: Vec<DMatrix<f64>> = scatters
+            .into_iter()
+            .map(|scatter| scatter.covariance)
+            .collect();
         blend(&semi_tied, &samples, settings.alpha)
     } else {
         Vec::new()
     };
-    Ok(FrameGaussians { means, covariances, semi_tied: Some(semi_tied) })
+    Ok(FrameGaussians {
+        means,
+        covariances,
+        semi_tied: Some(semi_tied),
+    })
 }
 
 /// `alpha H diag_i H^T + (1 - alpha) S_i` for every component (Eq. 10).
@@ -100,37 +147,45 @@ const DIRECT_DIM: usize = 16;
 
 /// The weighted mean and sample covariance (Eq. 8) of component i over the datapoints
 /// `active` (those with a responsibility above zero).
-fn weighted_moments(x: &DMatrix<f64>, gamma: &DMatrix<f64>, i: usize, active: &[usize], weight: f64) -> (DVector<f64>, DMatrix<f64>) {
+fn weighted_moments(
+    x: &DMatrix<f64>,
+    gamma: &DMatrix<f64>,
+    i: usize,
+    active: &[usize],
+    weight: f64,
+) -> (DVector<f64>, DMatrix<f64>, Option<DMatrix<f64>>) {
     let dim = x.nrows();
     let k = gamma.nrows();
     let (points, responsibilities) = (x.as_slice(), gamma.as_slice());
     let mut mean = vec![0.0; dim];
-    for &t in active {
-        let h = responsibilities[t * k + i];
-        for (m, v) in mean.iter_mut().zip(&points[t * dim..(t + 1) * dim]) {
-            *m += h * v;
-        }
-    }
-    mean.iter_mut().for_each(|m| *m /= weight);
     // Rows `sqrt(h_t) (x_t - mean)`: the covariance is their Gram matrix over the weight.
     let mut rows = vec![0.0; active.len() * dim];
-    for (row, &t) in rows.chunks_exact_mut(dim).zip(active) {
-        let root = responsibilities[t * k + i].sqrt();
-        for ((y, v), m) in row.iter_mut().zip(&points[t * dim..(t + 1) * dim]).zip(&mean) {
-            *y = root * (v - m);
-        }
-    }
-    let covariance = if dim <= DIRECT_DIM {
-        let mut sums = vec![0.0; dim * dim];
-        crate::kernels::dispatch_dim!(dim, D => crate::kernels::gram::<D>(&mut sums, &rows),
-            _ => crate::kernels::gram_any(&mut sums, &rows, dim));
-        DMatrix::from_vec(dim, dim, sums) / weight
+    let weighted = active.iter().map(|&t| (t, responsibilities[t * k + i]));
+    crate::kernels::dispatch_dim!(dim, D => crate::kernels::centred_rows::<D>(&mut mean, &mut rows, points, weighted, weight),
+        _ => crate::kernels::centred_rows_any(&mut mean, &mut rows, points, weighted, weight));
+    // The rows, read as the columns of a D x m matrix Y: S = Y Y^T / n.
+    let points = DMatrix::from_vec(dim, active.len(), rows);
+    let mut covariance = DMatrix::zeros(dim, dim);
+    if dim <= DIRECT_DIM {
+        crate::kernels::dispatch_dim!(dim, D => crate::kernels::gram::<D>(covariance.as_mut_slice(), points.as_slice()),
+            _ => crate::kernels::gram_any(covariance.as_mut_slice(), points.as_slice(), dim));
+        covariance /= weight;
     } else {
-        // The rows as the columns of a D x m matrix Y: S = Y Y^T / n.
-        let y = DMatrix::from_vec(dim, active.len(), rows);
-        let mut covariance = DMatrix::zeros(dim, dim);
-        covariance.gemm(1.0 / weight, &y, &y.transpose(), 0.0);
-        covariance
-    };
-    (DVector::from_vec(mean), crate::gaussian::symmetrize(covariance))
+        crate::dense::gemm(
+            &mut covariance,
+            1.0 / weight,
+            &points,
+            Op::Plain,
+            &points,
+            Op::Transposed,
+            false,
+        );
+    }
+    // The datapoints are kept where Eq. 9 may be cheaper from them (see `semi_tied`).
+    let points = (dim > DIRECT_DIM).then_some(points);
+    (
+        DVector::from_vec(mean),
+        crate::gaussian::symmetrize(covariance),
+        points,
+    )
 }

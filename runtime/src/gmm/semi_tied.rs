@@ -40,29 +40,75 @@ impl SemiTied {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Singular;
 
-/// Runs `sweeps` sweeps of the row-by-row update on `b`, for sample covariances `s` (already
-/// regularised) with weights `n` (the components' total responsibilities).
-pub fn update(mut b: DMatrix<f64>, s: &[DMatrix<f64>], n: &[f64], sweeps: usize) -> Result<SemiTied, Singular> {
+/// One component's share of the update: its regularised sample covariance
+/// `S_i = Y_i Y_i^T / n_i + ridge I` and weight `n_i`, and, when at hand, the weighted,
+/// centred datapoints `Y_i` (D x m_i) that it came from. With few datapoints per component
+/// (the whole-body model has about 7 per component in 94 dimensions) Eq. 9 is far cheaper
+/// from `Y_i` than from `S_i`.
+#[derive(Clone, Debug)]
+pub struct Scatter {
+    pub covariance: DMatrix<f64>,
+    pub points: Option<DMatrix<f64>>,
+    pub weight: f64,
+    pub ridge: f64,
+}
+
+impl Scatter {
+    /// A scatter known only by its covariance.
+    pub fn from_covariance(covariance: DMatrix<f64>, weight: f64) -> Scatter {
+        Scatter {
+            covariance,
+            points: None,
+            weight,
+            ridge: 0.0,
+        }
+    }
+}
+
+/// Below this dimension the row solves of Eq. 5 run on slices; above it, through faer.
+const SMALL_DIM: usize = 32;
+
+/// Runs `sweeps` sweeps of the row-by-row update on `b`.
+pub fn update(
+    mut b: DMatrix<f64>,
+    scatters: &[Scatter],
+    sweeps: usize,
+) -> Result<SemiTied, Singular> {
     let dim = b.nrows();
-    let total: f64 = n.iter().sum();
+    let total: f64 = scatters.iter().map(|scatter| scatter.weight).sum();
+    let packed = packed_covariances(scatters);
+    let stacked = stacked_covariances(scatters);
     let mut b_inverse = DMatrix::zeros(dim, dim);
     let mut log_abs_det_b = 0.0;
-    let mut g = vec![0.0; dim * dim];
     let mut row = vec![0.0; dim];
     for _ in 0..sweeps {
         // A fresh inverse at the start of each sweep keeps rounding from accumulating.
         let lu = b.clone().lu();
         log_abs_det_b = lu.u().diagonal().iter().map(|u| u.abs().ln()).sum();
         b_inverse = lu.try_inverse().ok_or(Singular)?;
-        let diagonals = diagonals(&b, s);
+        let diagonals = diagonals_with(&b, scatters, &stacked);
+        // Column d holds G_d of Eq. 7, packed: sum_i n_i / diag_i[d] S_i for every d at once.
+        let weights = DMatrix::from_fn(scatters.len(), dim, |i, d| {
+            scatters[i].weight / diagonals[i][d]
+        });
+        let g_all = crate::dense::product(
+            &packed,
+            crate::dense::Op::Plain,
+            &weights,
+            crate::dense::Op::Plain,
+        );
         for d in 0..dim {
-            weighted_sum(&mut g, s, n, &diagonals, d);
+            let mut g = unpack(g_all.column(d).as_slice(), dim);
             row.copy_from_slice(b_inverse.column(d).as_slice());
-            if !crate::dense::cholesky_solve(&mut g, dim, &mut row) {
+            if !solve_spd(&mut g, dim, &mut row) {
                 return Err(Singular);
             }
             // c_d G_d^-1 c_d^T, with c_d the column of B^-1 that `row` was solved from.
-            let quadratic: f64 = row.iter().zip(b_inverse.column(d).iter()).map(|(a, c)| a * c).sum();
+            let quadratic: f64 = row
+                .iter()
+                .zip(b_inverse.column(d).iter())
+                .map(|(a, c)| a * c)
+                .sum();
             if !(quadratic > 0.0 && quadratic.is_finite()) {
                 return Err(Singular);
             }
@@ -71,58 +117,161 @@ pub fn update(mut b: DMatrix<f64>, s: &[DMatrix<f64>], n: &[f64], sweeps: usize)
             log_abs_det_b += replace_row(&mut b, &mut b_inverse, d, &row)?;
         }
     }
-    let diagonals = diagonals(&b, s);
-    Ok(SemiTied { b, h: b_inverse, diagonals, log_abs_det_b })
+    let diagonals = diagonals_with(&b, scatters, &stacked);
+    Ok(SemiTied {
+        b,
+        h: b_inverse,
+        diagonals,
+        log_abs_det_b,
+    })
+}
+
+/// `G x = rhs` for a symmetric positive definite G (full storage), into `rhs`.
+fn solve_spd(g: &mut DMatrix<f64>, dim: usize, rhs: &mut [f64]) -> bool {
+    if dim <= SMALL_DIM {
+        return crate::dense::cholesky_solve(g.as_mut_slice(), dim, rhs);
+    }
+    let Some(l) = crate::dense::cholesky(g) else {
+        return false;
+    };
+    let mut x = DVector::from_column_slice(rhs);
+    if !l.solve_lower_triangular_mut(&mut x) || !l.tr_solve_lower_triangular_mut(&mut x) {
+        return false;
+    }
+    rhs.copy_from_slice(x.as_slice());
+    true
+}
+
+/// The upper triangles of the components' covariances, one column each
+/// (`D (D + 1) / 2 x K`), so that every `G_d` comes from one matrix product.
+fn packed_covariances(scatters: &[Scatter]) -> DMatrix<f64> {
+    let dim = scatters[0].covariance.nrows();
+    let mut packed = DMatrix::zeros(dim * (dim + 1) / 2, scatters.len());
+    for (i, scatter) in scatters.iter().enumerate() {
+        let mut at = 0;
+        for c in 0..dim {
+            for r in 0..=c {
+                packed[(at, i)] = scatter.covariance[(r, c)];
+                at += 1;
+            }
+        }
+    }
+    packed
+}
+
+fn unpack(packed: &[f64], dim: usize) -> DMatrix<f64> {
+    let mut full = DMatrix::zeros(dim, dim);
+    let mut at = 0;
+    for c in 0..dim {
+        for r in 0..=c {
+            full[(r, c)] = packed[at];
+            full[(c, r)] = packed[at];
+            at += 1;
+        }
+    }
+    full
+}
+
+/// The components' covariances side by side, `[S_1 ... S_K]` (D x D K).
+fn stacked_covariances(scatters: &[Scatter]) -> DMatrix<f64> {
+    let dim = scatters[0].covariance.nrows();
+    let mut stacked = DMatrix::zeros(dim, dim * scatters.len());
+    for (i, scatter) in scatters.iter().enumerate() {
+        stacked
+            .columns_mut(i * dim, dim)
+            .copy_from(&scatter.covariance);
+    }
+    stacked
 }
 
 /// `diag(B S_i B^T)` for every component (Eq. 9): `b_d S_i b_d^T` for each row d.
-pub fn diagonals(b: &DMatrix<f64>, s: &[DMatrix<f64>]) -> Vec<DVector<f64>> {
-    let dim = b.nrows();
-    let rows: Vec<Vec<f64>> = (0..dim).map(|d| b.row(d).iter().copied().collect()).collect();
-    let mut product = vec![0.0; dim];
-    s.iter()
-        .map(|s_i| {
-            let columns = s_i.as_slice();
-            DVector::from_iterator(
-                dim,
-                rows.iter().map(|b_d| {
-                    product.iter_mut().for_each(|p| *p = 0.0);
-                    for (column, &weight) in columns.chunks_exact(dim).zip(b_d) {
-                        for (p, value) in product.iter_mut().zip(column) {
-                            *p += weight * value;
-                        }
-                    }
-                    product.iter().zip(b_d).map(|(p, b)| p * b).sum::<f64>()
-                }),
-            )
-        })
-        .collect()
+pub fn diagonals(b: &DMatrix<f64>, scatters: &[Scatter]) -> Vec<DVector<f64>> {
+    diagonals_with(b, scatters, &stacked_covariances(scatters))
 }
 
-/// `G_d = sum_i n_i / diag_i[d] S_i` (Eq. 7), into `g`.
-fn weighted_sum(g: &mut [f64], s: &[DMatrix<f64>], n: &[f64], diagonals: &[DVector<f64>], d: usize) {
-    g.iter_mut().for_each(|v| *v = 0.0);
-    for ((s_i, &n_i), diagonal) in s.iter().zip(n).zip(diagonals) {
-        let weight = n_i / diagonal[d];
-        for (g, s) in g.iter_mut().zip(s_i.as_slice()) {
-            *g += weight * s;
+/// [`diagonals`] with the covariances already stacked. From the datapoints when every
+/// component has them and they are fewer than the covariances' columns:
+/// `|(B Y_i)_d|^2 / n_i + ridge |b_d|^2`; otherwise from one product `B [S_1 ... S_K]`.
+fn diagonals_with(
+    b: &DMatrix<f64>,
+    scatters: &[Scatter],
+    stacked: &DMatrix<f64>,
+) -> Vec<DVector<f64>> {
+    let dim = b.nrows();
+    let points: Option<Vec<&DMatrix<f64>>> = scatters
+        .iter()
+        .map(|scatter| scatter.points.as_ref())
+        .collect();
+    if let Some(points) = points {
+        let rows: usize = points.iter().map(|y| y.ncols()).sum();
+        if rows < scatters.len() * dim {
+            let row_norms: Vec<f64> = (0..dim).map(|d| b.row(d).norm_squared()).collect();
+            return scatters
+                .iter()
+                .zip(points)
+                .map(|(scatter, y)| {
+                    let projected = crate::dense::product(
+                        b,
+                        crate::dense::Op::Plain,
+                        y,
+                        crate::dense::Op::Plain,
+                    );
+                    DVector::from_fn(dim, |d, _| {
+                        projected.row(d).norm_squared() / scatter.weight
+                            + scatter.ridge * row_norms[d]
+                    })
+                })
+                .collect();
         }
     }
+    // `(B S_i)[d, e] B[d, e]` summed over e, column by column so that the sums run across
+    // the rows d together instead of one long chain per row.
+    let bs = crate::dense::product(b, crate::dense::Op::Plain, stacked, crate::dense::Op::Plain);
+    (0..scatters.len())
+        .map(|i| {
+            let mut diagonal = vec![0.0; dim];
+            for (e, b_column) in b.column_iter().enumerate() {
+                let bs_column = bs.column(i * dim + e);
+                for ((value, x), y) in diagonal
+                    .iter_mut()
+                    .zip(bs_column.iter())
+                    .zip(b_column.iter())
+                {
+                    *value += x * y;
+                }
+            }
+            DVector::from_vec(diagonal)
+        })
+        .collect()
 }
 
 /// Sets row d of B to `row` and updates `B^-1` to match (Sherman-Morrison):
 /// `B' = B + e_d delta^T`, `B'^-1 = B^-1 - (B^-1 e_d)(delta^T B^-1) / (1 + delta^T B^-1 e_d)`.
 /// Returns `ln |1 + delta^T B^-1 e_d|`, the change of `ln |det B|` (matrix determinant lemma).
-fn replace_row(b: &mut DMatrix<f64>, b_inverse: &mut DMatrix<f64>, d: usize, row: &[f64]) -> Result<f64, Singular> {
+fn replace_row(
+    b: &mut DMatrix<f64>,
+    b_inverse: &mut DMatrix<f64>,
+    d: usize,
+    row: &[f64],
+) -> Result<f64, Singular> {
     let dim = b.nrows();
-    let delta = DVector::from_iterator(dim, (0..dim).map(|e| row[e] - b[(d, e)]));
-    let u: DVector<f64> = b_inverse.column(d).into_owned();
-    let v = b_inverse.tr_mul(&delta);
-    let denominator = 1.0 + delta.dot(&u);
-    if !(denominator.abs() > f64::EPSILON) {
+    let delta: Vec<f64> = (0..dim).map(|e| row[e] - b[(d, e)]).collect();
+    let u: Vec<f64> = b_inverse.column(d).iter().copied().collect();
+    // v = delta^T B^-1, column by column of B^-1.
+    let v: Vec<f64> = b_inverse
+        .column_iter()
+        .map(|column| column.iter().zip(&delta).map(|(a, b)| a * b).sum())
+        .collect();
+    let denominator = 1.0 + delta.iter().zip(&u).map(|(a, b)| a * b).sum::<f64>();
+    if denominator.is_nan() || denominator.abs() <= f64::EPSILON {
         return Err(Singular);
     }
-    b_inverse.ger(-1.0 / denominator, &u, &v, 1.0);
+    for (column, &v_c) in b_inverse.as_mut_slice().chunks_exact_mut(dim).zip(&v) {
+        let scale = v_c / denominator;
+        for (value, &u_r) in column.iter_mut().zip(&u) {
+            *value -= u_r * scale;
+        }
+    }
     for (e, value) in row.iter().enumerate() {
         b[(d, e)] = *value;
     }
@@ -133,12 +282,24 @@ fn replace_row(b: &mut DMatrix<f64>, b_inverse: &mut DMatrix<f64>, d: usize, row
 mod tests {
     use super::*;
     use crate::gaussian::tests::random_spd;
-    use rand::SeedableRng;
+    use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
     /// The auxiliary function the update maximises, up to constants:
     /// `sum_i n_i (ln |B|^2 - ln |diag_i| - tr(diag_i^-1 B S_i B^T))`.
-    fn auxiliary(b: &DMatrix<f64>, diagonals: &[DVector<f64>], s: &[DMatrix<f64>], n: &[f64]) -> f64 {
+    fn scatters(s: &[DMatrix<f64>], n: &[f64]) -> Vec<Scatter> {
+        s.iter()
+            .zip(n)
+            .map(|(s, n)| Scatter::from_covariance(s.clone(), *n))
+            .collect()
+    }
+
+    fn auxiliary(
+        b: &DMatrix<f64>,
+        diagonals: &[DVector<f64>],
+        s: &[DMatrix<f64>],
+        n: &[f64],
+    ) -> f64 {
         let log_det_b = b.clone().lu().determinant().abs().ln();
         s.iter()
             .zip(n)
@@ -157,11 +318,14 @@ mod tests {
         let s: Vec<DMatrix<f64>> = (0..4).map(|_| random_spd(6, &mut rng)).collect();
         let n = [10.0, 20.0, 5.0, 40.0];
         let mut b = DMatrix::identity(6, 6) * 0.1;
-        let mut previous = auxiliary(&b, &diagonals(&b, &s), &s, &n);
+        let mut previous = auxiliary(&b, &diagonals(&b, &scatters(&s, &n)), &s, &n);
         for _ in 0..20 {
-            let fitted = update(b.clone(), &s, &n, 1).unwrap();
+            let fitted = update(b.clone(), &scatters(&s, &n), 1).unwrap();
             let value = auxiliary(&fitted.b, &fitted.diagonals, &s, &n);
-            assert!(value >= previous - 1e-9 * previous.abs(), "{value} < {previous}");
+            assert!(
+                value >= previous - 1e-9 * previous.abs(),
+                "{value} < {previous}"
+            );
             previous = value;
             // The rank-one updates kept B^-1 and ln |det B| exact.
             assert!((&fitted.h * &fitted.b - DMatrix::identity(6, 6)).norm() < 1e-9);
@@ -175,7 +339,12 @@ mod tests {
     fn the_tied_covariances_are_diagonal_in_the_basis() {
         let mut rng = ChaCha8Rng::seed_from_u64(10);
         let s: Vec<DMatrix<f64>> = (0..3).map(|_| random_spd(5, &mut rng)).collect();
-        let fitted = update(DMatrix::identity(5, 5) * 0.1, &s, &[1.0, 2.0, 3.0], 10).unwrap();
+        let fitted = update(
+            DMatrix::identity(5, 5) * 0.1,
+            &scatters(&s, &[1.0, 2.0, 3.0]),
+            10,
+        )
+        .unwrap();
         for i in 0..3 {
             let sigma = fitted.covariance(i);
             let rotated = &fitted.b * sigma * fitted.b.transpose();
@@ -190,11 +359,56 @@ mod tests {
     }
 
     #[test]
+    fn diagonals_from_datapoints_equal_those_from_covariances() {
+        let mut rng = ChaCha8Rng::seed_from_u64(12);
+        let b = random_spd(6, &mut rng);
+        let scatters: Vec<Scatter> = (0..3)
+            .map(|i| {
+                let y = DMatrix::from_fn(6, 2 + i, |_, _| rng.random_range(-1.0..1.0));
+                let weight = 3.0 + i as f64;
+                let ridge = 0.01 * (i + 1) as f64;
+                let covariance = &y * y.transpose() / weight + DMatrix::identity(6, 6) * ridge;
+                Scatter {
+                    covariance,
+                    points: Some(y),
+                    weight,
+                    ridge,
+                }
+            })
+            .collect();
+        let from_points = diagonals(&b, &scatters);
+        let plain: Vec<Scatter> = scatters
+            .iter()
+            .map(|s| Scatter::from_covariance(s.covariance.clone(), s.weight))
+            .collect();
+        let from_covariances = diagonals(&b, &plain);
+        for (a, c) in from_points.iter().zip(&from_covariances) {
+            assert!((a - c).amax() < 1e-12 * c.amax());
+        }
+    }
+
+    #[test]
+    fn large_dimensions_take_the_faer_path_and_agree() {
+        let mut rng = ChaCha8Rng::seed_from_u64(13);
+        let s: Vec<DMatrix<f64>> = (0..3).map(|_| random_spd(40, &mut rng)).collect();
+        let n = [5.0, 7.0, 9.0];
+        let fitted = update(DMatrix::identity(40, 40) * 0.1, &scatters(&s, &n), 2).unwrap();
+        assert!((&fitted.h * &fitted.b - DMatrix::identity(40, 40)).amax() < 1e-8);
+        let start = auxiliary(
+            &(DMatrix::identity(40, 40) * 0.1),
+            &diagonals(&(DMatrix::identity(40, 40) * 0.1), &scatters(&s, &n)),
+            &s,
+            &n,
+        );
+        assert!(auxiliary(&fitted.b, &fitted.diagonals, &s, &n) > start);
+    }
+
+    #[test]
     fn one_component_is_fitted_exactly() {
         // Any single covariance is semi-tied: with one component, H diag H^T converges to S.
         let mut rng = ChaCha8Rng::seed_from_u64(11);
         let s = vec![random_spd(4, &mut rng)];
-        let fitted = update(DMatrix::identity(4, 4) * 0.1, &s, &[50.0], 500).unwrap();
+        let fitted = update(DMatrix::identity(4, 4) * 0.1, &scatters(&s, &[50.0]), 500).unwrap();
         assert!((fitted.covariance(0) - &s[0]).norm() < 1e-8 * s[0].norm());
     }
 }

@@ -11,8 +11,14 @@ use taskc_runtime::observations::{Demonstration, Observations};
 pub fn valve_layout() -> Layout {
     Layout::new(
         vec![
-            Block { name: "position".into(), space: Space::Euclidean(3) },
-            Block { name: "orientation".into(), space: Space::Quaternion },
+            Block {
+                name: "position".into(),
+                space: Space::Euclidean(3),
+            },
+            Block {
+                name: "orientation".into(),
+                space: Space::Quaternion,
+            },
         ],
         1,
     )
@@ -26,22 +32,38 @@ fn names(list: &[&str]) -> Vec<String> {
 pub fn valve_map() -> ColumnMap {
     ColumnMap {
         values: vec![names(&["x", "y", "z"]), names(&["qw", "qx", "qy", "qz"])],
-        rates: vec![Some(names(&["dx", "dy", "dz"])), Some(names(&["dqw", "dqx", "dqy", "dqz"]))],
+        rates: vec![
+            Some(names(&["dx", "dy", "dz"])),
+            Some(names(&["dqw", "dqx", "dqy", "dqz"])),
+        ],
         frames: ["valve_start", "valve_goal"]
             .iter()
-            .map(|name| FrameSource::Columns { name: name.to_string(), prefix: name.to_string(), varying: false })
+            .map(|name| FrameSource::Columns {
+                name: name.to_string(),
+                prefix: name.to_string(),
+                varying: false,
+            })
             .collect(),
     }
 }
 
 pub fn valve_file(number: usize) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../data/baxter_valve/demo_{number}.csv"))
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join(format!("../data/baxter_valve/demo_{number}.csv"))
 }
 
 pub fn valve_demos(numbers: &[usize]) -> Vec<Demonstration> {
     numbers
         .iter()
-        .map(|&n| demonstration(&CsvTable::read(&valve_file(n)).unwrap(), &valve_layout(), &valve_map(), 0.1).unwrap())
+        .map(|&n| {
+            demonstration(
+                &CsvTable::read(&valve_file(n)).unwrap(),
+                &valve_layout(),
+                &valve_map(),
+                0.1,
+            )
+            .unwrap()
+        })
         .collect()
 }
 

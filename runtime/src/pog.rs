@@ -1,0 +1,206 @@
+//! Adapting a task-parameterized model to new frames (Eqs. 13-14): each component's Gaussians
+//! in the P frames are mapped into the world by the new frames, `N(A_j mu_i^(j) + b_j,
+//! A_j Sigma_i^(j) A_j^T)`, and multiplied.
+//!
+//! The product is formed two Gaussians at a time, each step with one Cholesky solve and no
+//! explicit inverse: for `N(a, A) N(b, B)`, with `S = A + B`,
+//! `Sigma = A S^-1 B = A - A S^-1 A` and `mu = a + A S^-1 (b - a)`. This equals Eq. 14's
+//! `(sum_j Sigma_j^-1)^-1` form and stays accurate when one frame is far more precise than
+//! another, which is the usual case (a frame that the task must reach exactly).
+
+use nalgebra::DMatrix;
+
+use crate::frames::Frame;
+use crate::gaussian::{Factor, Gaussian, symmetrize};
+use crate::gmm::TpGmm;
+use crate::layout::Layout;
+
+/// The product's covariance lost positive definiteness (the frames' covariances are not
+/// valid covariances).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("the product of Gaussians of component {component} is not positive definite")]
+pub struct PogError {
+    pub component: usize,
+}
+
+/// Component i of frame j seen in the world through `frame`: `N(A mu + b, A Sigma A^T)`.
+pub fn transformed(
+    model: &TpGmm,
+    layout: &Layout,
+    component: usize,
+    j: usize,
+    frame: &Frame,
+) -> Gaussian {
+    let local = &model.frames[j];
+    let mut mean = local.means[component].clone();
+    frame.to_global(
+        layout,
+        local.means[component].as_slice(),
+        mean.as_mut_slice(),
+    );
+    let a = frame.a_matrix(layout);
+    let covariance = symmetrize(&a * &local.covariances[component] * a.transpose());
+    Gaussian::new(mean, covariance)
+}
+
+/// `N(a) N(b)`, normalised, by one Cholesky solve.
+pub fn product(a: &Gaussian, b: &Gaussian) -> Option<Gaussian> {
+    let sum = Factor::new(&a.covariance + &b.covariance)?;
+    // S^-1 A, so that A S^-1 = (S^-1 A)^T.
+    let gain_t = sum.solve_matrix(&a.covariance);
+    let gain = gain_t.transpose();
+    let mean = &a.mean + &gain * (&b.mean - &a.mean);
+    let covariance = symmetrize(&a.covariance - &gain * &a.covariance);
+    Some(Gaussian::new(mean, covariance))
+}
+
+/// Every component adapted to `frames` (one per model frame, in order): the Gaussians
+/// `N(mu~_i, Sigma~_i)` of Eq. 14.
+pub fn adapt(model: &TpGmm, layout: &Layout, frames: &[Frame]) -> Result<Vec<Gaussian>, PogError> {
+    (0..model.components())
+        .map(|i| {
+            let mut gaussians = frames
+                .iter()
+                .enumerate()
+                .map(|(j, frame)| transformed(model, layout, i, j, frame));
+            let first = gaussians.next().ok_or(PogError { component: i + 1 })?;
+            gaussians.try_fold(first, |acc, next| {
+                product(&acc, &next).ok_or(PogError { component: i + 1 })
+            })
+        })
+        .collect()
+}
+
+/// The precision form of Eq. 14, with explicit inverses: the independent reference that
+/// the tests hold [`product`] to.
+pub fn product_by_precisions(gaussians: &[Gaussian]) -> Option<Gaussian> {
+    let dim = gaussians.first()?.mean.len();
+    let mut precision = DMatrix::zeros(dim, dim);
+    let mut information = nalgebra::DVector::zeros(dim);
+    for gaussian in gaussians {
+        let inverse = gaussian.covariance.clone().try_inverse()?;
+        information += &inverse * &gaussian.mean;
+        precision += inverse;
+    }
+    let covariance = precision.try_inverse()?;
+    Some(Gaussian::new(
+        &covariance * information,
+        symmetrize(covariance),
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::frames::Pose;
+    use crate::gaussian::tests::random_spd;
+    use crate::gmm::FrameGaussians;
+    use crate::layout::{Block, Space};
+    use crate::quat;
+    use nalgebra::DVector;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn layout() -> Layout {
+        Layout::new(
+            vec![
+                Block {
+                    name: "p".into(),
+                    space: Space::Euclidean(3),
+                },
+                Block {
+                    name: "q".into(),
+                    space: Space::Quaternion,
+                },
+            ],
+            1,
+        )
+        .unwrap()
+    }
+
+    fn random_model(rng: &mut ChaCha8Rng, frames: usize) -> TpGmm {
+        let frames = (0..frames)
+            .map(|_| FrameGaussians {
+                means: (0..2)
+                    .map(|_| DVector::from_fn(14, |_, _| rng.random_range(-1.0..1.0)))
+                    .collect(),
+                covariances: (0..2).map(|_| random_spd(14, rng) * 0.1).collect(),
+                semi_tied: None,
+            })
+            .collect();
+        TpGmm {
+            alpha: 0.0,
+            priors: vec![0.5, 0.5],
+            frames,
+        }
+    }
+
+    fn random_frame(rng: &mut ChaCha8Rng) -> Frame {
+        let q = quat::normalize([0, 1, 2, 3].map(|_| rng.random_range(-1.0..1.0)));
+        Frame::new(Pose::new([0, 1, 2].map(|_| rng.random_range(-1.0..1.0)), q).unwrap())
+    }
+
+    #[test]
+    fn one_frame_gives_that_frames_transformed_gaussian() {
+        let mut rng = ChaCha8Rng::seed_from_u64(20);
+        let model = random_model(&mut rng, 1);
+        let frame = random_frame(&mut rng);
+        let adapted = adapt(&model, &layout(), std::slice::from_ref(&frame)).unwrap();
+        let a = frame.a_matrix(&layout());
+        let b = frame.b_vector(&layout());
+        for (i, gaussian) in adapted.iter().enumerate() {
+            let mean = &a * &model.frames[0].means[i] + &b;
+            let covariance = &a * &model.frames[0].covariances[i] * a.transpose();
+            assert!((&gaussian.mean - mean).amax() < 1e-12);
+            assert!((&gaussian.covariance - covariance).amax() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn two_frames_give_the_closed_form_product() {
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        let model = random_model(&mut rng, 2);
+        let frames = [random_frame(&mut rng), random_frame(&mut rng)];
+        let adapted = adapt(&model, &layout(), &frames).unwrap();
+        for (i, gaussian) in adapted.iter().enumerate() {
+            let parts: Vec<Gaussian> = (0..2)
+                .map(|j| transformed(&model, &layout(), i, j, &frames[j]))
+                .collect();
+            let expected = product_by_precisions(&parts).unwrap();
+            assert!((&gaussian.mean - &expected.mean).amax() < 1e-9);
+            assert!(
+                (&gaussian.covariance - &expected.covariance).amax()
+                    < 1e-9 * expected.covariance.amax()
+            );
+        }
+    }
+
+    #[test]
+    fn moving_every_frame_moves_the_product_with_them() {
+        let mut rng = ChaCha8Rng::seed_from_u64(22);
+        let model = random_model(&mut rng, 2);
+        let frames = [random_frame(&mut rng), random_frame(&mut rng)];
+        let motion = random_frame(&mut rng);
+        // Compose each frame with the same rigid motion: p' = R_m p + t_m, q' = q_m q.
+        let moved: Vec<Frame> = frames
+            .iter()
+            .map(|frame| {
+                let position = (quat::rotation_matrix(motion.pose.quat)
+                    * nalgebra::Vector3::from(frame.pose.position)
+                    + nalgebra::Vector3::from(motion.pose.position))
+                .into();
+                Frame::new(
+                    Pose::new(position, quat::multiply(motion.pose.quat, frame.pose.quat)).unwrap(),
+                )
+            })
+            .collect();
+        let before = adapt(&model, &layout(), &frames).unwrap();
+        let after = adapt(&model, &layout(), &moved).unwrap();
+        let a = motion.a_matrix(&layout());
+        let b = motion.b_vector(&layout());
+        for (original, moved) in before.iter().zip(&after) {
+            assert!((&moved.mean - (&a * &original.mean + &b)).amax() < 1e-9);
+            assert!((&moved.covariance - &a * &original.covariance * a.transpose()).amax() < 1e-9);
+        }
+    }
+}
