@@ -12,6 +12,8 @@ pub mod frames;
 pub mod gaussian;
 pub mod gmm;
 pub mod gmr;
+pub mod hmm;
+pub mod hsmm;
 pub mod kernels;
 pub mod kmeans;
 pub mod layout;

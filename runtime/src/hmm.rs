@@ -1,0 +1,441 @@
+//! The task-parameterized semi-tied hidden Markov model, trained by Baum-Welch
+//! (Sec. III-A): the components of the TP semi-tied GMM are the states' emissions (the
+//! product over frames of Eq. 12), each demonstration is one sequence, and the M-step of the
+//! mixture is reused as it is, fed with the states' posteriors instead of mixture
+//! responsibilities.
+//!
+//! Forward-backward runs in scaled form: at every step the emissions are divided by their
+//! largest value (kept in the log domain) and the forward variable by its sum, so nothing
+//! underflows however long a demonstration is. Nothing spans two demonstrations.
+
+use std::time::Instant;
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::error::TrainError;
+use crate::gmm::{EmSettings, Evaluator, Termination, TpGmm, initial_model, m_step};
+use crate::observations::Observations;
+
+/// The transition structure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Topology {
+    /// Start in state 1 and move forward one state at a time: `a_ii = 1 - K/T`,
+    /// `a_i,i+1 = K/T` at first (T the mean demonstration length), the last state
+    /// absorbing. Baum-Welch keeps the zeros, so the structure stays left-right.
+    LeftRight,
+    /// Any state to any state, starting anywhere.
+    Ergodic,
+}
+
+/// A trained HMM: emissions, initial state probabilities and transitions.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Hmm {
+    pub emissions: TpGmm,
+    pub initial: Vec<f64>,
+    /// `a_ij`, row i to column j; rows sum to 1.
+    pub transitions: DMatrix<f64>,
+}
+
+/// What Baum-Welch did: the same report as the mixture's.
+pub type HmmReport = crate::gmm::TrainingReport;
+
+/// The initial state probabilities and transitions of a topology for K states and
+/// demonstrations of mean length `mean_length`.
+pub fn initial_structure(
+    topology: Topology,
+    k: usize,
+    mean_length: f64,
+) -> (Vec<f64>, DMatrix<f64>) {
+    match topology {
+        Topology::LeftRight => {
+            let step = (k as f64 / mean_length.max(1.0)).min(1.0);
+            let transitions = DMatrix::from_fn(k, k, |i, j| match (i, j) {
+                _ if i == k - 1 && j == k - 1 => 1.0,
+                _ if i == j => 1.0 - step,
+                _ if j == i + 1 => step,
+                _ => 0.0,
+            });
+            let initial = (0..k).map(|i| if i == 0 { 1.0 } else { 0.0 }).collect();
+            (initial, transitions)
+        }
+        Topology::Ergodic => (
+            vec![1.0 / k as f64; k],
+            DMatrix::from_element(k, k, 1.0 / k as f64),
+        ),
+    }
+}
+
+/// The results of forward-backward over every demonstration.
+struct Posteriors {
+    /// `gamma_t(i)`, K x N.
+    states: DMatrix<f64>,
+    /// `sum_t xi_t(i, j)` over all demonstrations.
+    transitions: DMatrix<f64>,
+    /// `sum_n gamma_1(i)` over the demonstrations.
+    starts: Vec<f64>,
+    log_likelihood: f64,
+}
+
+/// Scaled forward-backward on the log emissions (K x N) of every demonstration.
+fn forward_backward(
+    log_emissions: &DMatrix<f64>,
+    lengths: &[usize],
+    initial: &[f64],
+    transitions: &DMatrix<f64>,
+) -> Option<Posteriors> {
+    let (k, n) = log_emissions.shape();
+    let mut states = DMatrix::zeros(k, n);
+    let mut transition_sums = DMatrix::zeros(k, k);
+    let mut starts = vec![0.0; k];
+    let mut log_likelihood = 0.0;
+    let mut offset = 0;
+    for &length in lengths {
+        // Emissions scaled per step: e_t(i) = exp(ln e_t(i) - max_i ln e_t(i)).
+        let mut emissions = DMatrix::zeros(k, length);
+        let mut shifts = vec![0.0; length];
+        for t in 0..length {
+            let column = log_emissions.column(offset + t);
+            let max = column.max();
+            if !max.is_finite() {
+                return None;
+            }
+            shifts[t] = max;
+            for i in 0..k {
+                emissions[(i, t)] = (column[i] - max).exp();
+            }
+        }
+        let mut alpha = DMatrix::zeros(k, length);
+        let mut scales = vec![0.0; length];
+        for t in 0..length {
+            for j in 0..k {
+                let incoming = if t == 0 {
+                    initial[j]
+                } else {
+                    (0..k)
+                        .map(|i| alpha[(i, t - 1)] * transitions[(i, j)])
+                        .sum()
+                };
+                alpha[(j, t)] = incoming * emissions[(j, t)];
+            }
+            let scale: f64 = alpha.column(t).sum();
+            if !(scale > 0.0 && scale.is_finite()) {
+                return None;
+            }
+            scales[t] = scale;
+            alpha.column_mut(t).unscale_mut(scale);
+            log_likelihood += scale.ln() + shifts[t];
+        }
+        let mut beta = DMatrix::from_element(k, length, 1.0);
+        for t in (0..length.saturating_sub(1)).rev() {
+            for i in 0..k {
+                let value: f64 = (0..k)
+                    .map(|j| transitions[(i, j)] * emissions[(j, t + 1)] * beta[(j, t + 1)])
+                    .sum();
+                beta[(i, t)] = value / scales[t + 1];
+            }
+        }
+        for t in 0..length {
+            let mut column: DVector<f64> = alpha.column(t).component_mul(&beta.column(t));
+            let total = column.sum();
+            column /= total;
+            states.set_column(offset + t, &column);
+            if t + 1 < length {
+                for i in 0..k {
+                    for j in 0..k {
+                        transition_sums[(i, j)] += alpha[(i, t)]
+                            * transitions[(i, j)]
+                            * emissions[(j, t + 1)]
+                            * beta[(j, t + 1)]
+                            / scales[t + 1];
+                    }
+                }
+            }
+        }
+        for (start, value) in starts.iter_mut().zip(states.column(offset).iter()) {
+            *start += value;
+        }
+        offset += length;
+    }
+    Some(Posteriors {
+        states,
+        transitions: transition_sums,
+        starts,
+        log_likelihood,
+    })
+}
+
+/// Posteriors below `e^-MARGIN` of a step's largest are set to zero, as in the mixture, so
+/// that the shared M-step can skip them.
+fn sparsify(states: &mut DMatrix<f64>) {
+    let cutoff = (-crate::gmm::estep::MARGIN).exp();
+    for mut column in states.column_iter_mut() {
+        let max = column.max();
+        for value in column.iter_mut() {
+            if *value < max * cutoff {
+                *value = 0.0;
+            }
+        }
+    }
+}
+
+/// The HMM before Baum-Welch: emissions from the mixture initialisation of `settings`
+/// (k-means or k-bins), initial probabilities and transitions from the topology.
+pub fn initial_hmm(
+    data: &Observations,
+    settings: &EmSettings,
+    topology: Topology,
+) -> Result<Hmm, TrainError> {
+    let emissions = initial_model(data, settings)?;
+    let mean_length = data.points() as f64 / data.lengths().len() as f64;
+    let (initial, transitions) = initial_structure(topology, settings.k, mean_length);
+    Ok(Hmm {
+        emissions,
+        initial,
+        transitions,
+    })
+}
+
+/// The E-step of Baum-Welch: posteriors of `model`, with its log-likelihood and objective
+/// per datapoint.
+fn expectation(
+    data: &Observations,
+    model: &Hmm,
+    settings: &EmSettings,
+    iteration: usize,
+) -> Result<(Posteriors, f64, f64), TrainError> {
+    let (k, n) = (settings.k, data.points() as f64);
+    let evaluator =
+        Evaluator::new(&model.emissions, settings.parallel).map_err(|error| match error {
+            TrainError::NotPositiveDefinite {
+                component, frame, ..
+            } => TrainError::NotPositiveDefinite {
+                component,
+                frame,
+                cov_reg: settings.cov_reg,
+            },
+            other => other,
+        })?;
+    let log_emissions = evaluator.log_densities(data);
+    let posteriors = forward_backward(
+        &log_emissions,
+        data.lengths(),
+        &model.initial,
+        &model.transitions,
+    )
+    .ok_or(TrainError::NonFiniteLikelihood { iteration })?;
+    let prior = -0.5 * settings.cov_reg * n / k as f64 * evaluator.precision_trace();
+    let log_likelihood = posteriors.log_likelihood / n;
+    let objective = (posteriors.log_likelihood + prior) / n;
+    Ok((posteriors, log_likelihood, objective))
+}
+
+/// The M-step of Baum-Welch: initial probabilities, transitions, and the emissions through
+/// the mixture's M-step.
+fn maximisation(
+    data: &Observations,
+    model: &Hmm,
+    posteriors: Posteriors,
+    settings: &EmSettings,
+    iteration: usize,
+) -> Result<Hmm, TrainError> {
+    let Posteriors {
+        mut states,
+        transitions: counts,
+        starts,
+        ..
+    } = posteriors;
+    let sequences = data.lengths().len() as f64;
+    let initial = starts.iter().map(|s| s / sequences).collect();
+    let transitions = normalise_rows(&counts, &model.transitions);
+    sparsify(&mut states);
+    let emissions = m_step(data, &states, settings, Some(&model.emissions), iteration)?;
+    Ok(Hmm {
+        emissions,
+        initial,
+        transitions,
+    })
+}
+
+/// One Baum-Welch iteration from `model`; returns the new model and the old one's objective.
+pub fn iteration(
+    data: &Observations,
+    model: &Hmm,
+    settings: &EmSettings,
+    iteration: usize,
+) -> Result<(Hmm, f64), TrainError> {
+    let (posteriors, _, objective) = expectation(data, model, settings, iteration)?;
+    Ok((
+        maximisation(data, model, posteriors, settings, iteration + 1)?,
+        objective,
+    ))
+}
+
+/// Trains an HMM with Baum-Welch from [`initial_hmm`]. Stops like the mixture: when the
+/// objective per datapoint rises by less than `tol` after `min_iter` iterations, or after
+/// `max_iter`.
+pub fn train(
+    data: &Observations,
+    settings: &EmSettings,
+    topology: Topology,
+) -> Result<(Hmm, HmmReport), TrainError> {
+    let started = Instant::now();
+    let mut model = initial_hmm(data, settings, topology)?;
+    let mut log_likelihood = Vec::new();
+    let mut objective = Vec::new();
+    let mut termination = Termination::MaxIterations;
+    let mut iterations = 0;
+    loop {
+        let (posteriors, measured, penalised) = expectation(data, &model, settings, iterations)?;
+        log_likelihood.push(measured);
+        objective.push(penalised);
+        if let [.., before, last] = objective[..]
+            && iterations >= settings.min_iter
+            && last - before < settings.tol
+        {
+            termination = Termination::Converged {
+                change: last - before,
+            };
+            break;
+        }
+        if iterations == settings.max_iter {
+            break;
+        }
+        iterations += 1;
+        model = maximisation(data, &model, posteriors, settings, iterations)?;
+    }
+    model.emissions.compose_covariances();
+    let report = HmmReport {
+        log_likelihood,
+        objective,
+        iterations,
+        termination,
+        seconds: started.elapsed().as_secs_f64(),
+    };
+    Ok((model, report))
+}
+
+/// Expected transition counts made into probabilities; a state never left keeps its row.
+fn normalise_rows(counts: &DMatrix<f64>, previous: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut out = counts.clone();
+    for (i, mut row) in out.row_iter_mut().enumerate() {
+        let total = row.sum();
+        if total > 0.0 {
+            row /= total;
+        } else {
+            row.copy_from(&previous.row(i));
+        }
+    }
+    out
+}
+
+/// The most likely state sequence of each demonstration (Viterbi, in the log domain), one
+/// label per datapoint.
+pub fn viterbi(
+    log_emissions: &DMatrix<f64>,
+    lengths: &[usize],
+    initial: &[f64],
+    transitions: &DMatrix<f64>,
+) -> Vec<usize> {
+    let k = log_emissions.nrows();
+    let log_transitions = transitions.map(f64::ln);
+    let mut labels = Vec::with_capacity(log_emissions.ncols());
+    let mut offset = 0;
+    for &length in lengths {
+        let mut delta: Vec<f64> = (0..k)
+            .map(|i| initial[i].ln() + log_emissions[(i, offset)])
+            .collect();
+        let mut back = vec![vec![0usize; k]; length];
+        for t in 1..length {
+            let next: Vec<(f64, usize)> = (0..k)
+                .map(|j| {
+                    let (best, from) = (0..k)
+                        .map(|i| (delta[i] + log_transitions[(i, j)], i))
+                        .fold((f64::NEG_INFINITY, 0), |a, b| if b.0 > a.0 { b } else { a });
+                    (best + log_emissions[(j, offset + t)], from)
+                })
+                .collect();
+            for (j, (value, from)) in next.into_iter().enumerate() {
+                delta[j] = value;
+                back[t][j] = from;
+            }
+        }
+        let mut state = (0..k).fold(0, |best, i| if delta[i] > delta[best] { i } else { best });
+        let mut path = vec![0; length];
+        for t in (0..length).rev() {
+            path[t] = state;
+            state = back[t][state];
+        }
+        labels.extend(path);
+        offset += length;
+    }
+    labels
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn left_right_structure() {
+        let (initial, transitions) = initial_structure(Topology::LeftRight, 3, 30.0);
+        assert_eq!(initial, [1.0, 0.0, 0.0]);
+        assert_eq!(
+            transitions.row(0).iter().copied().collect::<Vec<_>>(),
+            [0.9, 0.1, 0.0]
+        );
+        assert_eq!(
+            transitions.row(2).iter().copied().collect::<Vec<_>>(),
+            [0.0, 0.0, 1.0]
+        );
+        let (initial, transitions) = initial_structure(Topology::Ergodic, 4, 30.0);
+        assert_eq!(initial, [0.25; 4]);
+        assert!(transitions.iter().all(|v| *v == 0.25));
+    }
+
+    /// Forward-backward against the sum over every state path, on a tiny model.
+    #[test]
+    fn forward_backward_equals_brute_force_over_paths() {
+        let k = 3;
+        let length = 5;
+        let log_emissions =
+            DMatrix::from_fn(k, length, |i, t| -(((i * 7 + t * 3) % 5) as f64) * 0.7);
+        let initial = [0.5, 0.3, 0.2];
+        let transitions =
+            DMatrix::from_row_slice(3, 3, &[0.6, 0.3, 0.1, 0.2, 0.5, 0.3, 0.1, 0.2, 0.7]);
+        let posteriors =
+            forward_backward(&log_emissions, &[length], &initial, &transitions).unwrap();
+        let mut total = 0.0;
+        let mut occupancy = DMatrix::zeros(k, length);
+        for path in 0..k.pow(length as u32) {
+            let states: Vec<usize> = (0..length).map(|t| path / k.pow(t as u32) % k).collect();
+            let mut p = initial[states[0]] * log_emissions[(states[0], 0)].exp();
+            for t in 1..length {
+                p *= transitions[(states[t - 1], states[t])] * log_emissions[(states[t], t)].exp();
+            }
+            total += p;
+            for (t, &state) in states.iter().enumerate() {
+                occupancy[(state, t)] += p;
+            }
+        }
+        assert!((posteriors.log_likelihood - total.ln()).abs() < 1e-12);
+        assert!((posteriors.states - occupancy / total).amax() < 1e-12);
+    }
+
+    #[test]
+    fn viterbi_finds_the_best_path() {
+        // Emissions favour state 0 then state 1; a left-right chain allows 0 -> 1 only.
+        let log_emissions =
+            DMatrix::from_row_slice(2, 4, &[0.0, 0.0, -5.0, -5.0, -5.0, -5.0, 0.0, 0.0]);
+        let transitions = DMatrix::from_row_slice(2, 2, &[0.5, 0.5, 0.0, 1.0]);
+        assert_eq!(
+            viterbi(&log_emissions, &[4], &[1.0, 0.0], &transitions),
+            [0, 0, 1, 1]
+        );
+        // Two demonstrations are decoded separately.
+        let twice = DMatrix::from_fn(2, 8, |i, t| log_emissions[(i, t % 4)]);
+        assert_eq!(
+            viterbi(&twice, &[4, 4], &[1.0, 0.0], &transitions),
+            [0, 0, 1, 1, 0, 0, 1, 1]
+        );
+    }
+}
