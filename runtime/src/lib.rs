@@ -17,6 +17,7 @@ pub mod hsmm;
 pub mod kernels;
 pub mod kmeans;
 pub mod layout;
+pub mod lqt;
 pub mod metrics;
 pub mod observations;
 pub mod pog;
