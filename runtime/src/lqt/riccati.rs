@@ -130,13 +130,7 @@ where
     let reference = &problem.reference;
     let horizon = reference.horizon();
     // The reference's targets, by blocks, with Q mu, computed once per target.
-    let targets: Vec<(
-        Blocks<D>,
-        OVector<f64, D>,
-        OVector<f64, D>,
-        OVector<f64, D>,
-        OVector<f64, D>,
-    )> = reference
+    let targets: Vec<Target<D>> = reference
         .precisions
         .iter()
         .zip(&reference.means)
