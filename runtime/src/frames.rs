@@ -244,6 +244,59 @@ pub fn align_hemispheres(layout: &Layout, trajectories: &mut [DMatrix<f64>]) {
     }
 }
 
+/// Negates the quaternion blocks of a Gaussian over a layout's datapoints, and their rates,
+/// where its mean points away from `reference` (a datapoint of the same layout): `q` and
+/// `-q` are one orientation, and Gaussians compared or multiplied must agree on the sign.
+/// The covariance's rows and columns of a negated block change sign with it.
+pub fn align_gaussian(
+    layout: &Layout,
+    mean: &mut nalgebra::DVector<f64>,
+    covariance: &mut DMatrix<f64>,
+    reference: &[f64],
+) {
+    for segment in layout.quaternions() {
+        let o = segment.offset;
+        let dot: f64 = (0..4).map(|i| mean[o + i] * reference[o + i]).sum();
+        if dot >= 0.0 {
+            continue;
+        }
+        let mut flipped: Vec<usize> = (o..o + 4).collect();
+        if let Some(rate) = layout.rate_offset(segment)
+            && rate + 4 <= mean.len()
+        {
+            flipped.extend(rate..rate + 4);
+        }
+        for &i in &flipped {
+            mean[i] = -mean[i];
+            let mut row = covariance.row_mut(i);
+            row.neg_mut();
+            let mut column = covariance.column_mut(i);
+            column.neg_mut();
+        }
+    }
+}
+
+/// Negates the quaternion blocks of a datapoint (and their rates) where they point away from
+/// those of `reference`.
+pub fn align_point(layout: &Layout, point: &mut [f64], reference: &[f64]) {
+    for segment in layout.quaternions() {
+        let o = segment.offset;
+        let dot: f64 = (0..4).map(|i| point[o + i] * reference[o + i]).sum();
+        if dot < 0.0 {
+            for i in 0..4 {
+                point[o + i] = -point[o + i];
+            }
+            if let Some(rate) = layout.rate_offset(segment)
+                && rate + 4 <= point.len()
+            {
+                for i in 0..4 {
+                    point[rate + i] = -point[rate + i];
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -372,6 +425,37 @@ mod tests {
             [local[(0, 0)], local[(0, 1)], local[(0, 2)]],
             [10.0, 9.0, 8.0]
         );
+    }
+
+    #[test]
+    fn a_negated_gaussian_is_the_same_distribution_of_orientations() {
+        let layout = valve();
+        let mean = nalgebra::DVector::from_fn(14, |i, _| i as f64 * 0.1 - 0.3);
+        let covariance = DMatrix::from_fn(
+            14,
+            14,
+            |r, c| if r == c { 1.0 } else { 0.01 * (r + c) as f64 },
+        );
+        let (mut m, mut s) = (mean.clone(), covariance.clone());
+        let reference: Vec<f64> = (0..14).map(|i| -mean[i]).collect();
+        align_gaussian(&layout, &mut m, &mut s, &reference);
+        // The quaternion and its rate flipped; the positions did not.
+        assert_eq!(m[3], -mean[3]);
+        assert_eq!(m[10], -mean[10]);
+        assert_eq!(m[0], mean[0]);
+        // The density of a point equals that of the point with its quaternion negated.
+        let x = nalgebra::DVector::from_fn(14, |i, _| 0.05 * i as f64);
+        let mut negated = x.clone();
+        for i in (3..7).chain(10..14) {
+            negated[i] = -negated[i];
+        }
+        let a = crate::gaussian::Gaussian::new(mean, covariance)
+            .log_density(&x)
+            .unwrap();
+        let b = crate::gaussian::Gaussian::new(m, s)
+            .log_density(&negated)
+            .unwrap();
+        assert!((a - b).abs() < 1e-12);
     }
 
     #[test]

@@ -164,6 +164,85 @@ fn forward_backward(
     })
 }
 
+/// Forward-backward in the log domain. It is slower than the scaled recursion but cannot
+/// underflow: it is the fallback when the states the topology allows at a step are all
+/// far less likely than one it forbids (a left-right HMM over a mixture visited out of
+/// order), and the independent form the scaled recursion is tested against.
+fn forward_backward_log(
+    log_emissions: &DMatrix<f64>,
+    lengths: &[usize],
+    initial: &[f64],
+    transitions: &DMatrix<f64>,
+) -> Option<Posteriors> {
+    let (k, n) = log_emissions.shape();
+    let log_a = transitions.map(f64::ln);
+    let mut states = DMatrix::zeros(k, n);
+    let mut transition_sums = DMatrix::zeros(k, k);
+    let mut starts = vec![0.0; k];
+    let mut log_likelihood = 0.0;
+    let mut offset = 0;
+    for &length in lengths {
+        let e = |i: usize, t: usize| log_emissions[(i, offset + t)];
+        let mut alpha = DMatrix::from_element(k, length, f64::NEG_INFINITY);
+        for t in 0..length {
+            for j in 0..k {
+                let incoming = if t == 0 {
+                    initial[j].ln()
+                } else {
+                    log_sum_exp((0..k).map(|i| alpha[(i, t - 1)] + log_a[(i, j)]))
+                };
+                alpha[(j, t)] = incoming + e(j, t);
+            }
+        }
+        let mut beta = DMatrix::zeros(k, length);
+        for t in (0..length.saturating_sub(1)).rev() {
+            for i in 0..k {
+                beta[(i, t)] =
+                    log_sum_exp((0..k).map(|j| log_a[(i, j)] + e(j, t + 1) + beta[(j, t + 1)]));
+            }
+        }
+        let total = log_sum_exp(alpha.column(length - 1).iter().copied());
+        if !total.is_finite() {
+            return None;
+        }
+        log_likelihood += total;
+        for t in 0..length {
+            for i in 0..k {
+                states[(i, offset + t)] = (alpha[(i, t)] + beta[(i, t)] - total).exp();
+            }
+            if t + 1 < length {
+                for i in 0..k {
+                    for j in 0..k {
+                        transition_sums[(i, j)] +=
+                            (alpha[(i, t)] + log_a[(i, j)] + e(j, t + 1) + beta[(j, t + 1)]
+                                - total)
+                                .exp();
+                    }
+                }
+            }
+        }
+        for (start, value) in starts.iter_mut().zip(states.column(offset).iter()) {
+            *start += value;
+        }
+        offset += length;
+    }
+    Some(Posteriors {
+        states,
+        transitions: transition_sums,
+        starts,
+        log_likelihood,
+    })
+}
+
+/// `ln sum exp(values)`, `-inf` for no mass.
+fn log_sum_exp(values: impl Iterator<Item = f64> + Clone) -> f64 {
+    let max = values.clone().fold(f64::NEG_INFINITY, f64::max);
+    if max == f64::NEG_INFINITY {
+        return max;
+    }
+    max + values.map(|value| (value - max).exp()).sum::<f64>().ln()
+}
+
 /// Posteriors below `e^-MARGIN` of a step's largest are set to zero, as in the mixture, so
 /// that the shared M-step can skip them.
 fn sparsify(states: &mut DMatrix<f64>) {
@@ -185,9 +264,25 @@ pub fn initial_hmm(
     settings: &EmSettings,
     topology: Topology,
 ) -> Result<Hmm, TrainError> {
-    let emissions = initial_model(data, settings)?;
+    hmm_from(data, initial_model(data, settings)?, topology)
+}
+
+/// Wraps already-initialised emissions (for example a trained mixture) into an HMM whose
+/// initial and transition structure follow `topology`, with expected state durations taken
+/// from the mean demonstration length. A left-right HMM first renumbers the components in
+/// the order the demonstrations visit them.
+pub fn hmm_from(
+    data: &Observations,
+    emissions: TpGmm,
+    topology: Topology,
+) -> Result<Hmm, TrainError> {
+    let emissions = match topology {
+        Topology::LeftRight => emissions.in_time_order(data)?,
+        Topology::Ergodic => emissions,
+    };
+    let k = emissions.components();
     let mean_length = data.points() as f64 / data.lengths().len() as f64;
-    let (initial, transitions) = initial_structure(topology, settings.k, mean_length);
+    let (initial, transitions) = initial_structure(topology, k, mean_length);
     Ok(Hmm {
         emissions,
         initial,
@@ -216,13 +311,10 @@ fn expectation(
             other => other,
         })?;
     let log_emissions = evaluator.log_densities(data);
-    let posteriors = forward_backward(
-        &log_emissions,
-        data.lengths(),
-        &model.initial,
-        &model.transitions,
-    )
-    .ok_or(TrainError::NonFiniteLikelihood { iteration })?;
+    let (lengths, initial, transitions) = (data.lengths(), &model.initial, &model.transitions);
+    let posteriors = forward_backward(&log_emissions, lengths, initial, transitions)
+        .or_else(|| forward_backward_log(&log_emissions, lengths, initial, transitions))
+        .ok_or(TrainError::NonFiniteLikelihood { iteration })?;
     let prior = -0.5 * settings.cov_reg * n / k as f64 * evaluator.precision_trace();
     let log_likelihood = posteriors.log_likelihood / n;
     let objective = (posteriors.log_likelihood + prior) / n;
@@ -278,8 +370,18 @@ pub fn train(
     settings: &EmSettings,
     topology: Topology,
 ) -> Result<(Hmm, HmmReport), TrainError> {
+    train_from(data, settings, initial_hmm(data, settings, topology)?)
+}
+
+/// Baum-Welch from a given starting model, for example an HMM wrapped around a trained
+/// mixture; see [`train`].
+pub fn train_from(
+    data: &Observations,
+    settings: &EmSettings,
+    start: Hmm,
+) -> Result<(Hmm, HmmReport), TrainError> {
     let started = Instant::now();
-    let mut model = initial_hmm(data, settings, topology)?;
+    let mut model = start;
     let mut log_likelihood = Vec::new();
     let mut objective = Vec::new();
     let mut termination = Termination::MaxIterations;
@@ -393,6 +495,37 @@ mod tests {
     }
 
     /// Forward-backward against the sum over every state path, on a tiny model.
+    #[test]
+    fn log_domain_forward_backward_equals_the_scaled_one() {
+        let k = 4;
+        let lengths = [6, 9];
+        let log_emissions =
+            DMatrix::from_fn(k, 15, |i, t| -(((i * 5 + t * 7) % 11) as f64) * 0.9 - 3.0);
+        let (initial, transitions) = initial_structure(Topology::LeftRight, k, 4.0);
+        let scaled = forward_backward(&log_emissions, &lengths, &initial, &transitions).unwrap();
+        let logged =
+            forward_backward_log(&log_emissions, &lengths, &initial, &transitions).unwrap();
+        assert!((scaled.log_likelihood - logged.log_likelihood).abs() < 1e-10);
+        assert!((&scaled.states - &logged.states).amax() < 1e-12);
+        assert!((&scaled.transitions - &logged.transitions).amax() < 1e-10);
+    }
+
+    #[test]
+    fn log_domain_forward_backward_survives_what_underflows_the_scaled_one() {
+        // A left-right model over states the data visit last-first: at every step the
+        // allowed states are e^-2000 below a forbidden one.
+        let k = 3;
+        let log_emissions =
+            DMatrix::from_fn(k, 6, |i, t| if i == 2 - t / 2 { 0.0 } else { -2000.0 });
+        let (initial, transitions) = initial_structure(Topology::LeftRight, k, 2.0);
+        assert!(forward_backward(&log_emissions, &[6], &initial, &transitions).is_none());
+        let logged = forward_backward_log(&log_emissions, &[6], &initial, &transitions).unwrap();
+        assert!(logged.log_likelihood.is_finite());
+        for column in logged.states.column_iter() {
+            assert!((column.sum() - 1.0).abs() < 1e-12);
+        }
+    }
+
     #[test]
     fn forward_backward_equals_brute_force_over_paths() {
         let k = 3;

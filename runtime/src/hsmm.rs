@@ -39,7 +39,7 @@ use crate::hmm::{Hmm, viterbi};
 use crate::observations::Observations;
 
 /// A state's duration model `N(d | mean, std^2)`, in steps.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Duration {
     pub mean: f64,
     pub std: f64,

@@ -8,13 +8,38 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::LayoutError;
 
+/// Written `"R3"` or `"quat"` in plans and model files.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[serde(try_from = "String", into = "String")]
 pub enum Space {
     /// `Rn`: n Euclidean coordinates.
     Euclidean(usize),
     /// A unit quaternion, stored as (w, x, y, z).
     Quaternion,
+}
+
+impl From<Space> for String {
+    fn from(space: Space) -> String {
+        match space {
+            Space::Euclidean(n) => format!("R{n}"),
+            Space::Quaternion => "quat".to_string(),
+        }
+    }
+}
+
+impl TryFrom<String> for Space {
+    type Error = String;
+
+    fn try_from(text: String) -> Result<Space, String> {
+        if text == "quat" {
+            return Ok(Space::Quaternion);
+        }
+        text.strip_prefix('R')
+            .and_then(|digits| digits.parse::<usize>().ok())
+            .filter(|&n| n > 0)
+            .map(Space::Euclidean)
+            .ok_or_else(|| format!("`{text}` is not a space (R1, R2, ... or quat)"))
+    }
 }
 
 impl Space {
@@ -34,9 +59,25 @@ pub struct Block {
 
 /// Blocks in order plus the derivative order (0 or 1).
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "LayoutData")]
 pub struct Layout {
     blocks: Vec<Block>,
     derivatives: usize,
+}
+
+/// A layout as read from a file, before it is checked.
+#[derive(Deserialize)]
+struct LayoutData {
+    blocks: Vec<Block>,
+    derivatives: usize,
+}
+
+impl TryFrom<LayoutData> for Layout {
+    type Error = LayoutError;
+
+    fn try_from(data: LayoutData) -> Result<Layout, LayoutError> {
+        Layout::new(data.blocks, data.derivatives)
+    }
 }
 
 /// Where one block, or its derivative, sits in a datapoint.

@@ -20,6 +20,8 @@ pub mod layout;
 pub mod lqt;
 pub mod metrics;
 pub mod observations;
+pub mod plan;
 pub mod pog;
 pub mod quat;
+pub mod skill;
 pub mod synthetic;

@@ -154,6 +154,69 @@ impl TpGmm {
     }
 }
 
+impl TpGmm {
+    /// The same model with its components renumbered: new component `i` is old
+    /// `order[i]`.
+    pub fn reordered(&self, order: &[usize]) -> TpGmm {
+        TpGmm {
+            alpha: self.alpha,
+            priors: order.iter().map(|&i| self.priors[i]).collect(),
+            frames: self
+                .frames
+                .iter()
+                .map(|frame| FrameGaussians {
+                    means: order.iter().map(|&i| frame.means[i].clone()).collect(),
+                    covariances: if frame.covariances.is_empty() {
+                        Vec::new()
+                    } else {
+                        order
+                            .iter()
+                            .map(|&i| frame.covariances[i].clone())
+                            .collect()
+                    },
+                    semi_tied: frame.semi_tied.as_ref().map(|tied| SemiTied {
+                        b: tied.b.clone(),
+                        h: tied.h.clone(),
+                        diagonals: order.iter().map(|&i| tied.diagonals[i].clone()).collect(),
+                        log_abs_det_b: tied.log_abs_det_b,
+                    }),
+                })
+                .collect(),
+        }
+    }
+
+    /// Each component's mean phase in the demonstrations of `data` (0 at a
+    /// demonstration's first step, 1 at its last), weighted by the responsibilities.
+    pub fn mean_phases(&self, data: &Observations) -> Result<Vec<f64>, TrainError> {
+        let evaluator = Evaluator::new(self, false)?;
+        let log_priors: Vec<f64> = self.priors.iter().map(|p| p.ln()).collect();
+        let (gamma, _) = estep::responsibilities(&evaluator.log_joint(data, &log_priors))
+            .map_err(|_| TrainError::NonFiniteLikelihood { iteration: 0 })?;
+        let mut phases = Vec::with_capacity(data.points());
+        for &length in data.lengths() {
+            let last = (length.max(2) - 1) as f64;
+            phases.extend((0..length).map(|t| t as f64 / last));
+        }
+        Ok((0..self.components())
+            .map(|i| {
+                let row = gamma.row(i);
+                let weight: f64 = row.iter().sum();
+                let phase: f64 = row.iter().zip(&phases).map(|(g, p)| g * p).sum();
+                if weight > 0.0 { phase / weight } else { 0.0 }
+            })
+            .collect())
+    }
+
+    /// The components numbered in the order they are visited in the demonstrations (by
+    /// mean phase), which a left-right HSMM needs: k-means numbers them arbitrarily.
+    pub fn in_time_order(&self, data: &Observations) -> Result<TpGmm, TrainError> {
+        let phases = self.mean_phases(data)?;
+        let mut order: Vec<usize> = (0..self.components()).collect();
+        order.sort_by(|&a, &b| phases[a].total_cmp(&phases[b]).then(a.cmp(&b)));
+        Ok(self.reordered(&order))
+    }
+}
+
 /// Why EM stopped.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Termination {

@@ -1,0 +1,82 @@
+//! The whole skill on the paper's valve demonstrations: Table I from the runtime alone.
+
+mod common;
+
+use std::path::PathBuf;
+
+use common::{valve_demos, valve_layout};
+use taskc_runtime::plan::{
+    Columns, ControllerPlan, DemoFile, FORMAT_VERSION, FramePlan, FrameSource, InitPlan, ModelPlan,
+    Program, Role, TrainingPlan,
+};
+use taskc_runtime::skill;
+
+fn names(list: &[&str]) -> Vec<String> {
+    list.iter().map(|name| name.to_string()).collect()
+}
+
+fn plans() -> (TrainingPlan, Program) {
+    let layout = valve_layout();
+    let frames: Vec<FramePlan> = ["valve_start", "valve_goal"]
+        .iter()
+        .map(|name| FramePlan {
+            name: name.to_string(),
+            source: FrameSource::Columns {
+                prefix: name.to_string(),
+                varying: false,
+            },
+        })
+        .collect();
+    let columns = Columns {
+        values: vec![names(&["x", "y", "z"]), names(&["qw", "qx", "qy", "qz"])],
+        rates: vec![
+            Some(names(&["dx", "dy", "dz"])),
+            Some(names(&["dqw", "dqx", "dqy", "dqz"])),
+        ],
+    };
+    let demonstrations = (1..=8)
+        .map(|number| DemoFile {
+            number,
+            path: PathBuf::from(format!("demo_{number}.csv")),
+            role: if number <= 4 { Role::Train } else { Role::Test },
+            rows: 0,
+        })
+        .collect();
+    let mut model = ModelPlan::new(7);
+    model.seed = 1;
+    // Time-based initialisation, as in the author's code; see EXPERIMENTS.md.
+    model.init = InitPlan::Kbins;
+    let plan = TrainingPlan {
+        version: FORMAT_VERSION,
+        task: "valve".into(),
+        dt: 0.1,
+        layout: layout.clone(),
+        frames: frames.clone(),
+        columns: columns.clone(),
+        demonstrations,
+        model,
+    };
+    let program = Program {
+        version: FORMAT_VERSION,
+        task: "valve".into(),
+        dt: 0.1,
+        layout: layout.clone(),
+        frames,
+        columns,
+        controller: ControllerPlan::new(layout.value_dim(), 200),
+    };
+    (plan, program)
+}
+
+#[test]
+fn table_one_on_the_valve_data() {
+    let (plan, program) = plans();
+    let demos = valve_demos(&[1, 2, 3, 4, 5, 6, 7, 8]);
+    let rows = skill::evaluate(&plan, &program, &demos, &[0.0, 0.5, 1.0]).unwrap();
+    let counts: Vec<usize> = rows.iter().map(|row| row.cov_params).collect();
+    assert_eq!(counts, [1470, 1470, 588]);
+    assert!(
+        rows.iter()
+            .all(|row| row.train_mse.is_finite() && row.test_mse.is_finite())
+    );
+}
