@@ -1,8 +1,14 @@
-//! `taskc`: check, format and compile robot manipulation task files.
+//! `taskc`: check, format and compile robot manipulation task files; train skills from
+//! their demonstrations and reproduce them.
 
 mod check_cmd;
+mod compile_cmd;
+mod eval_cmd;
 mod fmt_cmd;
 mod output;
+mod pipeline;
+mod run_cmd;
+mod train_cmd;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -47,6 +53,68 @@ enum Command {
         #[arg(short, long)]
         in_place: bool,
     },
+    /// Lower a task and its demonstrations to the training plan and reproduction program.
+    Compile {
+        task: PathBuf,
+        #[arg(long, value_enum, default_value_t = compile_cmd::PlanFormat::Text)]
+        format: compile_cmd::PlanFormat,
+        /// Write to this file (atomically) instead of standard output.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+    /// Train the task's skill on its training demonstrations and write the model file.
+    Train {
+        task: PathBuf,
+        /// Tying factor to use instead of the task's.
+        #[arg(long)]
+        alpha: Option<f64>,
+        /// The model file; default `<task stem>.model.json` in the current folder.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// The report's format.
+        #[arg(long, value_enum, default_value_t = compile_cmd::PlanFormat::Text)]
+        format: compile_cmd::PlanFormat,
+    },
+    /// Reproduce the skill in a situation and write the trajectory (CSV, standard output by default).
+    Run {
+        task: PathBuf,
+        /// The model file; default `<task stem>.model.json` in the current folder.
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// Reproduce in the situation of demonstration N (its frames and first state).
+        #[arg(long, conflicts_with = "frames", required_unless_present = "frames")]
+        demo: Option<usize>,
+        /// A CSV of the frames' pose columns: one row, or one per step for varying frames.
+        #[arg(long)]
+        frames: Option<PathBuf>,
+        /// A CSV of state columns: the motion so far, one row per step (one row: the start state).
+        #[arg(long)]
+        start: Option<PathBuf>,
+        /// Feed the first STEPS rows of --demo N as the operator's motion and plan the rest.
+        #[arg(long, value_name = "STEPS")]
+        takeover: Option<usize>,
+        /// The controller to use instead of the task's.
+        #[arg(long, value_enum)]
+        solver: Option<run_cmd::SolverArg>,
+        /// Steps to reproduce; default the demonstration's length with --demo, else the task's horizon.
+        #[arg(long, value_name = "STEPS")]
+        horizon: Option<usize>,
+        /// Write the trajectory to this file (atomically) instead of standard output.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Also write the controller's time-varying gains (JSON; Riccati solver).
+        #[arg(long, value_name = "FILE")]
+        gains: Option<PathBuf>,
+    },
+    /// Table I: train for each tying factor and report train and test MSE.
+    Eval {
+        task: PathBuf,
+        /// Tying factors, comma-separated.
+        #[arg(long, value_delimiter = ',', default_values_t = [0.0, 0.5, 1.0])]
+        alphas: Vec<f64>,
+        #[arg(long, value_enum, default_value_t = eval_cmd::EvalFormat::Table)]
+        format: eval_cmd::EvalFormat,
+    },
     /// Print the JSON Schema of the TOML form, for taplo and editors.
     Schema {
         /// Write to this file (atomically) instead of standard output.
@@ -67,6 +135,15 @@ enum SyntaxArg {
     Toml,
 }
 
+/// Diagnostics are printed where they arise; a message is returned to be printed once.
+fn pipeline_result(result: Result<(), pipeline::Failure>) -> Result<ExitCode, String> {
+    match result {
+        Ok(()) => Ok(ExitCode::SUCCESS),
+        Err(pipeline::Failure::Reported) => Ok(ExitCode::from(1)),
+        Err(pipeline::Failure::Message(message)) => Err(message),
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -84,6 +161,50 @@ fn main() -> ExitCode {
             output,
             in_place,
         }),
+        Command::Compile {
+            task,
+            format,
+            output,
+        } => pipeline_result(compile_cmd::run(&task, format, output.as_deref())),
+        Command::Train {
+            task,
+            alpha,
+            output,
+            format,
+        } => pipeline_result(train_cmd::run(&train_cmd::Options {
+            task,
+            alpha,
+            output,
+            format,
+        })),
+        Command::Run {
+            task,
+            model,
+            demo,
+            frames,
+            start,
+            takeover,
+            solver,
+            horizon,
+            output,
+            gains,
+        } => pipeline_result(run_cmd::run(&run_cmd::Options {
+            task,
+            model,
+            demo,
+            frames,
+            start,
+            takeover,
+            solver,
+            horizon,
+            output,
+            gains,
+        })),
+        Command::Eval {
+            task,
+            alphas,
+            format,
+        } => pipeline_result(eval_cmd::run(&task, &alphas, format)),
         Command::Schema { output } => {
             let text =
                 serde_json::to_string_pretty(&taskc_lang::json_schema()).unwrap_or_default() + "\n";

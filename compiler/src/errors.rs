@@ -353,3 +353,238 @@ impl SemanticError {
         }
     }
 }
+
+/// Codes of the data-dependent checks of the lowering, in order.
+pub const DATA_CODES: &[&str] = &[
+    "E0201", "E0202", "E0203", "E0204", "E0205", "E0206", "E0207", "E0208", "E0209", "E0210",
+    "E0211", "E0212", "E0213",
+];
+
+/// What the lowering finds wrong once it reads the demonstrations. Errors inside a
+/// demonstration file point into that file; the others point into the task file.
+#[derive(Clone, Debug)]
+pub enum DataError {
+    /// `files = "demos/*.csv"` where there is no such file.
+    NoFiles {
+        span: Span,
+        pattern: String,
+        reason: String,
+        help: String,
+    },
+    /// A demonstration that cannot be read.
+    Unreadable {
+        span: Span,
+        path: String,
+        reason: String,
+    },
+    /// `columns { position = [x, y, z] }` and a file without `z`.
+    MissingColumn {
+        span: Span,
+        path: String,
+        column: String,
+        needed_by: String,
+        help: String,
+    },
+    /// A row with fewer values than the header.
+    Ragged {
+        span: Span,
+        path: String,
+        row: usize,
+        expected: usize,
+        found: usize,
+    },
+    /// `nan`, `inf` or text where a number belongs.
+    NotANumber {
+        span: Span,
+        path: String,
+        row: usize,
+        column: String,
+        text: String,
+    },
+    /// A quaternion of norm 1.2 in a demonstration.
+    NotUnit {
+        span: Span,
+        path: String,
+        row: usize,
+        columns: String,
+        norm: f64,
+    },
+    /// `test = [9]` with eight demonstrations.
+    SplitOutOfRange {
+        span: Span,
+        list: &'static str,
+        number: usize,
+        count: usize,
+    },
+    /// `test` lists every demonstration.
+    NoTraining { span: Span, count: usize },
+    /// `k = 500` for 400 training datapoints.
+    TooManyComponents {
+        span: Span,
+        k: usize,
+        reason: String,
+        help: String,
+    },
+    /// `horizon = 1000 s` for ten-second demonstrations.
+    Absurd {
+        span: Span,
+        key: &'static str,
+        reason: String,
+        help: String,
+    },
+    /// A frame's pose changes between rows, and the frame is not `varying`.
+    VaryingFrame {
+        span: Span,
+        path: String,
+        frame: String,
+        row: usize,
+    },
+    /// An empty file, or one row when rates must be computed.
+    TooShort {
+        span: Span,
+        path: String,
+        reason: String,
+    },
+    /// `x,y,x` in a header.
+    DuplicateColumn {
+        span: Span,
+        path: String,
+        column: String,
+    },
+    /// More work or memory than taskc allows.
+    Resource {
+        span: Span,
+        what: String,
+        help: String,
+    },
+}
+
+impl DataError {
+    pub fn into_diagnostic(self) -> Diagnostic {
+        match self {
+            DataError::NoFiles {
+                span,
+                pattern,
+                reason,
+                help,
+            } => Diagnostic::error("E0201", format!("no demonstration matches `{pattern}`: {reason}"))
+                .with_label(span, "matches no file")
+                .with_help(help),
+            DataError::Unreadable { span, path, reason } => {
+                Diagnostic::error("E0202", format!("I cannot read the demonstration `{path}`: {reason}"))
+                    .with_label(span, "matched by this pattern")
+                    .with_help("check the file's permissions, or narrow the pattern so that it does not match it")
+            }
+            DataError::MissingColumn {
+                span,
+                path,
+                column,
+                needed_by,
+                help,
+            } => Diagnostic::error("E0203", format!("`{path}` has no column `{column}`"))
+                .with_label(span, format!("{needed_by} needs `{column}`"))
+                .with_help(help),
+            DataError::Ragged {
+                span,
+                path,
+                row,
+                expected,
+                found,
+            } => Diagnostic::error(
+                "E0204",
+                format!("row {row} of `{path}` has {found} values, but the header names {expected} columns"),
+            )
+            .with_label(span, format!("{found} values"))
+            .with_help("every row needs one value per column: fix or remove this row"),
+            DataError::NotANumber {
+                span,
+                path,
+                row,
+                column,
+                text,
+            } => Diagnostic::error(
+                "E0205",
+                format!("row {row} of `{path}`, column `{column}`: `{text}` is not a finite number"),
+            )
+            .with_label(span, "not a finite number")
+            .with_help("demonstrations must be complete: fill the gap, or cut the demonstration before it"),
+            DataError::NotUnit {
+                span,
+                path,
+                row,
+                columns,
+                norm,
+            } => Diagnostic::error(
+                "E0206",
+                format!("row {row} of `{path}`: the quaternion ({columns}) has norm {norm:.6}, not 1"),
+            )
+            .with_label(span, format!("norm {norm:.6}"))
+            .with_help(format!(
+                "normalise it? Divide the four values by {norm:.6}; quaternion columns must be unit to within {}",
+                taskc_runtime::data::QUATERNION_TOLERANCE
+            )),
+            DataError::SplitOutOfRange {
+                span,
+                list,
+                number,
+                count,
+            } => Diagnostic::error(
+                "E0207",
+                format!("`{list}` names demonstration {number}, but the pattern matches {count}"),
+            )
+            .with_label(span, format!("there is no demonstration {number}"))
+            .with_help(format!("demonstrations are numbered 1 to {count} in the sorted order of the files")),
+            DataError::NoTraining { span, count } => Diagnostic::error(
+                "E0207",
+                format!("all {count} demonstrations are in `test`: none is left to train on"),
+            )
+            .with_label(span, "every demonstration is here")
+            .with_help("move some demonstrations to `train`, or add more files"),
+            DataError::TooManyComponents {
+                span,
+                k,
+                reason,
+                help,
+            } => Diagnostic::error("E0208", format!("K = {k} is more than the training data supports: {reason}"))
+                .with_label(span, "too many components")
+                .with_help(help),
+            DataError::Absurd {
+                span,
+                key,
+                reason,
+                help,
+            } => Diagnostic::error("E0209", format!("`{key}` {reason}"))
+                .with_label(span, "out of proportion to the demonstrations")
+                .with_help(help),
+            DataError::VaryingFrame {
+                span,
+                path,
+                frame,
+                row,
+            } => Diagnostic::error(
+                "E0210",
+                format!("the pose of frame `{frame}` changes at row {row} of `{path}`"),
+            )
+            .with_label(span, "differs from row 1")
+            .with_help(format!(
+                "a frame is constant over a demonstration unless declared so: write `varying = true` in frame `{frame}`"
+            )),
+            DataError::TooShort { span, path, reason } => {
+                Diagnostic::error("E0211", format!("`{path}` is too short: {reason}"))
+                    .with_label(span, "here")
+                    .with_help("record a longer demonstration, or leave this file out of the pattern")
+            }
+            DataError::DuplicateColumn { span, path, column } => Diagnostic::error(
+                "E0212",
+                format!("`{path}` names the column `{column}` twice"),
+            )
+            .with_label(span, "second time")
+            .with_help("give every column its own name"),
+            DataError::Resource { span, what, help } => {
+                Diagnostic::error("E0213", format!("this task needs too much: {what}"))
+                    .with_label(span, "over taskc's limit")
+                    .with_help(help)
+            }
+        }
+    }
+}

@@ -6,9 +6,11 @@
 
 pub mod check;
 pub mod errors;
+pub mod lower;
 pub mod source;
 pub mod task;
 pub mod units;
 
 pub use check::{Compilation, LoadError, check_path};
+pub use lower::{Compiled, Lowered, compile_path};
 pub use source::{FileDiagnostic, FileId, FsLoader, Loader, MemoryLoader, SourceFile};

@@ -17,7 +17,8 @@ pub struct FileId(pub usize);
 pub struct SourceFile {
     pub path: PathBuf,
     pub text: String,
-    pub syntax: Syntax,
+    /// `None` for a demonstration file, which is read only to show where its data is wrong.
+    pub syntax: Option<Syntax>,
 }
 
 /// Reads task files.
@@ -122,7 +123,7 @@ pub fn syntax_of(path: &Path) -> Syntax {
 
 /// Parses a loaded file.
 pub fn parse_file(file: &SourceFile) -> Parsed {
-    taskc_lang::parse(&file.text, file.syntax)
+    taskc_lang::parse(&file.text, file.syntax.unwrap_or(Syntax::Dsl))
 }
 
 #[cfg(test)]

@@ -79,7 +79,7 @@ fn the_bundled_valve_task_means_what_the_paper_says() {
     );
     assert_eq!(task.model.k, 7);
     assert_eq!(task.model.alpha, Some(1.0));
-    assert_eq!(task.model.init, Some(Init::KMeans));
+    assert_eq!(task.model.init, Some(Init::KBins));
     assert_eq!(task.model.b0, Some(0.1));
     assert_eq!(task.model.d_max.map(|(steps, _)| steps), Some(100));
     assert_eq!(task.controller.horizon.map(|(steps, _)| steps), Some(200));

@@ -172,7 +172,7 @@ const DEMOS: &[Field] = &[
     field(
         "files",
         Shape::Str,
-        "Glob pattern of the demonstration CSV files, relative to the task file. Files are numbered from 1 in sorted order.",
+        "Glob pattern of the demonstration CSV files, relative to the task file. Files are numbered from 1 in natural order (`demo_2` before `demo_10`).",
     ),
     field(
         "train",
@@ -200,7 +200,7 @@ const DEMOS: &[Field] = &[
             what: "state block",
             named: false,
         },
-        "Column names of each block's first derivative; missing rates are computed by finite differences.",
+        "Column names of each block's first derivative; without them the rates are computed by central differences.",
     ),
 ];
 
@@ -224,7 +224,7 @@ const MODEL: &[Field] = &[
     field(
         "cov_reg",
         Shape::Quantity,
-        "Regulariser added to the diagonal of every sample covariance.",
+        "Covariance regulariser: a prior that adds about this much to the diagonal of every component's covariance (exactly cov_reg N / (K N_i) for a component holding N_i of the N datapoints). Default 1e-5.",
     ),
     field(
         "em",
@@ -254,7 +254,7 @@ const EM: &[Field] = &[
     field(
         "tol",
         Shape::Quantity,
-        "Convergence threshold on the relative change of the log-likelihood.",
+        "EM and Baum-Welch stop when the objective (log-likelihood plus the regulariser's log-prior) per datapoint rises by less than this. Default 1e-4.",
     ),
 ];
 
@@ -275,7 +275,7 @@ const HSMM: &[Field] = &[
     field(
         "d_max",
         Shape::Quantity,
-        "Longest duration the forward variable considers, in `steps` or a time unit.",
+        "Longest duration the forward variable considers, in `steps` or a time unit; at most the longest training demonstration. Default: from the fitted durations.",
     ),
     field(
         "duration_floor",
@@ -288,7 +288,7 @@ const CONTROLLER: &[Field] = &[
     field(
         "horizon",
         Shape::Quantity,
-        "Length of the reproduction, in `steps` or a time unit.",
+        "Length of the reproduction, in `steps` or a time unit. Default: the mean length of the training demonstrations.",
     ),
     field(
         "r",

@@ -299,6 +299,58 @@ pub fn pose_columns(prefix: &str) -> Vec<String> {
         .collect()
 }
 
+/// The frames' poses from a file that holds them (`taskc run --frames`): one row, or one
+/// row per step for frames declared varying.
+pub fn frames_of(table: &CsvTable, sources: &[FrameSource]) -> Result<Vec<FramePoses>, DataError> {
+    sources
+        .iter()
+        .map(|source| frame_poses(table, source))
+        .collect()
+}
+
+/// The states in a file of state columns (`taskc run --start`), one per row. Rates are read
+/// from their columns when the file has them, else computed from the rows, else (one row)
+/// zero: a robot at rest.
+pub fn states_of(
+    table: &CsvTable,
+    layout: &Layout,
+    map: &ColumnMap,
+    dt: f64,
+) -> Result<Vec<nalgebra::DVector<f64>>, DataError> {
+    let has_all = |names: &[String]| names.iter().all(|name| table.header.contains(name));
+    let mut map = map.clone();
+    map.frames.clear();
+    let mut zero_rates = false;
+    for rates in &mut map.rates {
+        if rates.as_deref().is_some_and(|names| !has_all(names)) {
+            *rates = None;
+        }
+        zero_rates |= rates.is_none() && table.rows.len() < 2;
+    }
+    if zero_rates {
+        let mut values_only = map.clone();
+        values_only.rates.iter_mut().for_each(|rates| *rates = None);
+        let layout0 = Layout::new(layout.blocks().to_vec(), 0).expect("a valid layout stays valid");
+        let demo = demonstration(table, &layout0, &values_only, dt)?;
+        let n = layout.value_dim();
+        return Ok(demo
+            .trajectory
+            .column_iter()
+            .map(|column| {
+                let mut state = nalgebra::DVector::zeros(layout.dim());
+                state.rows_mut(0, n).copy_from(&column);
+                state
+            })
+            .collect());
+    }
+    let demo = demonstration(table, layout, &map, dt)?;
+    Ok(demo
+        .trajectory
+        .column_iter()
+        .map(|column| column.into_owned())
+        .collect())
+}
+
 fn frame_poses(table: &CsvTable, source: &FrameSource) -> Result<FramePoses, DataError> {
     let (name, prefix, varying) = match source {
         FrameSource::Identity => return Ok(FramePoses::Constant(Frame::identity())),

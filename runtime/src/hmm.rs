@@ -402,8 +402,17 @@ pub fn train_from(
         if iterations == settings.max_iter {
             break;
         }
+        // A state the data stop visiting has nothing to re-estimate from: Baum-Welch stops
+        // with the last model in which every state was used, and says so.
+        match maximisation(data, &model, posteriors, settings, iterations + 1) {
+            Ok(next) => model = next,
+            Err(TrainError::EmptyComponent { component, .. }) => {
+                termination = Termination::LostSupport { component };
+                break;
+            }
+            Err(error) => return Err(error),
+        }
         iterations += 1;
-        model = maximisation(data, &model, posteriors, settings, iterations)?;
     }
     model.emissions.compose_covariances();
     let report = HmmReport {

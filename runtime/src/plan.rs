@@ -18,12 +18,14 @@ use crate::layout::{Layout, Space};
 /// The version of the plan format; a plan of another version is refused.
 pub const FORMAT_VERSION: u32 = 1;
 
-/// Whether a demonstration trains the model or tests it.
+/// Whether a demonstration trains the model, tests it, or is left out (a task that lists
+/// `train` and `test` and not every file).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Role {
     Train,
     Test,
+    Unused,
 }
 
 /// One demonstration file, numbered from 1 in the sorted order of the task's pattern.
@@ -98,6 +100,26 @@ pub enum InitPlan {
 pub enum TopologyPlan {
     LeftRight,
     Ergodic,
+}
+
+impl InitPlan {
+    /// The name a task file uses.
+    pub fn name(self) -> &'static str {
+        match self {
+            InitPlan::Kmeans => "kmeans",
+            InitPlan::Kbins => "kbins",
+        }
+    }
+}
+
+impl TopologyPlan {
+    /// The name a task file uses.
+    pub fn name(self) -> &'static str {
+        match self {
+            TopologyPlan::LeftRight => "left_right",
+            TopologyPlan::Ergodic => "ergodic",
+        }
+    }
 }
 
 impl ModelPlan {
@@ -186,6 +208,17 @@ pub enum Solver {
 pub struct Bound {
     pub min: Option<f64>,
     pub max: Option<f64>,
+}
+
+impl Solver {
+    /// The name a task file uses.
+    pub fn name(self) -> &'static str {
+        match self {
+            Solver::Riccati => "riccati",
+            Solver::Batch => "batch",
+            Solver::Qp => "qp",
+        }
+    }
 }
 
 impl Bound {
@@ -347,6 +380,7 @@ impl fmt::Display for TrainingPlan {
             let role = match demo.role {
                 Role::Train => "train",
                 Role::Test => "test",
+                Role::Unused => "unused",
             };
             writeln!(
                 f,
@@ -360,8 +394,12 @@ impl fmt::Display for TrainingPlan {
         let m = &self.model;
         writeln!(
             f,
-            "  model: K = {}, alpha = {}, init {:?} (seed {}), cov_reg {:e}",
-            m.k, m.alpha, m.init, m.seed, m.cov_reg
+            "  model: K = {}, alpha = {}, init {} (seed {}), cov_reg {:e}",
+            m.k,
+            m.alpha,
+            m.init.name(),
+            m.seed,
+            m.cov_reg
         )?;
         writeln!(
             f,
@@ -373,8 +411,10 @@ impl fmt::Display for TrainingPlan {
             .map_or("from the durations".to_string(), |d| format!("{d} steps"));
         write!(
             f,
-            "    HSMM: {:?}, d_max {}, duration floor {} steps",
-            m.topology, d_max, m.duration_floor
+            "    HSMM: {}, d_max {}, duration floor {} steps",
+            m.topology.name(),
+            d_max,
+            m.duration_floor
         )
     }
 }
@@ -389,13 +429,20 @@ impl fmt::Display for Program {
         )?;
         writeln!(
             f,
-            "  controller: {:?} LQT over {} steps of {} s",
-            c.solver, c.horizon, self.dt
+            "  controller: {} LQT over {} steps of {} s",
+            c.solver.name(),
+            c.horizon,
+            self.dt
         )?;
         writeln!(
             f,
-            "    R = diag({:?}), Q_t = (Sigma_t + {:e} I)^-1",
-            c.control_weight, c.q_reg
+            "    R = diag({}), Q_t = (Sigma_t + {:e} I)^-1",
+            c.control_weight
+                .iter()
+                .map(f64::to_string)
+                .collect::<Vec<_>>()
+                .join(", "),
+            c.q_reg
         )?;
         if c.limits.is_empty() {
             write!(f, "    limits: none")

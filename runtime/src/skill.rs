@@ -132,6 +132,8 @@ pub struct Reproduction {
     pub states: DMatrix<f64>,
     pub plan: StatePlan,
     pub gains: Vec<Gains>,
+    /// The reference mean `[mu^x; mu^v]` tracked at each step from the last observed one on.
+    pub targets: Vec<DVector<f64>>,
     /// Steps given by the situation (the operator's) before the controller took over.
     pub observed: usize,
 }
@@ -144,6 +146,43 @@ fn lqt_state(layout: &Layout, point: &DVector<f64>) -> DVector<f64> {
         .rows_mut(0, point.len().min(2 * n))
         .copy_from(&point.rows(0, point.len().min(2 * n)));
     state
+}
+
+/// Where a reproduction starts when nothing says: at the mean of the most likely first
+/// state, adapted to the frames' first poses, at rest (as the author's code does).
+pub fn default_start(
+    program: &Program,
+    hsmm: &Hsmm,
+    frames: &[FramePoses],
+) -> Result<DVector<f64>, RunError> {
+    let model = &hsmm.hmm.emissions;
+    if frames.len() != model.frames.len() {
+        return Err(RunError::Frames {
+            model: model.frames.len(),
+            given: frames.len(),
+        });
+    }
+    let first: Vec<Frame> = frames.iter().map(|poses| poses.at(0).clone()).collect();
+    let components = pog::adapt(model, &program.layout, &first)?;
+    let state = (0..hsmm.states())
+        .max_by(|&a, &b| {
+            hsmm.hmm.initial[a]
+                .total_cmp(&hsmm.hmm.initial[b])
+                .then(b.cmp(&a))
+        })
+        .unwrap_or(0);
+    let n = program.layout.value_dim();
+    let mut start = DVector::zeros(program.layout.dim());
+    start
+        .rows_mut(0, n)
+        .copy_from(&components[state].mean.rows(0, n));
+    // A product of Gaussians averages quaternions: bring the mean back to unit norm.
+    for segment in program.layout.quaternions() {
+        let o = segment.offset;
+        let unit = crate::quat::normalize([start[o], start[o + 1], start[o + 2], start[o + 3]]);
+        start.rows_mut(o, 4).copy_from_slice(&unit);
+    }
+    Ok(start)
 }
 
 /// Reproduces the skill for `situation` over `horizon` steps.
@@ -236,6 +275,12 @@ pub fn reproduce(
         )),
     };
     let start = lqt_state(layout, &aligned_observations[observed - 1]);
+    let targets = tracking
+        .reference
+        .sequence
+        .iter()
+        .map(|&i| tracking.reference.means[i].clone())
+        .collect();
     let (solution, gains) = match program.controller.solver {
         Solver::Riccati => crate::lqt::riccati::solve(&tracking, &start)?,
         Solver::Batch => (crate::lqt::batch::solve(&tracking, &start)?, Vec::new()),
@@ -245,14 +290,19 @@ pub fn reproduce(
     for (t, point) in aligned_observations.iter().enumerate().take(observed - 1) {
         states.set_column(t, &lqt_state(layout, point));
     }
+    // The controller's quaternions are brought back to unit norm; the observed steps,
+    // including the start, are kept exactly as given.
+    let mut controlled = solution.states.columns(1, remaining - 1).into_owned();
+    crate::lqt::renormalise_quaternions(&value_layout(layout), &mut controlled);
+    states.set_column(observed - 1, &start);
     states
-        .columns_mut(observed - 1, remaining)
-        .copy_from(&solution.states);
-    crate::lqt::renormalise_quaternions(&value_layout(layout), &mut states);
+        .columns_mut(observed, remaining - 1)
+        .copy_from(&controlled);
     Ok(Reproduction {
         states,
         plan,
         gains,
+        targets,
         observed,
     })
 }
@@ -400,7 +450,12 @@ pub fn evaluate(
         let skill = train(plan, demonstrations, Some(alpha))?;
         let train_seconds = started.elapsed().as_secs_f64();
         let mut errors = [Vec::new(), Vec::new()];
-        for (file, demo) in plan.demonstrations.iter().zip(demonstrations) {
+        let used = plan
+            .demonstrations
+            .iter()
+            .zip(demonstrations)
+            .filter(|(file, _)| file.role != Role::Unused);
+        for (file, demo) in used {
             let reproduction = reproduce(
                 program,
                 &skill.hsmm,

@@ -4,6 +4,7 @@
 mod common;
 
 use nalgebra::{DMatrix, DVector};
+use taskc_runtime::gmm::Termination;
 use taskc_runtime::gmm::{EmSettings, Init};
 use taskc_runtime::hmm::{self, Topology};
 use taskc_runtime::hsmm::{Forward, Hsmm, log_emissions, plan, run_lengths};
@@ -138,4 +139,29 @@ fn a_takeover_cut_inside_a_phase_continues_with_its_successors() {
     assert!((runs[1][0] as i64 - 13).abs() <= 2, "{ahead:?}");
     assert!((runs[2][0] as i64 - 15).abs() <= 2, "{ahead:?}");
     assert_eq!(ahead[ahead.len() - 1], 3);
+}
+
+#[test]
+fn baum_welch_stops_before_a_state_loses_all_its_data() {
+    let data = phases(&[10, 10, 10], 4, 5);
+    let (mut mixture, _) = taskc_runtime::gmm::train(&data, &settings(3)).unwrap();
+    // A fourth component far from every datapoint: the first re-estimation would leave it
+    // with nothing.
+    let frame = &mut mixture.frames[0];
+    frame
+        .means
+        .push(nalgebra::DVector::from_vec(vec![1000.0, 1000.0]));
+    frame.covariances.push(nalgebra::DMatrix::identity(2, 2));
+    mixture.priors = vec![0.25; 4];
+    let start = hmm::hmm_from(&data, mixture, Topology::Ergodic).unwrap();
+    let (model, report) = hmm::train_from(&data, &settings(4), start.clone()).unwrap();
+    assert_eq!(
+        report.termination,
+        Termination::LostSupport { component: 4 }
+    );
+    assert_eq!(report.iterations, 0);
+    assert_eq!(
+        model, start,
+        "the model kept is the last one with every state in use"
+    );
 }

@@ -5,6 +5,7 @@ mod common;
 use std::path::PathBuf;
 
 use common::{valve_demos, valve_layout};
+use taskc_runtime::model_file::{ModelFile, ModelFileError};
 use taskc_runtime::plan::{
     Columns, ControllerPlan, DemoFile, FORMAT_VERSION, FramePlan, FrameSource, InitPlan, ModelPlan,
     Program, Role, TrainingPlan,
@@ -79,4 +80,46 @@ fn table_one_on_the_valve_data() {
         rows.iter()
             .all(|row| row.train_mse.is_finite() && row.test_mse.is_finite())
     );
+}
+
+#[test]
+fn a_model_read_back_reproduces_bit_for_bit() {
+    let (plan, program) = plans();
+    let demos = valve_demos(&[1, 2, 3, 4, 5, 6, 7, 8]);
+    let frames: Vec<String> = plan.frames.iter().map(|frame| frame.name.clone()).collect();
+    for alpha in [0.0, 1.0] {
+        let skill = skill::train(&plan, &demos, Some(alpha)).unwrap();
+        let text = ModelFile::from_skill("valve", &plan.layout, &frames, &skill).to_json();
+        let read = ModelFile::from_json(&text).unwrap().to_skill().unwrap();
+        assert_eq!(read, skill);
+        let situation = skill::situation_of(&demos[5], 1);
+        let before = skill::reproduce(&program, &skill.hsmm, &situation, 200).unwrap();
+        let after = skill::reproduce(&program, &read.hsmm, &situation, 200).unwrap();
+        let bits = |m: &nalgebra::DMatrix<f64>| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&before.states), bits(&after.states));
+    }
+}
+
+#[test]
+fn a_damaged_model_file_is_refused_with_the_reason() {
+    let (plan, _) = plans();
+    let demos = valve_demos(&[1, 2, 3, 4]);
+    let mut train_plan = plan.clone();
+    train_plan.demonstrations.truncate(4);
+    let skill = skill::train(&train_plan, &demos, None).unwrap();
+    let frames: Vec<String> = plan.frames.iter().map(|frame| frame.name.clone()).collect();
+    let mut file = ModelFile::from_skill("valve", &plan.layout, &frames, &skill);
+    file.components[1].means.pop();
+    let error = ModelFile::from_json(&file.to_json()).unwrap_err();
+    assert!(matches!(error, ModelFileError::Shape(_)), "{error}");
+    let mut newer = ModelFile::from_skill("valve", &plan.layout, &frames, &skill);
+    newer.version = 99;
+    assert_eq!(
+        ModelFile::from_json(&newer.to_json()),
+        Err(ModelFileError::Version(99))
+    );
+    assert!(matches!(
+        ModelFile::from_json("{\"format\": \"other\"}"),
+        Err(ModelFileError::Format(_))
+    ));
 }

@@ -122,7 +122,7 @@ struct Session<'l> {
 
 impl Session<'_> {
     fn add_file(&mut self, path: PathBuf, text: String) -> FileId {
-        let syntax = syntax_of(&path);
+        let syntax = Some(syntax_of(&path));
         self.files.push(SourceFile { path, text, syntax });
         FileId(self.files.len() - 1)
     }

@@ -225,6 +225,11 @@ pub enum Termination {
         change: f64,
     },
     MaxIterations,
+    /// Baum-Welch only: re-estimating would leave this state (1-based) without data, so
+    /// training kept the model before that step.
+    LostSupport {
+        component: usize,
+    },
 }
 
 /// What training did.

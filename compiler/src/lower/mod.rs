@@ -1,0 +1,203 @@
+//! The second phase: a checked task and its demonstrations become the runtime's
+//! [`TrainingPlan`] and [`Program`]. This is where the data are read, so this is where the
+//! data-dependent checks live (codes E02xx), each located in the task file or in the
+//! demonstration file at fault.
+
+pub mod data;
+pub mod files;
+pub mod settings;
+
+use std::path::{Path, PathBuf};
+
+use taskc_runtime::observations::Demonstration;
+use taskc_runtime::plan::{DemoFile, FORMAT_VERSION, Program, Role, TrainingPlan};
+
+use crate::check::{Compilation, LoadError, check_path};
+use crate::errors::DataError;
+use crate::source::{FileDiagnostic, FileId, Loader, SourceFile};
+use crate::task::Task;
+
+/// A task ready to execute: its plans and its demonstrations (all of them, in plan order).
+#[derive(Clone, Debug)]
+pub struct Lowered {
+    pub plan: TrainingPlan,
+    pub program: Program,
+    pub demonstrations: Vec<Demonstration>,
+}
+
+/// The outcome of compiling a task file: every file read and every diagnostic, and the
+/// lowered task when there was no error.
+#[derive(Debug)]
+pub struct Compiled {
+    pub compilation: Compilation,
+    pub lowered: Option<Lowered>,
+}
+
+/// Checks the task file at `path`, then reads its demonstrations and lowers it.
+/// Demonstrations are read from the file system, whatever `loader` reads task files from.
+pub fn compile_path(path: &Path, loader: &dyn Loader) -> Result<Compiled, LoadError> {
+    let mut compilation = check_path(path, loader)?;
+    let lowered = match compilation.task.clone() {
+        Some(task) => {
+            let mut sink = Sink {
+                files: &mut compilation.files,
+                diagnostics: &mut compilation.diagnostics,
+                task_file: task.file,
+            };
+            lower(&task, &mut sink)
+        }
+        None => None,
+    };
+    Ok(Compiled {
+        compilation,
+        lowered,
+    })
+}
+
+/// Where the lowering reports: diagnostics about the task file, and about demonstration
+/// files, which it adds to the compilation's files so that they can be shown.
+pub(crate) struct Sink<'c> {
+    files: &'c mut Vec<SourceFile>,
+    diagnostics: &'c mut Vec<FileDiagnostic>,
+    task_file: FileId,
+}
+
+impl Sink<'_> {
+    fn task(&mut self, error: DataError) {
+        self.diagnostics.push(FileDiagnostic {
+            file: self.task_file,
+            diagnostic: error.into_diagnostic(),
+        });
+    }
+
+    /// Reports an error located in a demonstration file, read again for the purpose.
+    fn in_file(&mut self, path: &Path, error: impl FnOnce(&str) -> DataError) {
+        let text = std::fs::read_to_string(path).unwrap_or_default();
+        let diagnostic = error(&text).into_diagnostic();
+        self.files.push(SourceFile {
+            path: path.to_path_buf(),
+            text,
+            syntax: None,
+        });
+        self.diagnostics.push(FileDiagnostic {
+            file: FileId(self.files.len() - 1),
+            diagnostic,
+        });
+    }
+}
+
+fn lower(task: &Task, sink: &mut Sink<'_>) -> Option<Lowered> {
+    let paths = files::find(&task.path, &task.demos)
+        .map_err(|error| sink.task(error))
+        .ok()?;
+    let roles = split(task, paths.len())
+        .map_err(|errors| errors.into_iter().for_each(|error| sink.task(error)))
+        .ok()?;
+    let layout = settings::layout(task);
+    let frames = settings::frames(task);
+    let columns = settings::columns(task);
+    let map = settings::column_map(&columns, &frames);
+    let demonstrations = data::read_all(task, &paths, &layout, &map, sink)?;
+    let lengths: Vec<usize> = demonstrations
+        .iter()
+        .map(|demo| demo.trajectory.ncols())
+        .collect();
+    let training: Vec<usize> = lengths
+        .iter()
+        .zip(&roles)
+        .filter(|(_, role)| **role == Role::Train)
+        .map(|(length, _)| *length)
+        .collect();
+    let model = settings::model_plan(task, &training)
+        .map_err(|error| sink.task(error))
+        .ok()?;
+    let controller = settings::controller_plan(task, &layout, &training, &lengths)
+        .map_err(|error| sink.task(error))
+        .ok()?;
+    let demos = paths
+        .into_iter()
+        .zip(&roles)
+        .zip(&lengths)
+        .enumerate()
+        .map(|(index, ((path, role), rows))| DemoFile {
+            number: index + 1,
+            path: portable(path),
+            role: *role,
+            rows: *rows,
+        })
+        .collect();
+    let plan = TrainingPlan {
+        version: FORMAT_VERSION,
+        task: task.name.clone(),
+        dt: task.dt,
+        layout: layout.clone(),
+        frames: frames.clone(),
+        columns: columns.clone(),
+        demonstrations: demos,
+        model,
+    };
+    let program = Program {
+        version: FORMAT_VERSION,
+        task: task.name.clone(),
+        dt: task.dt,
+        layout,
+        frames,
+        columns,
+        controller,
+    };
+    Some(Lowered {
+        plan,
+        program,
+        demonstrations,
+    })
+}
+
+/// Paths with `/` on every platform, so that plans compare across machines.
+fn portable(path: PathBuf) -> PathBuf {
+    PathBuf::from(path.to_string_lossy().replace('\\', "/"))
+}
+
+/// The role of each of `count` demonstrations: those in `test` test; those in `train`
+/// train, or when `train` is left out, every one not in `test`. With `train` given, a
+/// demonstration in neither list is not used.
+fn split(task: &Task, count: usize) -> Result<Vec<Role>, Vec<DataError>> {
+    let demos = &task.demos;
+    let mut errors = Vec::new();
+    let lists = [
+        ("train", demos.train.as_deref().unwrap_or(&[])),
+        ("test", &demos.test[..]),
+    ];
+    for (list, indices) in lists {
+        for index in indices.iter().filter(|index| index.number > count) {
+            errors.push(DataError::SplitOutOfRange {
+                span: index.span,
+                list,
+                number: index.number,
+                count,
+            });
+        }
+    }
+    if !errors.is_empty() {
+        return Err(errors);
+    }
+    let in_list = |indices: &[crate::task::Index], number: usize| {
+        indices.iter().any(|index| index.number == number)
+    };
+    let roles: Vec<Role> = (1..=count)
+        .map(|number| match &demos.train {
+            Some(train) if in_list(train, number) => Role::Train,
+            Some(_) if in_list(&demos.test, number) => Role::Test,
+            Some(_) => Role::Unused,
+            None if in_list(&demos.test, number) => Role::Test,
+            None => Role::Train,
+        })
+        .collect();
+    if !roles.contains(&Role::Train) {
+        let span = demos.test.first().map_or(demos.files_span, |first| {
+            let last = demos.test.last().expect("not empty");
+            taskc_lang::Span::new(first.span.start, last.span.end)
+        });
+        return Err(vec![DataError::NoTraining { span, count }]);
+    }
+    Ok(roles)
+}

@@ -1,0 +1,321 @@
+//! The parts of the plans that come from the task file alone: layout, frames, columns,
+//! model and controller settings, the runtime's defaults filling what the file leaves out,
+//! and the checks of those settings against the demonstrations' sizes.
+
+use taskc_runtime::data::{self as rt, ColumnMap};
+use taskc_runtime::frames::Pose;
+use taskc_runtime::layout::{self, Layout};
+use taskc_runtime::plan::{
+    Bound, Columns, ControllerPlan, FramePlan, FrameSource, InitPlan, LimitsPlan, ModelPlan,
+    Solver, TopologyPlan,
+};
+
+use crate::errors::DataError;
+use crate::task::{self, ControlWeight, LimitTarget, Task};
+
+/// The most values the responsibilities of one training run may hold (K x N), and the
+/// most a datapoint matrix may hold over all frames (P x N x D): 2 GiB of `f64` each.
+pub const MAX_TRAINING_VALUES: usize = 1 << 28;
+/// The largest dense system the batch LQT may build: (T x 2n)^2 values, 512 MiB.
+pub const MAX_BATCH_VALUES: usize = 1 << 26;
+/// The most values the time-varying Riccati gains may hold (T x 3n^2).
+pub const MAX_GAIN_VALUES: usize = 1 << 28;
+/// A horizon longer than this many times the longest demonstration is out of proportion.
+pub const HORIZON_RATIO: usize = 10;
+
+pub fn layout(task: &Task) -> Layout {
+    let blocks = task
+        .blocks
+        .iter()
+        .map(|block| layout::Block {
+            name: block.name.clone(),
+            space: match block.space {
+                task::Space::Euclidean(n) => layout::Space::Euclidean(n),
+                task::Space::Quaternion => layout::Space::Quaternion,
+            },
+        })
+        .collect();
+    Layout::new(blocks, task.derivatives).expect("a checked task has a valid layout")
+}
+
+pub fn frames(task: &Task) -> Vec<FramePlan> {
+    task.frames
+        .iter()
+        .map(|frame| FramePlan {
+            name: frame.name.clone(),
+            source: match &frame.source {
+                task::FrameSource::Columns { prefix, varying } => FrameSource::Columns {
+                    prefix: prefix.clone(),
+                    varying: *varying,
+                },
+                task::FrameSource::Pose { position, quat } => FrameSource::Pose {
+                    pose: Pose::new(*position, *quat)
+                        .expect("a checked pose has a unit quaternion"),
+                },
+                task::FrameSource::Identity => FrameSource::Identity,
+            },
+        })
+        .collect()
+}
+
+pub fn columns(task: &Task) -> Columns {
+    let names =
+        |columns: &[task::Column]| columns.iter().map(|column| column.name.clone()).collect();
+    Columns {
+        values: task
+            .blocks
+            .iter()
+            .map(|block| names(&block.columns))
+            .collect(),
+        rates: task
+            .blocks
+            .iter()
+            .map(|block| block.rate_columns.as_deref().map(names))
+            .collect(),
+    }
+}
+
+/// How the runtime reads a demonstration of this task.
+pub fn column_map(columns: &Columns, frames: &[FramePlan]) -> ColumnMap {
+    ColumnMap {
+        values: columns.values.clone(),
+        rates: columns.rates.clone(),
+        frames: frames
+            .iter()
+            .map(|frame| match &frame.source {
+                FrameSource::Columns { prefix, varying } => rt::FrameSource::Columns {
+                    name: frame.name.clone(),
+                    prefix: prefix.clone(),
+                    varying: *varying,
+                },
+                FrameSource::Pose { pose } => rt::FrameSource::Constant(*pose),
+                FrameSource::Identity => rt::FrameSource::Identity,
+            })
+            .collect(),
+    }
+}
+
+/// The model plan: the runtime's defaults, overridden by the file; then K checked against
+/// the training demonstrations' lengths.
+pub fn model_plan(task: &Task, training_lengths: &[usize]) -> Result<ModelPlan, DataError> {
+    let m = &task.model;
+    let mut plan = ModelPlan::new(m.k);
+    set(&mut plan.alpha, m.alpha);
+    set(&mut plan.seed, m.seed);
+    set(&mut plan.cov_reg, m.cov_reg);
+    set(&mut plan.min_iter, m.min_iter);
+    set(&mut plan.max_iter, m.max_iter);
+    set(&mut plan.tol, m.tol);
+    set(&mut plan.b0, m.b0);
+    set(&mut plan.sweeps, m.sweeps);
+    set(&mut plan.duration_floor, m.duration_floor);
+    if let Some(init) = m.init {
+        plan.init = match init {
+            task::Init::KMeans => InitPlan::Kmeans,
+            task::Init::KBins => InitPlan::Kbins,
+        };
+    }
+    if let Some(topology) = m.topology {
+        plan.topology = match topology {
+            task::Topology::LeftRight => TopologyPlan::LeftRight,
+            task::Topology::Ergodic => TopologyPlan::Ergodic,
+        };
+    }
+    plan.d_max = m.d_max.map(|(steps, _)| steps);
+    check_components(task, &plan, training_lengths)?;
+    if let Some((d_max, span)) = m.d_max {
+        let longest = training_lengths.iter().copied().max().unwrap_or(0);
+        if d_max > longest {
+            return Err(DataError::Absurd {
+                span,
+                key: "d_max",
+                reason: format!(
+                    "is {d_max} steps, longer than the longest training demonstration ({longest} steps)"
+                ),
+                help: format!(
+                    "no state can last longer than a whole demonstration: give at most {longest} steps, or leave `d_max` out to take it from the durations"
+                ),
+            });
+        }
+    }
+    Ok(plan)
+}
+
+fn set<T: Copy>(slot: &mut T, value: Option<T>) {
+    if let Some(value) = value {
+        *slot = value;
+    }
+}
+
+fn check_components(task: &Task, plan: &ModelPlan, lengths: &[usize]) -> Result<(), DataError> {
+    let (k, span) = (plan.k, task.model.k_span);
+    let points: usize = lengths.iter().sum();
+    if k > points {
+        return Err(DataError::TooManyComponents {
+            span,
+            k,
+            reason: format!("the training demonstrations have {points} datapoints in all"),
+            help: format!("use at most {points} components, or train on more demonstrations"),
+        });
+    }
+    if plan.init == InitPlan::Kbins
+        && let Some(shortest) = lengths.iter().copied().min()
+        && shortest < k
+    {
+        return Err(DataError::TooManyComponents {
+            span,
+            k,
+            reason: format!(
+                "`init = kbins` cuts every demonstration into K bins, and the shortest has {shortest} steps"
+            ),
+            help: format!("use at most {shortest} components, or `init = kmeans`"),
+        });
+    }
+    let frames = task.frames.len();
+    let dim = task.dimension();
+    if k.saturating_mul(points) > MAX_TRAINING_VALUES
+        || frames.saturating_mul(points).saturating_mul(dim) > MAX_TRAINING_VALUES
+    {
+        return Err(DataError::Resource {
+            span,
+            what: format!(
+                "training K = {k} components on {points} datapoints of dimension {dim} in {frames} frames"
+            ),
+            help: format!(
+                "keep K x datapoints and frames x datapoints x D under {MAX_TRAINING_VALUES}: downsample the demonstrations or reduce K"
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// The controller plan: defaults, overridden by the file, with the horizon checked against
+/// the demonstrations. The horizon defaults to the mean length of the training
+/// demonstrations.
+pub fn controller_plan(
+    task: &Task,
+    layout: &Layout,
+    training_lengths: &[usize],
+    all_lengths: &[usize],
+) -> Result<ControllerPlan, DataError> {
+    let n = layout.value_dim();
+    let mean = training_lengths.iter().sum::<usize>() as f64 / training_lengths.len().max(1) as f64;
+    let horizon = task
+        .controller
+        .horizon
+        .map_or((mean.round() as usize).max(2), |(steps, _)| steps);
+    let mut plan = ControllerPlan::new(n, horizon);
+    if let Some(weight) = &task.controller.r {
+        plan.control_weight = control_weight(task, weight);
+    }
+    if let Some(q_reg) = task.controller.q_reg {
+        plan.q_reg = q_reg;
+    }
+    if let Some(solver) = task.controller.solver {
+        plan.solver = match solver {
+            task::Solver::Riccati => Solver::Riccati,
+            task::Solver::Batch => Solver::Batch,
+            task::Solver::Qp => Solver::Qp,
+        };
+    }
+    plan.limits = limits(task, layout);
+    check_horizon(task, &plan, n, all_lengths)?;
+    Ok(plan)
+}
+
+/// The diagonal of R, per coordinate of the layout's values.
+fn control_weight(task: &Task, weight: &ControlWeight) -> Vec<f64> {
+    let mut out = Vec::new();
+    for block in &task.blocks {
+        let value = match weight {
+            ControlWeight::Uniform(value) => *value,
+            ControlWeight::PerBlock(weights) => weights
+                .iter()
+                .find(|(name, _)| *name == block.name)
+                .or(weights.first())
+                .map_or(1.0, |(_, value)| *value),
+        };
+        out.extend(std::iter::repeat_n(value, block.space.dim()));
+    }
+    out
+}
+
+fn limits(task: &Task, layout: &Layout) -> LimitsPlan {
+    let mut plan = LimitsPlan::none(layout.value_dim());
+    let offsets: Vec<usize> = layout
+        .segments()
+        .iter()
+        .filter(|segment| segment.order == 0)
+        .map(|segment| segment.offset)
+        .collect();
+    for limit in &task.controller.limits {
+        let Some(block) = task
+            .blocks
+            .iter()
+            .position(|block| block.name == limit.block)
+        else {
+            continue;
+        };
+        let bounds = match limit.target {
+            LimitTarget::Value => &mut plan.position,
+            LimitTarget::Rate => &mut plan.velocity,
+            LimitTarget::Control => &mut plan.control,
+        };
+        let finite = |value: f64| value.is_finite().then_some(value);
+        for (c, (min, max)) in limit.min.iter().zip(&limit.max).enumerate() {
+            bounds[offsets[block] + c] = Bound {
+                min: finite(*min),
+                max: finite(*max),
+            };
+        }
+    }
+    plan
+}
+
+fn check_horizon(
+    task: &Task,
+    plan: &ControllerPlan,
+    n: usize,
+    lengths: &[usize],
+) -> Result<(), DataError> {
+    let horizon = plan.horizon;
+    let span = task
+        .controller
+        .horizon
+        .map_or(task.demos.files_span, |(_, span)| span);
+    let longest = lengths.iter().copied().max().unwrap_or(0);
+    if horizon > HORIZON_RATIO * longest {
+        return Err(DataError::Absurd {
+            span,
+            key: "horizon",
+            reason: format!(
+                "is {horizon} steps ({} s), more than {HORIZON_RATIO} times the longest demonstration ({longest} steps)",
+                horizon as f64 * task.dt
+            ),
+            help: format!(
+                "the model only knows what the demonstrations show: a horizon near {longest} steps reproduces the whole skill"
+            ),
+        });
+    }
+    let state = 2 * n;
+    if plan.solver == Solver::Batch && (horizon * state).saturating_pow(2) > MAX_BATCH_VALUES {
+        return Err(DataError::Resource {
+            span,
+            what: format!(
+                "the batch LQT over {horizon} steps builds a dense {0} x {0} system",
+                horizon * state
+            ),
+            help:
+                "use `solver = riccati`, which gives the same motion in time linear in the horizon"
+                    .to_string(),
+        });
+    }
+    if horizon.saturating_mul(3 * n * n) > MAX_GAIN_VALUES {
+        return Err(DataError::Resource {
+            span,
+            what: format!("the gains of {horizon} steps for {n} coordinates"),
+            help: "shorten the horizon or the state".to_string(),
+        });
+    }
+    Ok(())
+}

@@ -1,0 +1,92 @@
+//! `taskc eval TASK [--alphas 0,0.5,1] [--format table|json]`: Table I of the paper.
+
+use std::path::Path;
+
+use serde_json::json;
+use taskc_runtime::skill::{self, EvalRow};
+
+use crate::output::stdout;
+use crate::pipeline::{Failure, lower};
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum EvalFormat {
+    Table,
+    Json,
+}
+
+/// One row of Table I of Tanwani & Calinon (RA-L 2016): alpha, train MSE, test MSE,
+/// covariance parameters, training seconds.
+type PaperRow = (f64, f64, f64, usize, f64);
+
+/// The paper's Table I for its two tasks.
+fn paper_rows(task: &str) -> &'static [PaperRow] {
+    match task {
+        "valve" => &[
+            (0.0, 0.0021, 0.0146, 1470, 2.45),
+            (0.5, 0.0038, 0.0119, 1470, 5.40),
+            (1.0, 0.0040, 0.0119, 588, 9.78),
+        ],
+        "pick_place" => &[
+            (0.0, 0.0023, 0.0138, 1470, 2.21),
+            (0.5, 0.0028, 0.0129, 1470, 4.73),
+            (1.0, 0.0033, 0.0127, 588, 10.21),
+        ],
+        _ => &[],
+    }
+}
+
+pub fn run(task: &Path, alphas: &[f64], format: EvalFormat) -> Result<(), Failure> {
+    if let Some(alpha) = alphas.iter().find(|alpha| !(0.0..=1.0).contains(*alpha)) {
+        return Err(format!("--alphas has {alpha}, but a tying factor is between 0 and 1").into());
+    }
+    let lowered = lower(task)?;
+    let rows = skill::evaluate(
+        &lowered.plan,
+        &lowered.program,
+        &lowered.demonstrations,
+        alphas,
+    )
+    .map_err(|error| format!("evaluation failed: {error}"))?;
+    let text = match format {
+        EvalFormat::Json => {
+            let value = json!({ "task": lowered.plan.task, "rows": rows });
+            serde_json::to_string_pretty(&value).expect("rows are plain data") + "\n"
+        }
+        EvalFormat::Table => table(&lowered.plan.task, &rows),
+    };
+    stdout(&text);
+    Ok(())
+}
+
+fn table(task: &str, rows: &[EvalRow]) -> String {
+    let paper = paper_rows(task);
+    let mut out = format!(
+        "task `{task}`: train on the train split, reproduce every demonstration from its frames and first state\n\n"
+    );
+    out += "alpha   train MSE   test MSE   cov. params   train s   iterations";
+    if !paper.is_empty() {
+        out += "  |  paper: train MSE   test MSE   cov. params   train s";
+    }
+    out += "\n";
+    for row in rows {
+        out += &format!(
+            "{:<5}   {:>9.4}   {:>8.4}   {:>11}   {:>7.3}   {:>10}",
+            row.alpha,
+            row.train_mse,
+            row.test_mse,
+            row.cov_params,
+            row.train_seconds,
+            row.iterations
+        );
+        if let Some(&(_, train, test, params, seconds)) =
+            paper.iter().find(|paper| paper.0 == row.alpha)
+        {
+            out += &format!("  |  {train:>16.4}   {test:>8.4}   {params:>11}   {seconds:>7.2}");
+        }
+        out += "\n";
+    }
+    if !paper.is_empty() {
+        out += "\npaper: Tanwani & Calinon, RA-L 2016, Table I (MATLAB, their machine)\n";
+    }
+    out
+}

@@ -1,0 +1,141 @@
+//! `taskc run TASK --model MODEL (--demo N | --frames FILE) [--start FILE] [--takeover STEPS]
+//! [--solver riccati|batch|qp] [--horizon STEPS] [-o TRAJ] [--gains FILE]`
+
+use std::path::{Path, PathBuf};
+
+use taskc_compiler::Lowered;
+use taskc_compiler::lower::settings::column_map;
+use taskc_runtime::data::{CsvTable, frames_of, states_of};
+use taskc_runtime::plan::{Program, Solver};
+use taskc_runtime::skill::{self, Reproduction, Situation};
+use taskc_runtime::trajectory;
+
+use crate::output::emit;
+use crate::pipeline::{Failure, default_model_path, lower, read_model};
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SolverArg {
+    Riccati,
+    Batch,
+    Qp,
+}
+
+pub struct Options {
+    pub task: PathBuf,
+    pub model: Option<PathBuf>,
+    pub demo: Option<usize>,
+    pub frames: Option<PathBuf>,
+    pub start: Option<PathBuf>,
+    pub takeover: Option<usize>,
+    pub solver: Option<SolverArg>,
+    pub horizon: Option<usize>,
+    pub output: Option<PathBuf>,
+    pub gains: Option<PathBuf>,
+}
+
+pub fn run(options: &Options) -> Result<(), Failure> {
+    let lowered = lower(&options.task)?;
+    let mut program = lowered.program.clone();
+    if let Some(solver) = options.solver {
+        program.controller.solver = match solver {
+            SolverArg::Riccati => Solver::Riccati,
+            SolverArg::Batch => Solver::Batch,
+            SolverArg::Qp => Solver::Qp,
+        };
+    }
+    if options.gains.is_some() && program.controller.solver != Solver::Riccati {
+        return Err("--gains needs the Riccati solver: the batch and QP solvers give a motion, not feedback gains".to_string().into());
+    }
+    let model_path = options
+        .model
+        .clone()
+        .unwrap_or_else(|| default_model_path(&options.task));
+    let skill = read_model(&model_path, &lowered)?;
+    let (situation, demo_length) = situation(options, &lowered, &program, &skill.hsmm)?;
+    let horizon = options
+        .horizon
+        .or(demo_length)
+        .unwrap_or(program.controller.horizon);
+    let reproduction = skill::reproduce(&program, &skill.hsmm, &situation, horizon)
+        .map_err(|error| format!("cannot reproduce the skill: {error}"))?;
+    if let Some(path) = &options.gains {
+        emit(Some(path), &trajectory::gains_json(&program, &reproduction))?;
+    }
+    report(options, &lowered, &program, &reproduction);
+    emit(
+        options.output.as_deref(),
+        &trajectory::to_csv(&program, &reproduction),
+    )?;
+    Ok(())
+}
+
+/// The frames and the observed motion to reproduce from, and the length of the
+/// demonstration they come from, if any.
+fn situation(
+    options: &Options,
+    lowered: &Lowered,
+    program: &Program,
+    hsmm: &taskc_runtime::hsmm::Hsmm,
+) -> Result<(Situation, Option<usize>), Failure> {
+    if options.takeover.is_some() && (options.demo.is_none() || options.start.is_some()) {
+        return Err("--takeover STEPS takes the first steps of --demo N; with --start, the start file's rows are the motion so far".to_string().into());
+    }
+    let map = column_map(&program.columns, &program.frames);
+    let read =
+        |path: &Path| CsvTable::read(path).map_err(|error| Failure::Message(error.to_string()));
+    let (frames, demo) = match (options.demo, &options.frames) {
+        (Some(number), None) => {
+            let count = lowered.demonstrations.len();
+            let demo = number
+                .checked_sub(1)
+                .and_then(|index| lowered.demonstrations.get(index))
+                .ok_or_else(|| {
+                    format!("--demo {number}: the task has demonstrations 1 to {count}")
+                })?;
+            (demo.frames.clone(), Some(demo))
+        }
+        (None, Some(path)) => (
+            frames_of(&read(path)?, &map.frames).map_err(|error| error.to_string())?,
+            None,
+        ),
+        _ => return Err("give either --demo N or --frames FILE".to_string().into()),
+    };
+    let observed = match (&options.start, demo) {
+        (Some(path), _) => states_of(&read(path)?, &program.layout, &map, program.dt)
+            .map_err(|error| error.to_string())?,
+        (None, Some(demo)) => {
+            let steps = options.takeover.unwrap_or(1);
+            let length = demo.trajectory.ncols();
+            if steps == 0 || steps >= length {
+                return Err(format!("--takeover {steps}: the operator's motion must be 1 to {} steps of the demonstration's {length}", length - 1).into());
+            }
+            (0..steps)
+                .map(|t| demo.trajectory.column(t).into_owned())
+                .collect()
+        }
+        (None, None) => {
+            vec![skill::default_start(program, hsmm, &frames).map_err(|error| error.to_string())?]
+        }
+    };
+    Ok((
+        Situation { frames, observed },
+        demo.map(|demo| demo.trajectory.ncols()),
+    ))
+}
+
+/// One line on standard error: what was reproduced, and how far it ends from the demonstration.
+fn report(options: &Options, lowered: &Lowered, program: &Program, reproduction: &Reproduction) {
+    let steps = reproduction.states.ncols();
+    let mut line = format!(
+        "reproduced {steps} steps ({} s) with the {} LQT",
+        steps as f64 * program.dt,
+        program.controller.solver.name()
+    );
+    if let Some(number) = options.demo
+        && let Some(demo) = lowered.demonstrations.get(number - 1)
+    {
+        let mse = skill::mse(&program.layout, demo, reproduction);
+        line += &format!("; MSE against demonstration {number}: {mse:.5}");
+    }
+    eprintln!("{line}");
+}

@@ -1,0 +1,156 @@
+//! `taskc train TASK [--alpha A] [-o MODEL] [--format text|json]`
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde_json::json;
+use taskc_runtime::model_file::{ModelFile, ReportFile};
+use taskc_runtime::skill;
+
+use crate::compile_cmd::PlanFormat;
+use crate::output::{emit, stdout};
+use crate::pipeline::{Failure, default_model_path, frame_names, lower};
+
+pub struct Options {
+    pub task: PathBuf,
+    pub alpha: Option<f64>,
+    pub output: Option<PathBuf>,
+    pub format: PlanFormat,
+}
+
+pub fn run(options: &Options) -> Result<(), Failure> {
+    if let Some(alpha) = options.alpha
+        && !(0.0..=1.0).contains(&alpha)
+    {
+        return Err(
+            format!("--alpha is {alpha}, but the tying factor must be between 0 and 1").into(),
+        );
+    }
+    let lowered = lower(&options.task)?;
+    let started = Instant::now();
+    let spinner = progress_spinner();
+    let mut progress = |stage: &str, iterations: usize, objective: f64| {
+        if let Some(bar) = &spinner {
+            bar.set_message(format!(
+                "{stage}: {iterations} iterations, objective {objective:.4}"
+            ));
+            bar.tick();
+        }
+    };
+    let trained = skill::train_with(
+        &lowered.plan,
+        &lowered.demonstrations,
+        options.alpha,
+        &mut progress,
+    );
+    if let Some(bar) = spinner {
+        bar.finish_and_clear();
+    }
+    let trained = trained.map_err(|error| format!("training failed: {error}"))?;
+    let seconds = started.elapsed().as_secs_f64();
+    let file = ModelFile::from_skill(
+        &lowered.plan.task,
+        &lowered.plan.layout,
+        &frame_names(&lowered),
+        &trained,
+    );
+    let path = options
+        .output
+        .clone()
+        .unwrap_or_else(|| default_model_path(&options.task));
+    emit(Some(&path), &file.to_json())?;
+    let report = match options.format {
+        PlanFormat::Text => text_report(&file, &lowered, seconds, &path),
+        PlanFormat::Json => {
+            let value = json!({
+                "task": file.task,
+                "model": path.display().to_string(),
+                "k": file.priors.len(),
+                "alpha": file.alpha,
+                "cov_params": file.training.cov_params,
+                "parameters": file.training.parameters,
+                "mixture": file.training.mixture,
+                "hsmm": file.training.hsmm,
+                "seconds": seconds,
+            });
+            serde_json::to_string_pretty(&value).expect("a report is plain data") + "\n"
+        }
+    };
+    stdout(&report);
+    Ok(())
+}
+
+/// A spinner on a terminal, none when standard error is piped.
+fn progress_spinner() -> Option<indicatif::ProgressBar> {
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_message("training the mixture");
+    bar.enable_steady_tick(std::time::Duration::from_millis(100));
+    Some(bar)
+}
+
+fn stage(name: &str, report: &ReportFile) -> String {
+    let termination = match (report.change, report.component) {
+        (Some(change), _) => format!("converged (last rise {change:.2e})"),
+        (None, Some(state)) => format!("stopped before state {state} lost all its data"),
+        (None, None) => "stopped at max_iter".to_string(),
+    };
+    let last = |values: &[f64]| {
+        values
+            .last()
+            .map_or("-".to_string(), |value| format!("{value:.4}"))
+    };
+    format!(
+        "  {name}: {} iterations, {termination}, log-likelihood per datapoint {}, {:.3} s\n",
+        report.iterations,
+        last(&report.log_likelihood),
+        report.seconds
+    )
+}
+
+fn text_report(
+    file: &ModelFile,
+    lowered: &taskc_compiler::Lowered,
+    seconds: f64,
+    path: &Path,
+) -> String {
+    let training = lowered.plan.numbers(taskc_runtime::plan::Role::Train);
+    let points: usize = lowered
+        .plan
+        .demonstrations
+        .iter()
+        .filter(|demo| training.contains(&demo.number))
+        .map(|demo| demo.rows)
+        .sum();
+    let mut out = format!(
+        "trained `{}`: K = {}, alpha = {}, D = {}, {} frames, on demonstrations {:?} ({points} datapoints)\n",
+        file.task,
+        file.priors.len(),
+        file.alpha,
+        file.layout.dim(),
+        file.frames.len(),
+        training
+    );
+    out += &stage("mixture (EM)", &file.training.mixture);
+    out += &stage("HSMM (Baum-Welch)", &file.training.hsmm);
+    let durations: Vec<String> = file
+        .durations
+        .iter()
+        .map(|d| format!("{:.1}±{:.1}", d.mean, d.std))
+        .collect();
+    out += &format!(
+        "  durations (steps): {}; d_max {}\n",
+        durations.join(", "),
+        file.d_max
+    );
+    out += &format!(
+        "  parameters: {} covariance, {} in all\n  {seconds:.3} s in all\nwrote {}\n",
+        file.training.cov_params,
+        file.training.parameters,
+        path.display()
+    );
+    out
+}
