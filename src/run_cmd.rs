@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use taskc_compiler::Lowered;
-use taskc_compiler::lower::settings::column_map;
+use taskc_compiler::lower::settings::{HorizonProblem, column_map, horizon_problem};
 use taskc_runtime::data::{CsvTable, frames_of, states_of};
 use taskc_runtime::plan::{Program, Solver};
 use taskc_runtime::skill::{self, Reproduction, Situation};
@@ -56,6 +56,7 @@ pub fn run(options: &Options) -> Result<(), Failure> {
         .horizon
         .or(demo_length)
         .unwrap_or(program.controller.horizon);
+    check_horizon(horizon, &lowered, &program)?;
     let reproduction = skill::reproduce(&program, &skill.hsmm, &situation, horizon)
         .map_err(|error| format!("cannot reproduce the skill: {error}"))?;
     if let Some(path) = &options.gains {
@@ -67,6 +68,26 @@ pub fn run(options: &Options) -> Result<(), Failure> {
         &trajectory::to_csv(&program, &reproduction),
     )?;
     Ok(())
+}
+
+/// The checks of the task's horizon, for the horizon and solver of this run.
+fn check_horizon(horizon: usize, lowered: &Lowered, program: &Program) -> Result<(), Failure> {
+    let longest = lowered
+        .demonstrations
+        .iter()
+        .map(|demo| demo.trajectory.ncols())
+        .max()
+        .unwrap_or(0);
+    let n = program.layout.value_dim();
+    match horizon_problem(horizon, program.controller.solver, n, longest, program.dt) {
+        None => Ok(()),
+        Some(HorizonProblem::Absurd { reason, help }) => {
+            Err(format!("the horizon {reason}: {help}").into())
+        }
+        Some(HorizonProblem::Resource { what, help }) => {
+            Err(format!("this run needs too much: {what}; {help}").into())
+        }
+    }
 }
 
 /// The frames and the observed motion to reproduce from, and the length of the

@@ -335,6 +335,15 @@ fn run_refuses_what_it_cannot_do_with_a_reason() {
             vec!["--demo", "1", "--solver", "batch", "--gains", "g.json"],
             "Riccati",
         ),
+        (
+            vec!["--demo", "1", "--horizon", "18446744073709551615"],
+            "horizon",
+        ),
+        (vec!["--demo", "1", "--horizon", "1"], "at least two"),
+        (
+            vec!["--demo", "1", "--horizon", "1900", "--solver", "batch"],
+            "dense",
+        ),
     ] {
         let mut all = vec!["run", "tasks/valve.task", "--model", m];
         all.extend(args);
@@ -364,6 +373,71 @@ fn run_refuses_what_it_cannot_do_with_a_reason() {
             text(&qp.stderr).contains("--features qp"),
             "{}",
             text(&qp.stderr)
+        );
+    }
+}
+
+/// A new situation from files: the frames of demonstration 7, with and without a start state.
+#[test]
+fn run_in_a_situation_given_by_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("valve.model.json");
+    succeed(&["train", "tasks/valve.task", "-o", model.to_str().unwrap()]);
+    let (header, demo) = read_csv(Path::new("data/baxter_valve/demo_7.csv"));
+    let pick = |prefix: &str, row: &[f64]| -> (Vec<String>, Vec<String>) {
+        header
+            .iter()
+            .enumerate()
+            .filter(|(_, name)| name.starts_with(prefix))
+            .map(|(i, name)| (name.clone(), row[i].to_string()))
+            .unzip()
+    };
+    let write = |name: &str, columns: (Vec<String>, Vec<String>)| {
+        let path = dir.path().join(name);
+        std::fs::write(
+            &path,
+            format!("{}\n{}\n", columns.0.join(","), columns.1.join(",")),
+        )
+        .unwrap();
+        path
+    };
+    let frames = write("frames.csv", pick("valve_", &demo[0]));
+    let state: Vec<&str> = vec!["x", "y", "z", "qw", "qx", "qy", "qz"];
+    let (names, values): (Vec<String>, Vec<String>) = state
+        .iter()
+        .map(|name| (name.to_string(), demo[0][column(&header, name)].to_string()))
+        .unzip();
+    let start = write("start.csv", (names, values));
+    let m = model.to_str().unwrap();
+    for extra in [vec![], vec!["--start", start.to_str().unwrap()]] {
+        let out = dir.path().join("new.csv");
+        let mut args = vec![
+            "run",
+            "tasks/valve.task",
+            "--model",
+            m,
+            "--frames",
+            frames.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        args.extend(extra.iter().copied());
+        succeed(&args);
+        let (out_header, rows) = read_csv(&out);
+        assert_eq!(rows.len(), 200, "the task's horizon");
+        assert!(rows.iter().flatten().all(|value| value.is_finite()));
+        if !extra.is_empty() {
+            assert_eq!(position(&out_header, &rows[0]), position(&header, &demo[0]));
+            // The start file has no rates: a single row starts at rest.
+            assert_eq!(rows[0][column(&out_header, "dx")], 0.0);
+        }
+        let error = distance(
+            &position(&out_header, rows.last().unwrap()),
+            &position(&header, demo.last().unwrap()),
+        );
+        assert!(
+            error < 0.3,
+            "ends {error:.3} m from demonstration 7's last pose"
         );
     }
 }

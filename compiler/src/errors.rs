@@ -473,7 +473,7 @@ impl DataError {
             DataError::Unreadable { span, path, reason } => {
                 Diagnostic::error("E0202", format!("I cannot read the demonstration `{path}`: {reason}"))
                     .with_label(span, "matched by this pattern")
-                    .with_help("check the file's permissions, or narrow the pattern so that it does not match it")
+                    .with_help("a demonstration is a CSV file saved as UTF-8 text that you may read: convert or fix it, or narrow the pattern so that it does not match it")
             }
             DataError::MissingColumn {
                 span,

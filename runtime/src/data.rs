@@ -320,32 +320,23 @@ pub fn states_of(
     let has_all = |names: &[String]| names.iter().all(|name| table.header.contains(name));
     let mut map = map.clone();
     map.frames.clear();
-    let mut zero_rates = false;
     for rates in &mut map.rates {
         if rates.as_deref().is_some_and(|names| !has_all(names)) {
             *rates = None;
         }
-        zero_rates |= rates.is_none() && table.rows.len() < 2;
     }
-    if zero_rates {
-        let mut values_only = map.clone();
-        values_only.rates.iter_mut().for_each(|rates| *rates = None);
-        let layout0 = Layout::new(layout.blocks().to_vec(), 0).expect("a valid layout stays valid");
-        let demo = demonstration(table, &layout0, &values_only, dt)?;
-        let n = layout.value_dim();
-        return Ok(demo
-            .trajectory
-            .column_iter()
-            .map(|column| {
-                let mut state = nalgebra::DVector::zeros(layout.dim());
-                state.rows_mut(0, n).copy_from(&column);
-                state
-            })
-            .collect());
+    // One row is repeated, so that rates computed by differences are zero (at rest) while
+    // the rate columns the file has are read.
+    let mut table = table.clone();
+    let single = table.rows.len() == 1;
+    if single {
+        table.rows.push(table.rows[0].clone());
     }
-    let demo = demonstration(table, layout, &map, dt)?;
+    let demo = demonstration(&table, layout, &map, dt)?;
+    let count = if single { 1 } else { demo.trajectory.ncols() };
     Ok(demo
         .trajectory
+        .columns(0, count)
         .column_iter()
         .map(|column| column.into_owned())
         .collect())
@@ -390,6 +381,18 @@ fn frame_poses(table: &CsvTable, source: &FrameSource) -> Result<FramePoses, Dat
 mod tests {
     use super::*;
     use crate::layout::{Block, Space};
+
+    #[test]
+    fn empty_lines_are_skipped_and_a_blank_line_is_a_record() {
+        let table = CsvTable::parse(Path::new("t.csv"), "\u{feff}a,b\r1,2\r\n\n3,4\n").unwrap();
+        assert_eq!(table.header, ["a", "b"]);
+        assert_eq!(table.rows, [[1.0, 2.0], [3.0, 4.0]]);
+        let ragged = CsvTable::parse(Path::new("t.csv"), "a,b\n1,2\n  \n").unwrap_err();
+        assert!(
+            matches!(ragged, DataError::Ragged { row: 2, .. }),
+            "{ragged}"
+        );
+    }
 
     fn layout() -> Layout {
         Layout::new(

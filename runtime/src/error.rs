@@ -13,6 +13,8 @@ pub enum LayoutError {
     EmptyBlock(String),
     #[error("block `{0}` appears twice in the layout")]
     DuplicateBlock(String),
+    #[error("the layout has more than {} coordinates", crate::layout::MAX_DIM)]
+    TooLarge,
 }
 
 #[derive(Clone, Debug, PartialEq, Error)]

@@ -8,6 +8,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::LayoutError;
 
+/// The most coordinates a datapoint may have (values and rates), as a task file may.
+pub const MAX_DIM: usize = 1024;
+
 /// Written `"R3"` or `"quat"` in plans and model files.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(try_from = "String", into = "String")]
@@ -36,7 +39,7 @@ impl TryFrom<String> for Space {
         }
         text.strip_prefix('R')
             .and_then(|digits| digits.parse::<usize>().ok())
-            .filter(|&n| n > 0)
+            .filter(|&n| n > 0 && n <= MAX_DIM)
             .map(Space::Euclidean)
             .ok_or_else(|| format!("`{text}` is not a space (R1, R2, ... or quat)"))
     }
@@ -109,6 +112,10 @@ impl Layout {
             {
                 return Err(LayoutError::DuplicateBlock(block.name.clone()));
             }
+        }
+        let values: usize = blocks.iter().map(|block| block.space.dim()).sum();
+        if values.saturating_mul(derivatives + 1) > MAX_DIM {
+            return Err(LayoutError::TooLarge);
         }
         Ok(Layout {
             blocks,

@@ -18,6 +18,10 @@ use crate::skill::Skill;
 pub const MODEL_FORMAT: &str = "taskc-model";
 /// The version this build writes and reads.
 pub const MODEL_VERSION: u32 = 1;
+/// The longest duration a model file may ask the planner to consider, as a task file may.
+pub const MAX_D_MAX: usize = 100_000;
+/// The most components a model file may have, as a task file may.
+pub const MAX_COMPONENTS: usize = 1000;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ModelFile {
@@ -165,7 +169,7 @@ impl ReportFile {
             ("lost_support", None, Some(component)) => Termination::LostSupport { component },
             _ => {
                 return Err(ModelFileError::Shape(format!(
-                    "unknown termination `{}`",
+                    "termination `{}` does not fit its fields: `converged` comes with `change`, `lost_support` with `component`, `max_iterations` with neither",
                     self.termination
                 )));
             }
@@ -237,7 +241,8 @@ impl ModelFile {
         serde_json::to_string_pretty(self).expect("a model file is plain data") + "\n"
     }
 
-    /// Parses and checks a model file.
+    /// Parses a model file of this format and version; [`ModelFile::to_skill`] checks its
+    /// contents.
     pub fn from_json(text: &str) -> Result<ModelFile, ModelFileError> {
         let value: serde_json::Value =
             serde_json::from_str(text).map_err(|error| ModelFileError::Parse(error.to_string()))?;
@@ -259,14 +264,11 @@ impl ModelFile {
             }
             None => {
                 return Err(ModelFileError::Parse(
-                    "it has no `version` field".to_string(),
+                    "it has no `version` field that is a whole number".to_string(),
                 ));
             }
         }
-        let file: ModelFile = serde_json::from_value(value)
-            .map_err(|error| ModelFileError::Parse(error.to_string()))?;
-        file.to_skill()?;
-        Ok(file)
+        serde_json::from_value(value).map_err(|error| ModelFileError::Parse(error.to_string()))
     }
 
     /// Checks that the model was trained for this layout and these frames.
@@ -286,9 +288,27 @@ impl ModelFile {
         Ok(())
     }
 
-    /// The skill the file describes, after checking every shape against the layout.
+    /// The skill the file describes, after checking every shape against the layout and every
+    /// value against what training can produce, so that a damaged file is refused here
+    /// rather than misleading a reproduction.
     pub fn to_skill(&self) -> Result<Skill, ModelFileError> {
         let (k, d) = (self.priors.len(), self.layout.dim());
+        if k > MAX_COMPONENTS {
+            return Err(ModelFileError::Shape(format!(
+                "the model has {k} components, more than {MAX_COMPONENTS}"
+            )));
+        }
+        if self
+            .components
+            .iter()
+            .zip(&self.frames)
+            .any(|(components, name)| components.frame != *name)
+        {
+            return Err(ModelFileError::Shape(
+                "the components' frames are not the `frames` in order".to_string(),
+            ));
+        }
+        check_values(self)?;
         if k == 0 {
             return Err(ModelFileError::Shape(
                 "the model has no components".to_string(),
@@ -325,10 +345,10 @@ impl ModelFile {
             durations: self.durations.clone(),
             d_max: self.d_max,
         };
-        if self.d_max == 0 {
-            return Err(ModelFileError::Shape(
-                "`d_max` must be at least 1".to_string(),
-            ));
+        if self.d_max == 0 || self.d_max > MAX_D_MAX {
+            return Err(ModelFileError::Shape(format!(
+                "`d_max` must be 1 to {MAX_D_MAX} steps"
+            )));
         }
         Ok(Skill {
             hsmm,
@@ -387,4 +407,68 @@ fn frame_gaussians(
         covariances,
         semi_tied,
     })
+}
+
+/// Probabilities, durations and Gaussians as training leaves them.
+fn check_values(file: &ModelFile) -> Result<(), ModelFileError> {
+    let bad = |what: &str| Err(ModelFileError::Shape(what.to_string()));
+    if !is_distribution(&file.priors) {
+        return bad("`priors` must be non-negative and sum to 1");
+    }
+    if !is_distribution(&file.initial) {
+        return bad("`initial` must be non-negative and sum to 1");
+    }
+    if !file.hmm_transitions.iter().all(|row| is_distribution(row)) {
+        return bad("every row of `hmm_transitions` must be non-negative and sum to 1");
+    }
+    let unused = |row: &Vec<f64>| row.iter().all(|&p| p == 0.0);
+    if !file
+        .transitions
+        .iter()
+        .all(|row| is_distribution(row) || unused(row))
+    {
+        return bad(
+            "every row of `transitions` must be non-negative and sum to 1 (or be all zero for a last state)",
+        );
+    }
+    if !file
+        .durations
+        .iter()
+        .all(|d| d.mean.is_finite() && d.mean > 0.0 && d.std.is_finite() && d.std >= 0.0)
+    {
+        return bad("every duration needs a positive `mean` and a non-negative `std`");
+    }
+    for frame in &file.components {
+        let finite = |rows: &[Vec<f64>]| {
+            rows.iter()
+                .flatten()
+                .all(|v| v.is_finite() && v.abs() < 1e100)
+        };
+        if !finite(&frame.means) || !frame.covariances.iter().all(|c| finite(c)) {
+            return Err(ModelFileError::Shape(format!(
+                "the means and covariances of frame `{}` must be finite",
+                frame.frame
+            )));
+        }
+        for (i, covariance) in frame.covariances.iter().enumerate() {
+            let n = covariance.len();
+            if covariance.iter().any(|row| row.len() != n) {
+                continue; // reported as a shape error by the caller
+            }
+            let matrix = DMatrix::from_fn(n, n, |r, c| covariance[r][c]);
+            if crate::gaussian::Factor::new(matrix).is_none() {
+                return Err(ModelFileError::Shape(format!(
+                    "the covariance of component {} in frame `{}` is not positive definite",
+                    i + 1,
+                    frame.frame
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn is_distribution(values: &[f64]) -> bool {
+    values.iter().all(|&p| p.is_finite() && p >= 0.0)
+        && (values.iter().sum::<f64>() - 1.0).abs() < 1e-6
 }

@@ -100,6 +100,9 @@ fn a_model_read_back_reproduces_bit_for_bit() {
     }
 }
 
+/// A way of breaking a model file, for the refusal test.
+type Damage = fn(&mut ModelFile);
+
 #[test]
 fn a_damaged_model_file_is_refused_with_the_reason() {
     let (plan, _) = plans();
@@ -108,10 +111,31 @@ fn a_damaged_model_file_is_refused_with_the_reason() {
     train_plan.demonstrations.truncate(4);
     let skill = skill::train(&train_plan, &demos, None).unwrap();
     let frames: Vec<String> = plan.frames.iter().map(|frame| frame.name.clone()).collect();
-    let mut file = ModelFile::from_skill("valve", &plan.layout, &frames, &skill);
-    file.components[1].means.pop();
-    let error = ModelFile::from_json(&file.to_json()).unwrap_err();
-    assert!(matches!(error, ModelFileError::Shape(_)), "{error}");
+    let good = ModelFile::from_skill("valve", &plan.layout, &frames, &skill);
+    let damaged: [(&str, Damage); 7] = [
+        ("a mean missing", |file| {
+            file.components[1].means.pop();
+        }),
+        ("negative transitions", |file| {
+            file.hmm_transitions[0][0] = -0.5
+        }),
+        ("no initial state", |file| {
+            file.initial.iter_mut().for_each(|p| *p = 0.0)
+        }),
+        ("a negative duration", |file| file.durations[2].mean = -1.0),
+        ("a huge mean", |file| file.components[0].means[3][0] = 1e308),
+        ("a covariance that is not positive definite", |file| {
+            file.components[0].covariances[2][0][0] = -1.0
+        }),
+        ("frames out of order", |file| file.components.swap(0, 1)),
+    ];
+    for (what, damage) in damaged {
+        let mut file = good.clone();
+        damage(&mut file);
+        let read = ModelFile::from_json(&file.to_json()).unwrap();
+        let error = read.to_skill().unwrap_err();
+        assert!(matches!(error, ModelFileError::Shape(_)), "{what}: {error}");
+    }
     let mut newer = ModelFile::from_skill("valve", &plan.layout, &frames, &skill);
     newer.version = 99;
     assert_eq!(

@@ -22,6 +22,8 @@ struct Need {
     column: String,
     span: Span,
     needed_by: String,
+    /// How the task can name another column instead.
+    rename: String,
 }
 
 fn needs(task: &Task) -> Vec<Need> {
@@ -32,6 +34,7 @@ fn needs(task: &Task) -> Vec<Need> {
                 column: column.name.clone(),
                 span: column.span.unwrap_or(block.span),
                 needed_by: format!("block `{}`", block.name),
+                rename: "name the block's columns in `demos { columns { ... } }`".to_string(),
             });
         }
         for column in block.rate_columns.iter().flatten() {
@@ -39,6 +42,7 @@ fn needs(task: &Task) -> Vec<Need> {
                 column: column.name.clone(),
                 span: column.span.unwrap_or(block.span),
                 needed_by: format!("the rate of block `{}`", block.name),
+                rename: "name the rate columns in `demos { rate_columns { ... } }`, or leave the block out of it to compute its rates".to_string(),
             });
         }
     }
@@ -49,6 +53,7 @@ fn needs(task: &Task) -> Vec<Need> {
                     column,
                     span: frame.span,
                     needed_by: format!("frame `{}`", frame.name),
+                    rename: format!("the pose columns are `PREFIX.p.x` .. `PREFIX.q.z`: rename the file's columns, or set `prefix` in frame `{}`", frame.name),
                 });
             }
         }
@@ -91,6 +96,16 @@ pub(crate) fn read_all(
             }
         };
         match rt::demonstration(&table, layout, map, task.dt) {
+            // A reproduction starts at the first row and moves on: one row is no motion.
+            Ok(demonstration) if demonstration.trajectory.ncols() < 2 => {
+                ok = false;
+                sink.in_file(path, |text| DataError::TooShort {
+                    span: csv::line(text, 1),
+                    path: path.display().to_string(),
+                    reason: "it has one row, and a demonstration is a motion of at least two"
+                        .to_string(),
+                });
+            }
             Ok(demonstration) => demonstrations.push(demonstration),
             Err(error) => {
                 ok = false;
@@ -131,7 +146,12 @@ fn report(
         E::Empty { path } => sink.in_file(&path, |text| DataError::TooShort {
             span: csv::line(text, 0),
             path: shown(&path),
-            reason: "it has a header and no rows".to_string(),
+            reason: if text.trim().is_empty() {
+                "it is empty"
+            } else {
+                "it has a header and no rows"
+            }
+            .to_string(),
         }),
         E::TooShort { path, rows } => sink.in_file(&path, |text| DataError::TooShort {
             span: csv::line(text, 0),
@@ -147,11 +167,12 @@ fn report(
         }
         E::MissingColumn { path, column } => {
             let need = needs.iter().find(|need| need.column == column);
+            let rename = need.map_or("name the columns in the task", |need| need.rename.as_str());
             let help = match suggest(&column, header.iter().map(String::as_str)) {
-                Some(close) => format!(
-                    "the file has `{close}`: did you mean it? Name the columns in `demos {{ columns {{ ... }} }}`"
-                ),
-                None => format!("the file's columns are {}", quote_some(header)),
+                Some(close) => {
+                    format!("the file has `{close}`: did you mean it? To use other names, {rename}")
+                }
+                None => format!("the file's columns are {}; {rename}", quote_some(header)),
             };
             sink.task(DataError::MissingColumn {
                 span: need.map_or(files_span, |need| need.span),
@@ -241,30 +262,61 @@ fn quote_some(names: &[String]) -> String {
 mod csv {
     use taskc_lang::Span;
 
-    /// The span of each non-blank line, without its line break.
-    fn lines(text: &str) -> impl Iterator<Item = Span> + '_ {
-        let mut start = 0;
-        text.split_inclusive('\n').filter_map(move |line| {
-            let span = Span::new(start, start + line.trim_end_matches(['\r', '\n']).len());
-            start += line.len();
-            (!line.trim().is_empty()).then_some(span)
-        })
+    /// The span of each line the CSV reader sees as a record, without its line break: lines
+    /// end at `\n`, `\r\n` or `\r`, empty lines are skipped, and a leading byte-order mark
+    /// is not part of the header.
+    fn lines(text: &str) -> Vec<Span> {
+        let bytes = text.as_bytes();
+        let mut out = Vec::new();
+        let mut start = if text.starts_with('\u{feff}') { 3 } else { 0 };
+        let mut i = start;
+        while i <= bytes.len() {
+            let end_of_line = i == bytes.len() || bytes[i] == b'\n' || bytes[i] == b'\r';
+            if !end_of_line {
+                i += 1;
+                continue;
+            }
+            if i > start {
+                out.push(Span::new(start, i));
+            }
+            i += if bytes.get(i) == Some(&b'\r') && bytes.get(i + 1) == Some(&b'\n') {
+                2
+            } else {
+                1
+            };
+            start = i;
+        }
+        out
     }
 
     pub fn line(text: &str, row: usize) -> Span {
-        lines(text).nth(row).unwrap_or(Span::new(0, 0))
+        lines(text).get(row).copied().unwrap_or(Span::new(0, 0))
     }
 
-    /// The span of each comma-separated field of a line.
+    /// The span of each comma-separated field of a line, without surrounding spaces. Commas
+    /// inside double quotes do not separate fields.
     fn split(text: &str, line: Span) -> Vec<Span> {
         let mut out = Vec::new();
-        let mut start = line.start;
-        for field in text[line.start..line.end].split(',') {
-            let lead = field.len() - field.trim_start().len();
-            out.push(Span::new(start + lead, start + field.trim_end().len()));
-            start += field.len() + 1;
+        let mut field_start = line.start;
+        let mut quoted = false;
+        for (offset, byte) in text[line.start..line.end].bytes().enumerate() {
+            match byte {
+                b'"' => quoted = !quoted,
+                b',' if !quoted => {
+                    out.push(trimmed(text, field_start, line.start + offset));
+                    field_start = line.start + offset + 1;
+                }
+                _ => {}
+            }
         }
+        out.push(trimmed(text, field_start, line.end));
         out
+    }
+
+    fn trimmed(text: &str, start: usize, end: usize) -> Span {
+        let field = &text[start..end];
+        let lead = field.len() - field.trim_start().len();
+        Span::new(start + lead, start + lead + field.trim().len())
     }
 
     fn column_index(text: &str, name: &str) -> Option<usize> {
@@ -300,6 +352,23 @@ mod csv {
     #[cfg(test)]
     mod tests {
         use super::*;
+
+        #[test]
+        fn spans_follow_the_reader_on_awkward_files() {
+            // A byte-order mark, CR-only line ends, a blank-only field, non-ASCII text, and a
+            // quoted comma.
+            let text = "\u{feff}a, ,é\r1,2,3\r\r\"4,5\",  ,ü\n";
+            assert_eq!(&text[line(text, 0).start..line(text, 0).end], "a, ,é");
+            let span = field(text, 1, "é");
+            assert_eq!(&text[span.start..span.end], "3");
+            let span = field(text, 2, "é");
+            assert_eq!(&text[span.start..span.end], "ü");
+            let span = field(text, 2, "a");
+            assert_eq!(&text[span.start..span.end], "\"4,5\"");
+            let blank = split(text, line(text, 0))[1];
+            assert_eq!(blank.start, blank.end);
+            assert_eq!(second_header_field(text, "missing"), line(text, 0));
+        }
 
         #[test]
         fn fields_are_found_by_row_and_column() {

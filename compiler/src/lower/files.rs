@@ -20,11 +20,16 @@ pub fn find(task_path: &Path, demos: &Demos) -> Result<Vec<PathBuf>, DataError> 
         reason,
         help,
     };
-    let escaped = glob::Pattern::escape(&dir.to_string_lossy());
-    let full = if escaped.is_empty() {
+    // A relative pattern is read from the task file's folder, whose name may itself hold
+    // characters that mean something to a pattern.
+    let full = if Path::new(&demos.files).is_absolute() || dir.as_os_str().is_empty() {
         demos.files.clone()
     } else {
-        format!("{escaped}/{}", demos.files)
+        format!(
+            "{}/{}",
+            glob::Pattern::escape(&dir.to_string_lossy()),
+            demos.files
+        )
     };
     let entries = glob::glob(&full).map_err(|error| {
         no_files(
@@ -32,10 +37,13 @@ pub fn find(task_path: &Path, demos: &Demos) -> Result<Vec<PathBuf>, DataError> 
             "use `*` for any characters in a name, `?` for one, `[0-9]` for a set".to_string(),
         )
     })?;
+    // One more than allowed is enough to refuse: a pattern like `/**/*` is not walked to
+    // its end.
     let mut files: Vec<PathBuf> = entries
         .filter_map(Result::ok)
         .filter(|path| path.is_file())
         .map(|path| normalize_path(&path))
+        .take(MAX_FILES + 1)
         .collect();
     if files.is_empty() {
         let looked = normalize_path(&dir.join(&demos.files));
@@ -47,29 +55,36 @@ pub fn find(task_path: &Path, demos: &Demos) -> Result<Vec<PathBuf>, DataError> 
     if files.len() > MAX_FILES {
         return Err(DataError::Resource {
             span: demos.files_span,
-            what: format!(
-                "the pattern matches {} files, more than {MAX_FILES}",
-                files.len()
-            ),
+            what: format!("the pattern matches more than {MAX_FILES} files"),
             help: "narrow the pattern to the demonstrations of this task".to_string(),
         });
     }
     files.sort_by(|a, b| natural_order(&a.to_string_lossy(), &b.to_string_lossy()));
+    // `s*/../demo_*.csv` reaches each file once per folder: a file is one demonstration.
+    files.dedup();
     Ok(files)
 }
 
 /// What the folder of a pattern holds, to help a user see why it matched nothing.
 fn nearby(looked: &Path) -> String {
     let relative = "the pattern is relative to the task file's folder";
-    let Some(dir) = looked.parent() else {
-        return relative.to_string();
-    };
-    let Ok(entries) = std::fs::read_dir(if dir.as_os_str().is_empty() {
+    // The deepest folder of the pattern that is a plain name, not a pattern itself.
+    let dir: PathBuf = looked
+        .parent()
+        .map(|parent| {
+            parent
+                .components()
+                .take_while(|part| !part.as_os_str().to_string_lossy().contains(['*', '?', '[']))
+                .collect()
+        })
+        .unwrap_or_default();
+    let shown = if dir.as_os_str().is_empty() {
         Path::new(".")
     } else {
-        dir
-    }) else {
-        return format!("{relative}, and there is no folder `{}`", dir.display());
+        dir.as_path()
+    };
+    let Ok(entries) = std::fs::read_dir(shown) else {
+        return format!("{relative}, and there is no folder `{}`", shown.display());
     };
     let mut names: Vec<String> = entries
         .filter_map(Result::ok)
@@ -78,9 +93,9 @@ fn nearby(looked: &Path) -> String {
         .collect();
     names.sort_by(|a, b| natural_order(a, b));
     match names.len() {
-        0 => format!("{relative}; `{}` is empty", dir.display()),
+        0 => format!("{relative}; `{}` is empty", shown.display()),
         n => {
-            let shown: Vec<String> = names
+            let listed: Vec<String> = names
                 .iter()
                 .take(5)
                 .map(|name| format!("`{name}`"))
@@ -92,8 +107,8 @@ fn nearby(looked: &Path) -> String {
             };
             format!(
                 "{relative}; `{}` holds {}{more}",
-                dir.display(),
-                shown.join(", ")
+                shown.display(),
+                listed.join(", ")
             )
         }
     }
@@ -141,6 +156,48 @@ fn split_digits(text: &str) -> (&str, &str) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn demos(pattern: &str) -> Demos {
+        Demos {
+            files: pattern.to_string(),
+            files_span: taskc_lang::Span::new(0, 0),
+            train: None,
+            test: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn patterns_resolve_next_to_the_task_or_as_written_when_absolute() {
+        let dir = tempfile::tempdir().unwrap();
+        for name in ["demo_10.csv", "demo_2.csv", "s1/x", "s2/x"] {
+            let path = dir.path().join(name);
+            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+            std::fs::write(&path, "a\n1\n").unwrap();
+        }
+        let task = dir.path().join("task.task");
+        let names = |files: Vec<PathBuf>| -> Vec<String> {
+            files
+                .iter()
+                .map(|f| f.file_name().unwrap().to_string_lossy().to_string())
+                .collect()
+        };
+        assert_eq!(
+            names(find(&task, &demos("demo_*.csv")).unwrap()),
+            ["demo_2.csv", "demo_10.csv"]
+        );
+        // Reached through two folders, each file is still one demonstration.
+        assert_eq!(
+            names(find(&task, &demos("s*/../demo_*.csv")).unwrap()).len(),
+            2
+        );
+        let absolute = format!("{}/demo_*.csv", dir.path().display());
+        let elsewhere = Path::new("elsewhere/task.task");
+        assert_eq!(names(find(elsewhere, &demos(&absolute)).unwrap()).len(), 2);
+        assert!(matches!(
+            find(&task, &demos("none_*.csv")),
+            Err(DataError::NoFiles { .. })
+        ));
+    }
 
     #[test]
     fn numbers_in_names_sort_as_numbers() {

@@ -278,44 +278,74 @@ fn check_horizon(
     n: usize,
     lengths: &[usize],
 ) -> Result<(), DataError> {
-    let horizon = plan.horizon;
     let span = task
         .controller
         .horizon
         .map_or(task.demos.files_span, |(_, span)| span);
     let longest = lengths.iter().copied().max().unwrap_or(0);
-    if horizon > HORIZON_RATIO * longest {
-        return Err(DataError::Absurd {
+    match horizon_problem(plan.horizon, plan.solver, n, longest, task.dt) {
+        None => Ok(()),
+        Some(HorizonProblem::Absurd { reason, help }) => Err(DataError::Absurd {
             span,
             key: "horizon",
+            reason,
+            help,
+        }),
+        Some(HorizonProblem::Resource { what, help }) => {
+            Err(DataError::Resource { span, what, help })
+        }
+    }
+}
+
+/// What is wrong with a horizon: out of proportion to the demonstrations, or more work than
+/// taskc allows.
+pub enum HorizonProblem {
+    Absurd { reason: String, help: String },
+    Resource { what: String, help: String },
+}
+
+/// The checks of a horizon of `horizon` steps for a controller of `n` coordinates, against
+/// the longest demonstration; shared by the task's horizon and `taskc run --horizon`.
+pub fn horizon_problem(
+    horizon: usize,
+    solver: Solver,
+    n: usize,
+    longest: usize,
+    dt: f64,
+) -> Option<HorizonProblem> {
+    if horizon < 2 {
+        return Some(HorizonProblem::Absurd {
+            reason: format!("is {horizon} step, and a reproduction needs at least two"),
+            help: format!("a horizon near {longest} steps reproduces the whole skill"),
+        });
+    }
+    if horizon > HORIZON_RATIO.saturating_mul(longest) {
+        return Some(HorizonProblem::Absurd {
             reason: format!(
                 "is {horizon} steps ({} s), more than {HORIZON_RATIO} times the longest demonstration ({longest} steps)",
-                horizon as f64 * task.dt
+                horizon as f64 * dt
             ),
             help: format!(
                 "the model only knows what the demonstrations show: a horizon near {longest} steps reproduces the whole skill"
             ),
         });
     }
-    let state = 2 * n;
-    if plan.solver == Solver::Batch && (horizon * state).saturating_pow(2) > MAX_BATCH_VALUES {
-        return Err(DataError::Resource {
-            span,
+    let state = horizon.saturating_mul(2 * n);
+    if solver == Solver::Batch && state.saturating_mul(state) > MAX_BATCH_VALUES {
+        return Some(HorizonProblem::Resource {
             what: format!(
-                "the batch LQT over {horizon} steps builds a dense {0} x {0} system",
-                horizon * state
+                "the batch LQT over {horizon} steps builds a dense {state} x {state} system"
             ),
             help:
-                "use `solver = riccati`, which gives the same motion in time linear in the horizon"
+                "use the Riccati solver, which gives the same motion in time linear in the horizon"
                     .to_string(),
         });
     }
     if horizon.saturating_mul(3 * n * n) > MAX_GAIN_VALUES {
-        return Err(DataError::Resource {
-            span,
+        return Some(HorizonProblem::Resource {
             what: format!("the gains of {horizon} steps for {n} coordinates"),
             help: "shorten the horizon or the state".to_string(),
         });
     }
-    Ok(())
+    None
 }
