@@ -24,6 +24,7 @@ pub mod observations;
 pub mod plan;
 pub mod pog;
 pub mod quat;
+pub mod sim;
 pub mod skill;
 pub mod synthetic;
 pub mod trajectory;

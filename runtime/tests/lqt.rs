@@ -84,6 +84,31 @@ fn riccati_and_batch_agree_at_the_valve_size() {
         let (recursive, _) = riccati::solve(&problem, &start).unwrap();
         let lifted = batch::solve(&problem, &start).unwrap();
         assert!(relative(&recursive.controls, &lifted.controls) < 1e-8);
+        assert!(relative(&recursive.states, &lifted.states) < 1e-8);
+        assert!((recursive.cost - lifted.cost).abs() <= 1e-8 * lifted.cost.abs());
+    }
+}
+
+#[test]
+fn riccati_and_batch_agree_beyond_the_fixed_sizes() {
+    // 16 coordinates are the largest compiled for their size; 17 take the dynamic blocks.
+    for n in [16, 17] {
+        let (problem, start) = random_problem(5, n, 12, 3, true);
+        let (recursive, gains) = riccati::solve(&problem, &start).unwrap();
+        let lifted = batch::solve(&problem, &start).unwrap();
+        assert_eq!(gains.len(), 11);
+        assert!(
+            relative(&recursive.controls, &lifted.controls) < 1e-8,
+            "n = {n}"
+        );
+        assert!(
+            relative(&recursive.states, &lifted.states) < 1e-8,
+            "n = {n}"
+        );
+        assert!(
+            (recursive.cost - lifted.cost).abs() <= 1e-8 * lifted.cost.abs(),
+            "n = {n}"
+        );
     }
 }
 

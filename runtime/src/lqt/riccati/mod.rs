@@ -14,9 +14,12 @@
 //! `K^p_t (mu^x_t - x_t) + K^v_t (mu^v_t - dx_t) + f_t` with `[K^p_t, K^v_t] = K_t` and
 //! `f_t = k_t - K_t mu_t`. The recursion works on the n x n blocks of P (position and velocity
 //! parts), where A and B are identities times powers of dt, so a step costs a few n x n
-//! products instead of 2n x 2n ones. Sizes up to 16 coordinates are compiled for their size.
+//! products instead of 2n x 2n ones. Up to 16 coordinates the blocks are arrays of the size
+//! compiled for ([`fixed`]); larger layouts use dynamically sized blocks.
 
 use nalgebra::allocator::Allocator;
+mod fixed;
+
 use nalgebra::{Const, DMatrix, DVector, DefaultAllocator, Dim, Dyn, OMatrix, OVector};
 
 use crate::lqt::{LqtError, Solution, Tracking};
@@ -51,7 +54,44 @@ pub fn solve(problem: &Tracking, start: &DVector<f64>) -> Result<(Solution, Vec<
             found: start.len(),
         });
     }
-    let gains = crate::kernels::dispatch_dim!(n, N => backward::<Const<N>>(problem, Const::<N>), _ => backward::<Dyn>(problem, Dyn(n)))?;
+    let start = start.as_slice();
+    crate::kernels::dispatch_dim!(n, N => fixed::solve::<N>(problem, start).map(into_solution), _ => solve_any(problem, &DVector::from_column_slice(start)))
+}
+
+/// The arrays of [`fixed::solve`] as the public types.
+fn into_solution<const N: usize>(motion: fixed::Motion<N>) -> (Solution, Vec<Gains>) {
+    let n = N;
+    let horizon = motion.positions.len();
+    let states = DMatrix::from_fn(2 * n, horizon, |i, t| {
+        if i < n {
+            motion.positions[t][i]
+        } else {
+            motion.velocities[t][i - n]
+        }
+    });
+    let controls = DMatrix::from_fn(n, horizon - 1, |i, t| motion.controls[t][i]);
+    let block = |b: &fixed::Block<N>| DMatrix::from_fn(n, n, |i, j| b[i][j]);
+    let gains = motion
+        .gains
+        .iter()
+        .map(|gain| Gains {
+            stiffness: block(&gain.stiffness),
+            damping: block(&gain.damping),
+            feedforward: DVector::from_column_slice(&gain.feedforward[..n]),
+        })
+        .collect();
+    let solution = Solution {
+        states,
+        controls,
+        cost: motion.cost,
+    };
+    (solution, gains)
+}
+
+/// The recursion on dynamically sized blocks, for layouts of more than 16 coordinates.
+fn solve_any(problem: &Tracking, start: &DVector<f64>) -> Result<(Solution, Vec<Gains>), LqtError> {
+    let n = problem.system.coordinates;
+    let gains = backward::<Dyn>(problem, Dyn(n))?;
     let horizon = problem.reference.horizon();
     let mut states = DMatrix::zeros(2 * n, horizon);
     let mut controls = DMatrix::zeros(n, horizon - 1);
