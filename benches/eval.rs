@@ -22,6 +22,7 @@ fn eval_valve(c: &mut Criterion) {
                 &lowered.program,
                 &lowered.demonstrations,
                 &[0.0, 0.5, 1.0],
+                0,
             )
             .expect("evaluation runs")
         })

@@ -1,4 +1,5 @@
-//! `taskc eval TASK [--alphas 0,0.5,1] [--format table|json]`: Table I of the paper.
+//! `taskc eval TASK [--alphas 0,0.5,1] [--trials N] [--format table|json]`: Table I of the
+//! paper, and with a scene the success rates of the skill in unseen situations.
 
 use std::path::Path;
 
@@ -35,16 +36,30 @@ fn paper_rows(task: &str) -> &'static [PaperRow] {
     }
 }
 
-pub fn run(task: &Path, alphas: &[f64], format: EvalFormat) -> Result<(), Failure> {
+/// The most trials `--trials` runs per side of the range and alpha.
+const MAX_TRIALS: usize = 100_000;
+
+pub fn run(task: &Path, alphas: &[f64], trials: usize, format: EvalFormat) -> Result<(), Failure> {
+    if trials > MAX_TRIALS {
+        return Err(format!("--trials is {trials}, but at most {MAX_TRIALS} are run").into());
+    }
     if let Some(alpha) = alphas.iter().find(|alpha| !(0.0..=1.0).contains(*alpha)) {
         return Err(format!("--alphas has {alpha}, but a tying factor is between 0 and 1").into());
     }
     let lowered = lower(task)?;
+    if trials > 0 && lowered.program.scene.is_none() {
+        return Err(format!(
+            "--trials runs the skill in the task's scene, but task `{}` has none; add one, e.g. `scene {{ valve {{ initial_angle = 90 deg }} }}`",
+            lowered.plan.task
+        )
+        .into());
+    }
     let rows = skill::evaluate(
         &lowered.plan,
         &lowered.program,
         &lowered.demonstrations,
         alphas,
+        trials,
     )
     .map_err(|error| format!("evaluation failed: {error}"))?;
     let text = match format {
@@ -63,7 +78,11 @@ fn table(task: &str, rows: &[EvalRow]) -> String {
     let mut out = format!(
         "task `{task}`: train on the train split, reproduce every demonstration from its frames and first state\n\n"
     );
+    let trials = rows.iter().any(|row| row.success_inside.is_some());
     out += "alpha   train MSE   test MSE   cov. params   train s   iterations";
+    if trials {
+        out += "   success inside   beyond";
+    }
     if !paper.is_empty() {
         out += "  |  paper: train MSE   test MSE   cov. params   train s";
     }
@@ -78,6 +97,9 @@ fn table(task: &str, rows: &[EvalRow]) -> String {
             row.train_seconds,
             row.iterations
         );
+        if let (Some(inside), Some(beyond)) = (row.success_inside, row.success_beyond) {
+            out += &format!("   {:>13.0}%   {:>5.0}%", inside * 100.0, beyond * 100.0);
+        }
         if let Some(&(_, train, test, params, seconds)) =
             paper.iter().find(|paper| paper.0 == row.alpha)
         {

@@ -8,6 +8,7 @@ mod fmt_cmd;
 mod output;
 mod pipeline;
 mod run_cmd;
+mod sim_cmd;
 mod train_cmd;
 
 use std::path::PathBuf;
@@ -82,7 +83,7 @@ enum Command {
         #[arg(long)]
         model: Option<PathBuf>,
         /// Reproduce in the situation of demonstration N (its frames and first state).
-        #[arg(long, conflicts_with = "frames", required_unless_present = "frames")]
+        #[arg(long, conflicts_with_all = ["frames", "sim"], required_unless_present_any = ["frames", "sim"])]
         demo: Option<usize>,
         /// A CSV of the frames' pose columns: one row, or one per step for varying frames.
         #[arg(long)]
@@ -105,6 +106,18 @@ enum Command {
         /// Also write the controller's time-varying gains (JSON; Riccati solver).
         #[arg(long, value_name = "FILE")]
         gains: Option<PathBuf>,
+        /// Run in the task's simulator scene: its frames, the arm at home; execute the motion
+        /// with the simulated arm and print the scene's success report (exit 1 on failure).
+        #[arg(long, conflicts_with_all = ["frames", "start", "takeover"])]
+        sim: bool,
+        /// With --sim: the valve's initial angle instead of the scene's (degrees).
+        #[arg(
+            long,
+            value_name = "DEG",
+            requires = "sim",
+            allow_negative_numbers = true
+        )]
+        initial_angle: Option<f64>,
     },
     /// Table I: train for each tying factor and report train and test MSE.
     Eval {
@@ -112,14 +125,62 @@ enum Command {
         /// Tying factors, comma-separated.
         #[arg(long, value_delimiter = ',', default_values_t = [0.0, 0.5, 1.0])]
         alphas: Vec<f64>,
+        /// For a task with a scene: run the skill in N random situations inside the
+        /// demonstrated range and N beyond it, and report the success rates.
+        #[arg(long, value_name = "N", default_value_t = 0)]
+        trials: usize,
         #[arg(long, value_enum, default_value_t = eval_cmd::EvalFormat::Table)]
         format: eval_cmd::EvalFormat,
+    },
+    /// The bundled simulator: demonstrations by its teacher, whole-body motion.
+    Sim {
+        #[command(subcommand)]
+        command: SimCommand,
     },
     /// Print the JSON Schema of the TOML form, for taplo and editors.
     Schema {
         /// Write to this file (atomically) instead of standard output.
         #[arg(short, long)]
         output: Option<PathBuf>,
+    },
+}
+
+#[derive(Subcommand)]
+enum SimCommand {
+    /// Write demonstrations of a scene by the scripted teacher (demo_1.csv, ...) into DIR.
+    Demos {
+        scene: sim_cmd::SceneArg,
+        /// How many demonstrations.
+        #[arg(short = 'n', default_value_t = 8)]
+        count: usize,
+        /// The folder to write them into (created if missing).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Seed of the teacher's variability (and of the situations without --preset).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// A protocol of the paper's; without it the situations are drawn at random.
+        #[arg(long, value_enum)]
+        preset: Option<sim_cmd::PresetArg>,
+        /// Rows per demonstration.
+        #[arg(long, default_value_t = 200)]
+        steps: usize,
+        /// Seconds between rows.
+        #[arg(long, default_value_t = 0.1)]
+        dt: f64,
+    },
+    /// Write the whole-body motion of two subjects dancing (time + 31 joints x 3, D = 94)
+    /// into DIR as subject_1.csv and subject_2.csv.
+    Dance {
+        /// The folder to write them into (created if missing).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Seed of the dance (its synergies) and of the noise.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Rows per subject.
+        #[arg(long, default_value_t = 500)]
+        steps: usize,
     },
 }
 
@@ -188,6 +249,8 @@ fn main() -> ExitCode {
             horizon,
             output,
             gains,
+            sim,
+            initial_angle,
         } => pipeline_result(run_cmd::run(&run_cmd::Options {
             task,
             model,
@@ -199,12 +262,47 @@ fn main() -> ExitCode {
             horizon,
             output,
             gains,
+            sim,
+            initial_angle,
+        })),
+        Command::Sim {
+            command:
+                SimCommand::Demos {
+                    scene,
+                    count,
+                    output,
+                    seed,
+                    preset,
+                    steps,
+                    dt,
+                },
+        } => pipeline_result(sim_cmd::demos(&sim_cmd::DemosOptions {
+            scene,
+            count,
+            output,
+            seed,
+            preset,
+            steps,
+            dt,
+        })),
+        Command::Sim {
+            command:
+                SimCommand::Dance {
+                    output,
+                    seed,
+                    steps,
+                },
+        } => pipeline_result(sim_cmd::dance(&sim_cmd::DanceOptions {
+            output,
+            seed,
+            steps,
         })),
         Command::Eval {
             task,
             alphas,
+            trials,
             format,
-        } => pipeline_result(eval_cmd::run(&task, &alphas, format)),
+        } => pipeline_result(eval_cmd::run(&task, &alphas, trials, format)),
         Command::Schema { output } => {
             let text =
                 serde_json::to_string_pretty(&taskc_lang::json_schema()).unwrap_or_default() + "\n";

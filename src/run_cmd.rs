@@ -1,5 +1,6 @@
 //! `taskc run TASK --model MODEL (--demo N | --frames FILE) [--start FILE] [--takeover STEPS]
-//! [--solver riccati|batch|qp] [--horizon STEPS] [-o TRAJ] [--gains FILE]`
+//! [--solver riccati|batch|qp] [--horizon STEPS] [-o TRAJ] [--gains FILE]`, and
+//! `taskc run TASK --sim [--initial-angle DEG]`: the same in the task's simulator scene.
 
 use std::path::{Path, PathBuf};
 
@@ -8,7 +9,7 @@ use taskc_compiler::lower::settings::{HorizonProblem, column_map, horizon_proble
 use taskc_runtime::data::{CsvTable, frames_of, states_of};
 use taskc_runtime::plan::{Program, Solver};
 use taskc_runtime::skill::{self, Reproduction, Situation};
-use taskc_runtime::trajectory;
+use taskc_runtime::{sim, trajectory};
 
 use crate::output::emit;
 use crate::pipeline::{Failure, default_model_path, lower, read_model};
@@ -31,6 +32,8 @@ pub struct Options {
     pub horizon: Option<usize>,
     pub output: Option<PathBuf>,
     pub gains: Option<PathBuf>,
+    pub sim: bool,
+    pub initial_angle: Option<f64>,
 }
 
 pub fn run(options: &Options) -> Result<(), Failure> {
@@ -51,6 +54,9 @@ pub fn run(options: &Options) -> Result<(), Failure> {
         .clone()
         .unwrap_or_else(|| default_model_path(&options.task));
     let skill = read_model(&model_path, &lowered)?;
+    if options.sim {
+        return run_in_scene(options, &program, &skill.hsmm);
+    }
     let (situation, demo_length) = situation(options, &lowered, &program, &skill.hsmm)?;
     let horizon = options
         .horizon
@@ -68,6 +74,63 @@ pub fn run(options: &Options) -> Result<(), Failure> {
         &trajectory::to_csv(&program, &reproduction),
     )?;
     Ok(())
+}
+
+/// `--sim`: the skill reproduced in the task's scene, executed by the simulated arm and
+/// checked; the report goes to standard output, and a failed check exits 1.
+fn run_in_scene(
+    options: &Options,
+    program: &Program,
+    hsmm: &taskc_runtime::hsmm::Hsmm,
+) -> Result<(), Failure> {
+    let Some(plan) = &program.scene else {
+        return Err(format!(
+            "--sim: task `{}` has no scene; add one, e.g. `scene {{ valve {{ initial_angle = 90 deg }} }}`",
+            program.task
+        )
+        .into());
+    };
+    let mut scene = sim::run::valve_scene(plan);
+    if let Some(degrees) = options.initial_angle {
+        if !degrees.is_finite() {
+            return Err(
+                format!("--initial-angle is {degrees}, but must be a number of degrees").into(),
+            );
+        }
+        scene.initial_angle = degrees.to_radians();
+    }
+    let horizon = options.horizon.unwrap_or(program.controller.horizon);
+    let arm = sim::Arm::baxter_right();
+    let run = sim::run::run_valve(program, hsmm, &scene, &arm, horizon)
+        .map_err(|error| format!("--sim: {error}"))?;
+    if let Some(path) = &options.gains {
+        emit(
+            Some(path),
+            &trajectory::gains_json(program, &run.reproduction),
+        )?;
+    }
+    if let Some(path) = &options.output {
+        emit(Some(path), &trajectory::to_csv(program, &run.reproduction))?;
+    }
+    println!(
+        "valve from {} deg to {} deg, {} steps executed by the simulated arm:",
+        scene.initial_angle.to_degrees(),
+        scene.goal_angle.to_degrees(),
+        horizon
+    );
+    println!("{}", run.report);
+    if run.report.success() {
+        Ok(())
+    } else {
+        let failed: Vec<&str> = run
+            .report
+            .criteria
+            .iter()
+            .filter(|c| !c.passed)
+            .map(|c| c.name)
+            .collect();
+        Err(format!("the skill failed the scene's check: {}", failed.join(", ")).into())
+    }
 }
 
 /// The checks of the task's horizon, for the horizon and solver of this run.

@@ -305,6 +305,25 @@ pub struct Program {
     pub frames: Vec<FramePlan>,
     pub columns: Columns,
     pub controller: ControllerPlan,
+    /// The simulator scene the skill can be executed in, when the task has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scene: Option<ScenePlan>,
+}
+
+/// A scene of the bundled simulator with every parameter settled (metres, radians).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ScenePlan {
+    /// The valve of Sec. IV-B (see `sim::valve`).
+    Valve {
+        center: [f64; 3],
+        axis: [f64; 3],
+        radius: f64,
+        initial_angle: f64,
+        goal_angle: f64,
+        /// Seed of the random situations of `taskc eval --trials`.
+        seed: u64,
+    },
 }
 
 fn space_text(space: Space) -> String {
@@ -427,6 +446,22 @@ impl fmt::Display for Program {
             "reproduction program for task `{}` (format {})",
             self.task, self.version
         )?;
+        if let Some(ScenePlan::Valve {
+            center,
+            axis,
+            radius,
+            initial_angle,
+            goal_angle,
+            seed,
+        }) = &self.scene
+        {
+            writeln!(
+                f,
+                "  scene: valve at {center:?} m, axis {axis:?}, radius {radius} m, from {} to {} deg, seed {seed}",
+                initial_angle.to_degrees(),
+                goal_angle.to_degrees()
+            )?;
+        }
         writeln!(
             f,
             "  controller: {} LQT over {} steps of {} s",

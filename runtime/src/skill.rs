@@ -384,6 +384,12 @@ pub struct EvalRow {
     pub cov_params: usize,
     pub train_seconds: f64,
     pub iterations: usize,
+    /// With trials in a scene: the share of random situations inside the demonstrated
+    /// range that succeeded, and beyond it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub success_inside: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub success_beyond: Option<f64>,
 }
 
 /// The mean squared error of a reproduction against its demonstration, as the author
@@ -443,6 +449,7 @@ pub fn evaluate(
     program: &Program,
     demonstrations: &[Demonstration],
     alphas: &[f64],
+    trials: usize,
 ) -> Result<Vec<EvalRow>, EvalError> {
     let mut rows = Vec::with_capacity(alphas.len());
     for &alpha in alphas {
@@ -472,6 +479,29 @@ pub fn evaluate(
                 values.iter().sum::<f64>() / values.len() as f64
             }
         };
+        let rates = match (&program.scene, trials) {
+            (Some(scene), 1..) => {
+                let training: Vec<&Demonstration> = plan
+                    .demonstrations
+                    .iter()
+                    .zip(demonstrations)
+                    .filter(|(file, _)| file.role == Role::Train)
+                    .map(|(_, demo)| demo)
+                    .collect();
+                let seed = match scene {
+                    crate::plan::ScenePlan::Valve { seed, .. } => *seed,
+                };
+                Some(crate::sim::run::success_rates(
+                    program,
+                    &skill.hsmm,
+                    scene,
+                    &training,
+                    trials,
+                    seed,
+                )?)
+            }
+            _ => None,
+        };
         let model = &skill.hsmm.hmm.emissions;
         rows.push(EvalRow {
             alpha,
@@ -485,6 +515,8 @@ pub fn evaluate(
             ),
             train_seconds,
             iterations: skill.mixture_report.iterations + skill.hmm_report.iterations,
+            success_inside: rates.map(|r| r.inside),
+            success_beyond: rates.map(|r| r.beyond),
         });
     }
     Ok(rows)
@@ -496,4 +528,6 @@ pub enum EvalError {
     Train(#[from] TrainError),
     #[error(transparent)]
     Run(#[from] RunError),
+    #[error(transparent)]
+    Sim(#[from] crate::sim::SimError),
 }

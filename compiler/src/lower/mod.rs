@@ -5,6 +5,7 @@
 
 pub mod data;
 pub mod files;
+mod scene;
 pub mod settings;
 
 use std::path::{Path, PathBuf};
@@ -144,6 +145,7 @@ fn lower(task: &Task, sink: &mut Sink<'_>) -> Option<Lowered> {
         frames,
         columns,
         controller,
+        scene: scene::lower(task.scene.as_ref()),
     };
     Some(Lowered {
         plan,

@@ -322,6 +322,8 @@ pub struct IkSolution {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Tracking {
     pub joints: Vec<Joints>,
+    /// The tool's pose at each of `joints`.
+    pub poses: Vec<Pose>,
     pub position_errors: Vec<f64>,
     pub angle_errors: Vec<f64>,
 }
@@ -392,15 +394,7 @@ impl Arm {
     /// velocity `z_i` and moves the tool point by `z_i × (p_tool - p_i)`.
     pub fn jacobian(&self, q: &Joints) -> Jacobian {
         let (joints, tool) = self.chain(q);
-        let tip = tool.translation.vector;
-        let mut jacobian = Jacobian::zeros();
-        for (i, frame) in joints.iter().enumerate() {
-            let axis = frame.rotation * Vector3::z();
-            let linear = axis.cross(&(tip - frame.translation.vector));
-            jacobian.fixed_view_mut::<3, 1>(0, i).copy_from(&linear);
-            jacobian.fixed_view_mut::<3, 1>(3, i).copy_from(&axis);
-        }
-        jacobian
+        jacobian_of(&joints, &tool)
     }
 
     /// The inverse kinematics of one pose: iterates limit-respecting damped least squares
@@ -528,30 +522,48 @@ impl Arm {
         let mut q = *start;
         let mut tracking = Tracking {
             joints: Vec::with_capacity(targets.len()),
+            poses: Vec::with_capacity(targets.len()),
             position_errors: Vec::with_capacity(targets.len()),
             angle_errors: Vec::with_capacity(targets.len()),
         };
+        // One pass down the chain per step: the frames at the new configuration give the
+        // error reached for this target, the error towards the next and the next Jacobian.
+        let (mut joints, mut tool) = self.chain(&q);
         for target in &targets {
-            let error = pose_error(target, &self.tool_frame(&q));
+            let error = pose_error(target, &tool);
             let lower = (self.limits.lower - q).sup(&-reach);
             let upper = (self.limits.upper - q).inf(&reach);
             let secondary = (middle - q) * (settings.centering * settings.dt);
             let step = bounded_step(
-                &self.jacobian(&q),
+                &jacobian_of(&joints, &tool),
                 &error,
                 (&lower, &upper),
                 settings.damping,
                 &secondary,
             );
             q = self.limits.clamp(&(q + step));
-            let (position_error, angle_error) =
-                split_norms(&pose_error(target, &self.tool_frame(&q)));
+            (joints, tool) = self.chain(&q);
+            let (position_error, angle_error) = split_norms(&pose_error(target, &tool));
             tracking.joints.push(q);
+            tracking.poses.push(Pose::from_isometry(&tool));
             tracking.position_errors.push(position_error);
             tracking.angle_errors.push(angle_error);
         }
         Ok(tracking)
     }
+}
+
+/// The geometric Jacobian from the joint frames and the tool frame of [`Arm::chain`].
+fn jacobian_of(joints: &[Isometry3<f64>; DOF], tool: &Isometry3<f64>) -> Jacobian {
+    let tip = tool.translation.vector;
+    let mut jacobian = Jacobian::zeros();
+    for (i, frame) in joints.iter().enumerate() {
+        let axis = frame.rotation * Vector3::z();
+        let linear = axis.cross(&(tip - frame.translation.vector));
+        jacobian.fixed_view_mut::<3, 1>(0, i).copy_from(&linear);
+        jacobian.fixed_view_mut::<3, 1>(3, i).copy_from(&axis);
+    }
+    jacobian
 }
 
 /// Iterations without a 1 % reduction of the pose error after which a descent is taken to be

@@ -4,13 +4,60 @@
 //! end-effector trajectory is turned into joint motion of a model of the robot that recorded
 //! the demonstrations, so that what is executed is bounded by what that robot can do.
 //!
-//! This first piece is the arm: Baxter's right arm ([`arm::Arm::baxter_right`]), calibrated
-//! against the recorded valve demonstrations, with forward kinematics, the geometric Jacobian
-//! and limit-respecting differential inverse kinematics.
+//! - [`arm`]: Baxter's right arm ([`arm::Arm::baxter_right`]), calibrated against the
+//!   recorded valve demonstrations, with forward kinematics, the geometric Jacobian and
+//!   limit-respecting differential inverse kinematics;
+//! - [`execute`]: a tool trajectory run through the arm's inverse kinematics;
+//! - [`valve`]: the valve scene of Sec. IV-B, its contact rules, success check and teacher;
+//! - [`teacher`]: scripted demonstrations with human-like variability, written by [`demo`];
+//! - [`run`]: a trained skill reproduced, executed and checked in its scene;
+//! - [`dance`]: the whole-body motion generator of Sec. IV-A's experiment;
+//! - [`path`]: minimum-jerk segments and resampling; [`report`]: success reports.
 
 pub mod arm;
+pub mod dance;
+pub mod demo;
+pub mod execute;
+pub mod path;
+pub mod report;
+pub mod run;
+pub mod teacher;
+pub mod valve;
 
 pub use arm::{
     Arm, DOF, DhLink, IkError, IkSettings, IkSolution, JOINT_NAMES, Jacobian, JointLimits, Joints,
     Pose, TrackSettings, Tracking,
 };
+
+use thiserror::Error;
+
+/// Why the simulator could not execute or demonstrate a motion.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SimError {
+    #[error("the arm cannot execute the trajectory: {0}")]
+    Kinematics(#[from] IkError),
+    #[error("the trajectory is empty or its time step is not a positive number")]
+    EmptyTrajectory,
+    #[error(
+        "the teacher's demonstration left its path by {worst:.4} m (limit {limit} m): the scene puts the motion beyond the arm"
+    )]
+    Infeasible { worst: f64, limit: f64 },
+    #[error(
+        "the scene drives a tool pose: the layout needs a 3-D position block (R3) and a quaternion block (quat)"
+    )]
+    Layout,
+    #[error(
+        "the task has {task} frames, but the scene gives {scene} (the handle at the initial and at the goal angle)"
+    )]
+    Frames { task: usize, scene: usize },
+    #[error("the scene's geometry gives no valid frame pose: check its axis and radius")]
+    Scene,
+    #[error("the skill could not be reproduced in the scene: {0}")]
+    Reproduction(String),
+    #[error("{what} must be {expected}, not {found}")]
+    Setting {
+        what: &'static str,
+        expected: &'static str,
+        found: String,
+    },
+}

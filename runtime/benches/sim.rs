@@ -1,0 +1,31 @@
+//! The simulator (issue target in parentheses): executing one 200-step valve trajectory,
+//! 0.1 s apart, through the arm's differential inverse kinematics (interpolated to 2,000
+//! tracking steps of 10 ms) with the scene's contact rules and success check (<= 5 ms).
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use taskc_runtime::sim::arm::Arm;
+use taskc_runtime::sim::execute::execute;
+use taskc_runtime::sim::teacher::demonstrate_valve;
+use taskc_runtime::sim::valve::{ValveScene, Variation};
+
+fn bench(c: &mut Criterion) {
+    let arm = Arm::baxter_right();
+    let scene = ValveScene::new(135f64.to_radians());
+    let demonstration = demonstrate_valve(&arm, &scene, &Variation::none(), 200).unwrap();
+    c.bench_function("sim/valve_execute_and_check/t200", |b| {
+        b.iter(|| {
+            let execution = execute(&arm, &scene.home, black_box(&demonstration.poses), 0.1)
+                .expect("the teacher's motion executes");
+            scene.check(&execution, &arm)
+        })
+    });
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(3));
+    targets = bench
+}
+criterion_main!(benches);

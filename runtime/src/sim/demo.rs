@@ -1,0 +1,82 @@
+//! Demonstration files written by the simulator's teacher, in the project's format: one CSV
+//! per demonstration, the tool's pose and its rates, and every task frame's pose as columns
+//! repeated on each row (the layout of the bundled valve recordings).
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use crate::sim::arm::Pose;
+use crate::sim::path;
+
+/// The pose columns of the tool, then their rates.
+pub const POSE_COLUMNS: [&str; 7] = ["x", "y", "z", "qw", "qx", "qy", "qz"];
+pub const RATE_COLUMNS: [&str; 7] = ["dx", "dy", "dz", "dqw", "dqx", "dqy", "dqz"];
+
+/// A named frame pose, written as `NAME.p.x .. NAME.q.z`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FramePose {
+    pub name: String,
+    pub pose: Pose,
+}
+
+/// The header of a demonstration with these frames.
+pub fn header(frames: &[FramePose]) -> Vec<String> {
+    let mut names = vec!["t".to_string()];
+    names.extend(
+        POSE_COLUMNS
+            .iter()
+            .chain(&RATE_COLUMNS)
+            .map(|c| c.to_string()),
+    );
+    for frame in frames {
+        for part in ["p.x", "p.y", "p.z", "q.w", "q.x", "q.y", "q.z"] {
+            names.push(format!("{}.{part}", frame.name));
+        }
+    }
+    names
+}
+
+/// The CSV text of a demonstration sampled every `dt` seconds: time from 0, the poses with
+/// sign-continuous quaternions, their rates by central differences (one-sided at the ends)
+/// and the frames. Numbers are written in Rust's shortest round-trip form.
+pub fn to_csv(poses: &[Pose], dt: f64, frames: &[FramePose]) -> String {
+    let mut poses = poses.to_vec();
+    path::continuous(&mut poses);
+    let values: Vec<[f64; 7]> = poses.iter().map(values_of).collect();
+    let mut text = header(frames).join(",");
+    text.push('\n');
+    for (k, row) in values.iter().enumerate() {
+        let rate = rate_at(&values, k, dt);
+        let _ = write!(text, "{}", k as f64 * dt);
+        for value in row.iter().chain(&rate) {
+            let _ = write!(text, ",{value}");
+        }
+        for frame in frames {
+            for value in values_of(&frame.pose) {
+                let _ = write!(text, ",{value}");
+            }
+        }
+        text.push('\n');
+    }
+    text
+}
+
+/// Writes [`to_csv`] to `path` atomically.
+pub fn write(path: &Path, poses: &[Pose], dt: f64, frames: &[FramePose]) -> std::io::Result<()> {
+    crate::atomic_write::write_atomic(path, to_csv(poses, dt, frames).as_bytes())
+}
+
+fn values_of(pose: &Pose) -> [f64; 7] {
+    let p = pose.position;
+    let [w, x, y, z] = pose.orientation;
+    [p.x, p.y, p.z, w, x, y, z]
+}
+
+fn rate_at(values: &[[f64; 7]], k: usize, dt: f64) -> [f64; 7] {
+    if values.len() < 2 {
+        return [0.0; 7];
+    }
+    let (before, after) = (k.saturating_sub(1), (k + 1).min(values.len() - 1));
+    let span = (after - before) as f64 * dt;
+    std::array::from_fn(|i| (values[after][i] - values[before][i]) / span)
+}

@@ -1,0 +1,169 @@
+//! The scripted demonstrator: a scene's via-point path, varied like a person's (timing of
+//! each segment within ±15 %, a few millimetres and degrees at the grasp), executed through
+//! the arm's inverse kinematics so that every demonstration is one the arm can perform,
+//! recorded as the tool poses the arm reached, and resampled to the task's number of steps.
+
+use std::path::{Path, PathBuf};
+
+use crate::sim::SimError;
+use crate::sim::arm::{Arm, Joints, Pose, TrackSettings};
+use crate::sim::demo::{self, FramePose};
+use crate::sim::execute::TRACKING_STEP;
+use crate::sim::path::{self, Segment};
+use crate::sim::valve::{PAPER_ANGLES, ValveScene, Variation};
+
+/// How a teacher varies its demonstrations.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Style {
+    /// Each segment's duration within ±this fraction of nominal.
+    pub timing: f64,
+    /// Noise of the grasp point, per axis.
+    pub millimetres: f64,
+    pub degrees: f64,
+}
+
+impl Default for Style {
+    fn default() -> Style {
+        Style {
+            timing: 0.15,
+            millimetres: 2.0,
+            degrees: 2.0,
+        }
+    }
+}
+
+/// A recorded demonstration: the tool poses (`steps` rows) and the task frames.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Demonstration {
+    pub poses: Vec<Pose>,
+    pub frames: Vec<FramePose>,
+}
+
+/// How far the executed demonstration may leave the teacher's path (m).
+pub const FEASIBILITY: f64 = 0.005;
+
+/// One move of a scripted demonstration.
+pub enum Move {
+    /// To this configuration on a straight line in joint space, in this many seconds.
+    Joints(Joints, f64),
+    /// Along a tool path, tracked by the arm's differential inverse kinematics.
+    Path(Segment),
+}
+
+/// The tool poses of the moves performed from `start`, every [`TRACKING_STEP`] seconds;
+/// an error when a tracked path leaves its commanded poses by more than [`FEASIBILITY`].
+pub fn perform(arm: &Arm, start: &Joints, moves: &[Move]) -> Result<Vec<Pose>, SimError> {
+    let mut q = *start;
+    let mut poses = vec![arm.forward(&q)];
+    let settings = TrackSettings {
+        dt: TRACKING_STEP,
+        ..TrackSettings::default()
+    };
+    for step in moves {
+        match step {
+            Move::Joints(to, duration) => {
+                let from = q;
+                let steps = (duration / TRACKING_STEP).round().max(1.0) as usize;
+                for k in 1..=steps {
+                    let s = path::min_jerk(k as f64 / steps as f64);
+                    q = from + (to - from) * s;
+                    poses.push(arm.forward(&q));
+                }
+            }
+            Move::Path(segment) => {
+                let commanded = path::sample(std::slice::from_ref(segment), TRACKING_STEP);
+                let tracking = arm.track(&commanded[1..], &q, &settings)?;
+                let worst = tracking.position_errors.iter().copied().fold(0.0, f64::max);
+                if worst > FEASIBILITY {
+                    return Err(SimError::Infeasible {
+                        worst,
+                        limit: FEASIBILITY,
+                    });
+                }
+                if let Some(last) = tracking.joints.last() {
+                    q = *last;
+                }
+                poses.extend(tracking.poses);
+            }
+        }
+    }
+    Ok(poses)
+}
+
+/// One demonstration of the valve scene, resampled to `steps` rows.
+pub fn demonstrate_valve(
+    arm: &Arm,
+    scene: &ValveScene,
+    variation: &Variation,
+    steps: usize,
+) -> Result<Demonstration, SimError> {
+    if steps < 2 {
+        return Err(SimError::Setting {
+            what: "the number of steps",
+            expected: "at least 2",
+            found: steps.to_string(),
+        });
+    }
+    let moves = scene.teacher_moves(arm, variation)?;
+    let poses = perform(arm, &scene.home, &moves)?;
+    Ok(Demonstration {
+        poses: path::resample(&poses, steps),
+        frames: scene.frames(),
+    })
+}
+
+/// The valve situations of `count` demonstrations: with `paper`, the paper's initial
+/// angles in order (then repeated); otherwise angles drawn uniformly in [0, 180] deg.
+pub fn valve_angles(count: usize, paper: bool, seed: u64) -> Vec<f64> {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_a261e);
+    (0..count)
+        .map(|i| {
+            if paper {
+                PAPER_ANGLES[i % PAPER_ANGLES.len()].to_radians()
+            } else {
+                rng.random_range(0.0..std::f64::consts::PI)
+            }
+        })
+        .collect()
+}
+
+/// Writes `count` valve demonstrations `demo_1.csv` .. into `dir`, `steps` rows each, every
+/// `dt` seconds; demonstration i's variability is drawn from `seed + i`. Returns the files.
+pub fn write_valve_demos(
+    dir: &Path,
+    count: usize,
+    paper: bool,
+    seed: u64,
+    steps: usize,
+    dt: f64,
+) -> Result<Vec<PathBuf>, WriteError> {
+    let arm = Arm::baxter_right();
+    let style = Style::default();
+    std::fs::create_dir_all(dir).map_err(|e| WriteError::Io(dir.to_path_buf(), e.to_string()))?;
+    let mut files = Vec::with_capacity(count);
+    for (i, angle) in valve_angles(count, paper, seed).into_iter().enumerate() {
+        let scene = ValveScene::new(angle);
+        let variation = Variation::random(
+            seed.wrapping_add(i as u64),
+            style.timing,
+            style.millimetres,
+            style.degrees,
+        );
+        let demonstration = demonstrate_valve(&arm, &scene, &variation, steps)?;
+        let file = dir.join(format!("demo_{}.csv", i + 1));
+        demo::write(&file, &demonstration.poses, dt, &demonstration.frames)
+            .map_err(|e| WriteError::Io(file.clone(), e.to_string()))?;
+        files.push(file);
+    }
+    Ok(files)
+}
+
+/// Why demonstrations could not be written.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WriteError {
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error("cannot write {0}: {1}")]
+    Io(PathBuf, String),
+}

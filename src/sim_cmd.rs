@@ -1,0 +1,99 @@
+//! `taskc sim demos SCENE -n N -o DIR [--seed S] [--preset paper] [--steps ROWS] [--dt SECONDS]`
+//! and `taskc sim dance -o DIR [--seed S] [--steps ROWS]`.
+
+use std::path::PathBuf;
+
+use clap::ValueEnum;
+use taskc_runtime::sim::teacher::write_valve_demos;
+
+use crate::pipeline::Failure;
+
+/// The bundled scenes the teacher can demonstrate.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SceneArg {
+    /// The valve of Sec. IV-B, on Baxter's right arm.
+    Valve,
+}
+
+/// The demonstration protocols.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PresetArg {
+    /// The paper's: valve initial angles 180, 135, 90, 45, 157.5, 112.5, 67.5, 22.5 deg.
+    Paper,
+}
+
+pub struct DemosOptions {
+    pub scene: SceneArg,
+    pub count: usize,
+    pub output: PathBuf,
+    pub seed: u64,
+    pub preset: Option<PresetArg>,
+    pub steps: usize,
+    pub dt: f64,
+}
+
+/// The most demonstrations one call writes, and rows per demonstration.
+const MAX_DEMOS: usize = 10_000;
+const MAX_STEPS: usize = 100_000;
+
+pub fn demos(options: &DemosOptions) -> Result<(), Failure> {
+    if !(1..=MAX_DEMOS).contains(&options.count) {
+        return Err(format!(
+            "-n is {}, but must be between 1 and {MAX_DEMOS}",
+            options.count
+        )
+        .into());
+    }
+    if !(2..=MAX_STEPS).contains(&options.steps) {
+        return Err(format!(
+            "--steps is {}, but a demonstration needs between 2 and {MAX_STEPS} rows",
+            options.steps
+        )
+        .into());
+    }
+    if !(options.dt > 0.0 && options.dt.is_finite()) {
+        return Err(format!(
+            "--dt is {}, but must be a positive number of seconds",
+            options.dt
+        )
+        .into());
+    }
+    let paper = options.preset == Some(PresetArg::Paper);
+    let files = match options.scene {
+        SceneArg::Valve => write_valve_demos(
+            &options.output,
+            options.count,
+            paper,
+            options.seed,
+            options.steps,
+            options.dt,
+        ),
+    }
+    .map_err(|error| Failure::Message(error.to_string()))?;
+    for file in files {
+        println!("{}", file.display());
+    }
+    Ok(())
+}
+
+pub struct DanceOptions {
+    pub output: PathBuf,
+    pub seed: u64,
+    pub steps: usize,
+}
+
+/// `taskc sim dance -o DIR [--seed S] [--steps ROWS]`: one whole-body recording per subject,
+/// `subject_1.csv` and `subject_2.csv`.
+pub fn dance(options: &DanceOptions) -> Result<(), Failure> {
+    use taskc_runtime::sim::dance;
+    std::fs::create_dir_all(&options.output)
+        .map_err(|error| format!("cannot create {}: {error}", options.output.display()))?;
+    for (i, subject) in dance::subjects().iter().enumerate() {
+        let data = dance::dance(subject, options.steps, options.seed)
+            .map_err(|error| Failure::Message(error.to_string()))?;
+        let file = options.output.join(format!("subject_{}.csv", i + 1));
+        dance::write_csv(&file, &data).map_err(|error| Failure::Message(error.to_string()))?;
+        println!("{}", file.display());
+    }
+    Ok(())
+}

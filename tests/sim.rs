@@ -1,0 +1,174 @@
+//! The simulator through the `taskc` binary: the teacher's demonstrations, a skill learned
+//! from them executed and checked in the scene (`run --sim`), success rates in unseen
+//! situations (`eval --trials`) and the whole-body generator (`sim dance`).
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn taskc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_taskc"))
+        .args(args)
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("taskc runs")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+fn succeed(args: &[&str]) -> String {
+    let output = taskc(args);
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "taskc {args:?}: {}{}",
+        text(&output.stdout),
+        text(&output.stderr)
+    );
+    text(&output.stdout)
+}
+
+#[test]
+fn the_bundled_demonstrations_are_regenerated_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    succeed(&[
+        "sim", "demos", "valve", "--preset", "paper", "-n", "8", "-o", out,
+    ]);
+    for i in 1..=8 {
+        let name = format!("demo_{i}.csv");
+        let bundled = std::fs::read(Path::new("data/valve_sim").join(&name)).unwrap();
+        let fresh = std::fs::read(dir.path().join(&name)).unwrap();
+        assert!(
+            bundled == fresh,
+            "{name} differs from a fresh run of the teacher"
+        );
+    }
+}
+
+#[test]
+fn a_skill_learned_from_the_teacher_succeeds_in_the_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("valve_sim.model.json");
+    let model = model.to_str().unwrap();
+    succeed(&["train", "tasks/valve_sim.task", "-o", model]);
+    let report = succeed(&["run", "tasks/valve_sim.task", "--model", model, "--sim"]);
+    for criterion in ["tracked", "grasped", "turned", "released", "home"] {
+        assert!(
+            report
+                .lines()
+                .any(|l| l.starts_with("ok") && l.contains(criterion)),
+            "{criterion}:\n{report}"
+        );
+    }
+    assert!(report.trim_end().ends_with("success"), "{report}");
+    // Far beyond the demonstrated angles the arm cannot follow: a report and exit 1.
+    let output = taskc(&[
+        "run",
+        "tasks/valve_sim.task",
+        "--model",
+        model,
+        "--sim",
+        "--initial-angle",
+        "-90",
+    ]);
+    assert_eq!(output.status.code(), Some(1), "{}", text(&output.stdout));
+    assert!(text(&output.stdout).contains("FAIL"));
+    assert!(text(&output.stderr).contains("failed the scene's check"));
+}
+
+#[test]
+fn eval_reports_success_inside_and_beyond_the_demonstrated_range() {
+    let output = succeed(&[
+        "eval",
+        "tasks/valve_sim.task",
+        "--alphas",
+        "1",
+        "--trials",
+        "40",
+        "--format",
+        "json",
+    ]);
+    let value: serde_json::Value = serde_json::from_str(&output).unwrap();
+    let row = &value["rows"][0];
+    let inside = row["success_inside"].as_f64().unwrap();
+    let beyond = row["success_beyond"].as_f64().unwrap();
+    assert!(inside >= 0.95, "{output}");
+    assert!((0.0..=1.0).contains(&beyond), "{output}");
+    let table = succeed(&[
+        "eval",
+        "tasks/valve_sim.task",
+        "--alphas",
+        "1",
+        "--trials",
+        "5",
+    ]);
+    assert!(table.contains("success inside"), "{table}");
+}
+
+#[test]
+fn the_simulator_refuses_tasks_without_a_scene() {
+    let output = taskc(&["eval", "tasks/valve.task", "--alphas", "1", "--trials", "3"]);
+    assert_eq!(output.status.code(), Some(1));
+    assert!(
+        text(&output.stderr).contains("has none"),
+        "{}",
+        text(&output.stderr)
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("valve.model.json");
+    let model = model.to_str().unwrap();
+    succeed(&["train", "tasks/valve.task", "-o", model]);
+    let output = taskc(&["run", "tasks/valve.task", "--model", model, "--sim"]);
+    assert_eq!(output.status.code(), Some(1));
+    assert!(
+        text(&output.stderr).contains("has no scene"),
+        "{}",
+        text(&output.stderr)
+    );
+}
+
+#[test]
+fn bad_simulator_requests_are_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    for (args, says) in [
+        (
+            vec!["sim", "demos", "valve", "-n", "0", "-o", out],
+            "-n is 0",
+        ),
+        (
+            vec!["sim", "demos", "valve", "--steps", "1", "-o", out],
+            "--steps is 1",
+        ),
+        (
+            vec!["sim", "demos", "valve", "--dt", "0", "-o", out],
+            "--dt is 0",
+        ),
+        (vec!["sim", "dance", "--steps", "1", "-o", out], "steps"),
+    ] {
+        let output = taskc(&args);
+        assert_eq!(output.status.code(), Some(1), "{args:?}");
+        assert!(
+            text(&output.stderr).contains(says),
+            "{args:?}: {}",
+            text(&output.stderr)
+        );
+    }
+}
+
+#[test]
+fn the_dance_is_two_subjects_of_94_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let listed = succeed(&["sim", "dance", "-o", out, "--steps", "50", "--seed", "3"]);
+    assert_eq!(listed.lines().count(), 2);
+    for name in ["subject_1.csv", "subject_2.csv"] {
+        let content = std::fs::read_to_string(dir.path().join(name)).unwrap();
+        let header = content.lines().next().unwrap();
+        assert_eq!(header.split(',').count(), 94);
+        assert!(header.starts_with("t,root.x,root.y,root.z"));
+        assert_eq!(content.lines().count(), 51);
+    }
+}
