@@ -172,3 +172,63 @@ fn the_dance_is_two_subjects_of_94_columns() {
         assert_eq!(content.lines().count(), 51);
     }
 }
+
+/// The joint-space valve task with its joint limits tightened until they bind: the QP
+/// solution keeps every joint inside them at every step, where the unconstrained solution
+/// of the same task crosses them.
+#[cfg(feature = "qp")]
+#[test]
+fn joint_limits_hold_when_tightened_until_they_bind() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = std::env::current_dir().unwrap();
+    let task = std::fs::read_to_string("tasks/valve_joints.task")
+        .unwrap()
+        .replace(
+            "\"robots/baxter.task\"",
+            &format!("\"{}\"", root.join("tasks/robots/baxter.task").display()),
+        )
+        .replace(
+            "\"../data/valve_sim/demo_*.csv\"",
+            &format!("\"{}\"", root.join("data/valve_sim/demo_*.csv").display()),
+        )
+        // s1 may not rise above -0.35 rad, nor e0 above 0.3 rad: the demonstrations do.
+        .replace(
+            "joints { min = baxter.joint_min, max = baxter.joint_max }",
+            "joints { min = baxter.joint_min, max = [1.7017, -0.35, 0.3, 2.618, 3.059, 2.094, 3.059] rad }",
+        );
+    let path = dir.path().join("tight.task");
+    std::fs::write(&path, task).unwrap();
+    let path = path.to_str().unwrap();
+    let model = dir.path().join("tight.model.json");
+    let model = model.to_str().unwrap();
+    succeed(&["train", path, "-o", model]);
+    let column = |csv: &str, name: &str| -> Vec<f64> {
+        let mut lines = csv.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let index = header.iter().position(|h| *h == name).unwrap();
+        lines
+            .map(|line| line.split(',').nth(index).unwrap().parse().unwrap())
+            .collect()
+    };
+    let constrained = succeed(&["run", path, "--model", model, "--demo", "1"]);
+    let free = succeed(&[
+        "run", path, "--model", model, "--demo", "1", "--solver", "riccati",
+    ]);
+    for (joint, max) in [("s1", -0.35), ("e0", 0.3)] {
+        let held = column(&constrained, joint)
+            .into_iter()
+            .fold(f64::MIN, f64::max);
+        let crossed = column(&free, joint).into_iter().fold(f64::MIN, f64::max);
+        assert!(held <= max + 1e-5, "{joint}: {held} above {max}");
+        assert!(
+            crossed > max + 0.05,
+            "{joint}: the limit does not bind ({crossed})"
+        );
+    }
+    for (joint, speed) in [("ds0", 2.0), ("ds1", 2.0), ("dw2", 4.0)] {
+        let fastest = column(&constrained, joint)
+            .into_iter()
+            .fold(0.0_f64, |m, v| m.max(v.abs()));
+        assert!(fastest <= speed + 1e-5, "{joint}: {fastest} rad/s");
+    }
+}

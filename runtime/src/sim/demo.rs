@@ -1,11 +1,12 @@
 //! Demonstration files written by the simulator's teacher, in the project's format: one CSV
-//! per demonstration, the tool's pose and its rates, and every task frame's pose as columns
-//! repeated on each row (the layout of the bundled valve recordings).
+//! per demonstration, the tool's pose and its rates, every task frame's pose as columns
+//! repeated on each row (the layout of the bundled valve recordings), then the arm's joint
+//! angles and velocities (named as in Baxter's logs), for tasks learned in joint space.
 
 use std::fmt::Write as _;
 use std::path::Path;
 
-use crate::sim::arm::Pose;
+use crate::sim::arm::{JOINT_NAMES, Joints, Pose};
 use crate::sim::path;
 
 /// The pose columns of the tool, then their rates.
@@ -33,16 +34,23 @@ pub fn header(frames: &[FramePose]) -> Vec<String> {
             names.push(format!("{}.{part}", frame.name));
         }
     }
+    names.extend(JOINT_NAMES.iter().map(|j| j.to_string()));
+    names.extend(JOINT_NAMES.iter().map(|j| format!("d{j}")));
     names
 }
 
 /// The CSV text of a demonstration sampled every `dt` seconds: time from 0, the poses with
-/// sign-continuous quaternions, their rates by central differences (one-sided at the ends)
-/// and the frames. Numbers are written in Rust's shortest round-trip form.
-pub fn to_csv(poses: &[Pose], dt: f64, frames: &[FramePose]) -> String {
+/// sign-continuous quaternions, their rates by central differences (one-sided at the ends),
+/// the frames, and the joints (one configuration per pose) with their rates. Numbers are
+/// written in Rust's shortest round-trip form.
+pub fn to_csv(poses: &[Pose], joints: &[Joints], dt: f64, frames: &[FramePose]) -> String {
     let mut poses = poses.to_vec();
     path::continuous(&mut poses);
     let values: Vec<[f64; 7]> = poses.iter().map(values_of).collect();
+    let angles: Vec<[f64; 7]> = joints
+        .iter()
+        .map(|q| std::array::from_fn(|i| q[i]))
+        .collect();
     let mut text = header(frames).join(",");
     text.push('\n');
     for (k, row) in values.iter().enumerate() {
@@ -56,14 +64,25 @@ pub fn to_csv(poses: &[Pose], dt: f64, frames: &[FramePose]) -> String {
                 let _ = write!(text, ",{value}");
             }
         }
+        if let Some(angle) = angles.get(k) {
+            for value in angle.iter().chain(&rate_at(&angles, k, dt)) {
+                let _ = write!(text, ",{value}");
+            }
+        }
         text.push('\n');
     }
     text
 }
 
 /// Writes [`to_csv`] to `path` atomically.
-pub fn write(path: &Path, poses: &[Pose], dt: f64, frames: &[FramePose]) -> std::io::Result<()> {
-    crate::atomic_write::write_atomic(path, to_csv(poses, dt, frames).as_bytes())
+pub fn write(
+    path: &Path,
+    poses: &[Pose],
+    joints: &[Joints],
+    dt: f64,
+    frames: &[FramePose],
+) -> std::io::Result<()> {
+    crate::atomic_write::write_atomic(path, to_csv(poses, joints, dt, frames).as_bytes())
 }
 
 fn values_of(pose: &Pose) -> [f64; 7] {

@@ -9,7 +9,7 @@
 use nalgebra::Vector3;
 
 use crate::quat;
-use crate::sim::arm::Pose;
+use crate::sim::arm::{Joints, Pose};
 
 /// The minimum-jerk progress at normalised time `tau` (clamped to [0, 1]).
 pub fn min_jerk(tau: f64) -> f64 {
@@ -91,6 +91,22 @@ pub fn resample(poses: &[Pose], steps: usize) -> Vec<Pose> {
             let at = last * k as f64 / (steps - 1) as f64;
             let i = (at.floor() as usize).min(poses.len() - 2);
             interpolate(&poses[i], &poses[i + 1], at - i as f64)
+        })
+        .collect()
+}
+
+/// `steps` configurations evenly spread over `joints`, interpolated linearly like
+/// [`resample`].
+pub fn resample_joints(joints: &[Joints], steps: usize) -> Vec<Joints> {
+    if joints.len() < 2 || steps < 2 {
+        return joints.iter().copied().take(steps).collect();
+    }
+    let last = (joints.len() - 1) as f64;
+    (0..steps)
+        .map(|k| {
+            let at = last * k as f64 / (steps - 1) as f64;
+            let i = (at.floor() as usize).min(joints.len() - 2);
+            joints[i].lerp(&joints[i + 1], at - i as f64)
         })
         .collect()
 }

@@ -32,10 +32,12 @@ impl Default for Style {
     }
 }
 
-/// A recorded demonstration: the tool poses (`steps` rows) and the task frames.
+/// A recorded demonstration: the tool poses and the arm's joints (`steps` rows each) and
+/// the task frames.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Demonstration {
     pub poses: Vec<Pose>,
+    pub joints: Vec<Joints>,
     pub frames: Vec<FramePose>,
 }
 
@@ -50,11 +52,17 @@ pub enum Move {
     Path(Segment),
 }
 
-/// The tool poses of the moves performed from `start`, every [`TRACKING_STEP`] seconds;
-/// an error when a tracked path leaves its commanded poses by more than [`FEASIBILITY`].
-pub fn perform(arm: &Arm, start: &Joints, moves: &[Move]) -> Result<Vec<Pose>, SimError> {
+/// The tool poses and joints of the moves performed from `start`, every [`TRACKING_STEP`]
+/// seconds; an error when a tracked path leaves its commanded poses by more than
+/// [`FEASIBILITY`].
+pub fn perform(
+    arm: &Arm,
+    start: &Joints,
+    moves: &[Move],
+) -> Result<(Vec<Pose>, Vec<Joints>), SimError> {
     let mut q = *start;
     let mut poses = vec![arm.forward(&q)];
+    let mut configurations = vec![q];
     let settings = TrackSettings {
         dt: TRACKING_STEP,
         ..TrackSettings::default()
@@ -68,6 +76,7 @@ pub fn perform(arm: &Arm, start: &Joints, moves: &[Move]) -> Result<Vec<Pose>, S
                     let s = path::min_jerk(k as f64 / steps as f64);
                     q = from + (to - from) * s;
                     poses.push(arm.forward(&q));
+                    configurations.push(q);
                 }
             }
             Move::Path(segment) => {
@@ -84,10 +93,11 @@ pub fn perform(arm: &Arm, start: &Joints, moves: &[Move]) -> Result<Vec<Pose>, S
                     q = *last;
                 }
                 poses.extend(tracking.poses);
+                configurations.extend(tracking.joints);
             }
         }
     }
-    Ok(poses)
+    Ok((poses, configurations))
 }
 
 /// One demonstration of the valve scene, resampled to `steps` rows.
@@ -105,9 +115,10 @@ pub fn demonstrate_valve(
         });
     }
     let moves = scene.teacher_moves(arm, variation)?;
-    let poses = perform(arm, &scene.home, &moves)?;
+    let (poses, joints) = perform(arm, &scene.home, &moves)?;
     Ok(Demonstration {
         poses: path::resample(&poses, steps),
+        joints: path::resample_joints(&joints, steps),
         frames: scene.frames(),
     })
 }
@@ -152,8 +163,14 @@ pub fn write_valve_demos(
         );
         let demonstration = demonstrate_valve(&arm, &scene, &variation, steps)?;
         let file = dir.join(format!("demo_{}.csv", i + 1));
-        demo::write(&file, &demonstration.poses, dt, &demonstration.frames)
-            .map_err(|e| WriteError::Io(file.clone(), e.to_string()))?;
+        demo::write(
+            &file,
+            &demonstration.poses,
+            &demonstration.joints,
+            dt,
+            &demonstration.frames,
+        )
+        .map_err(|e| WriteError::Io(file.clone(), e.to_string()))?;
         files.push(file);
     }
     Ok(files)
