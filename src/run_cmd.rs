@@ -90,18 +90,21 @@ fn run_in_scene(
         )
         .into());
     };
-    let mut scene = sim::run::valve_scene(plan);
+    let mut scene = sim::run::Scene::from_plan(plan);
     if let Some(degrees) = options.initial_angle {
+        let sim::run::Scene::Valve(valve) = &mut scene else {
+            return Err("--initial-angle sets the valve's angle, but this task's scene is the pick-and-place".to_string().into());
+        };
         if !degrees.is_finite() {
             return Err(
                 format!("--initial-angle is {degrees}, but must be a number of degrees").into(),
             );
         }
-        scene.initial_angle = degrees.to_radians();
+        valve.initial_angle = degrees.to_radians();
     }
     let horizon = options.horizon.unwrap_or(program.controller.horizon);
     let arm = sim::Arm::baxter_right();
-    let run = sim::run::run_valve(program, hsmm, &scene, &arm, horizon)
+    let run = sim::run::run_scene(program, hsmm, &scene, &arm, horizon)
         .map_err(|error| format!("--sim: {error}"))?;
     if let Some(path) = &options.gains {
         emit(
@@ -113,10 +116,8 @@ fn run_in_scene(
         emit(Some(path), &trajectory::to_csv(program, &run.reproduction))?;
     }
     println!(
-        "valve from {} deg to {} deg, {} steps executed by the simulated arm:",
-        scene.initial_angle.to_degrees(),
-        scene.goal_angle.to_degrees(),
-        horizon
+        "{}, {horizon} steps executed by the simulated arm:",
+        scene.describe()
     );
     println!("{}", run.report);
     if run.report.success() {

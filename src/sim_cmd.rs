@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use clap::ValueEnum;
-use taskc_runtime::sim::teacher::write_valve_demos;
+use taskc_runtime::sim::teacher::{write_pick_place_demos, write_valve_demos};
 
 use crate::pipeline::Failure;
 
@@ -13,12 +13,16 @@ use crate::pipeline::Failure;
 pub enum SceneArg {
     /// The valve of Sec. IV-B, on Baxter's right arm.
     Valve,
+    /// The pick-and-place over an obstacle of Sec. IV-C.
+    #[value(name = "pick_place")]
+    PickPlace,
 }
 
 /// The demonstration protocols.
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum PresetArg {
-    /// The paper's: valve initial angles 180, 135, 90, 45, 157.5, 112.5, 67.5, 22.5 deg.
+    /// The paper's: valve initial angles 180, 135, 90, 45, 157.5, 112.5, 67.5, 22.5 deg;
+    /// the pick-and-place obstacle 6 to 20 cm high, raised in successive demonstrations.
     Paper,
 }
 
@@ -61,6 +65,14 @@ pub fn demos(options: &DemosOptions) -> Result<(), Failure> {
     let paper = options.preset == Some(PresetArg::Paper);
     let files = match options.scene {
         SceneArg::Valve => write_valve_demos(
+            &options.output,
+            options.count,
+            paper,
+            options.seed,
+            options.steps,
+            options.dt,
+        ),
+        SceneArg::PickPlace => write_pick_place_demos(
             &options.output,
             options.count,
             paper,

@@ -231,7 +231,12 @@ fn the_committed_schema_is_what_taskc_schema_prints() {
         schema["properties"]["model"]["properties"]["init"]["enum"],
         serde_json::json!(["kmeans", "kbins"])
     );
-    for file in ["tasks/valve.toml", "tasks/pick_place.toml"] {
+    for file in [
+        "tasks/valve.toml",
+        "tasks/valve_sim.toml",
+        "tasks/valve_joints.toml",
+        "tasks/pick_place.toml",
+    ] {
         let first = std::fs::read_to_string(file).unwrap();
         assert!(
             first.starts_with("#:schema ../docs/task.schema.json\n"),

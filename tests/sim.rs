@@ -232,3 +232,31 @@ fn joint_limits_hold_when_tightened_until_they_bind() {
         assert!(fastest <= speed + 1e-5, "{joint}: {fastest} rad/s");
     }
 }
+
+#[test]
+fn pick_and_place_demonstrations_are_deterministic_and_carry_both_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str| {
+        let out = dir.path().join(name);
+        succeed(&[
+            "sim",
+            "demos",
+            "pick_place",
+            "--preset",
+            "paper",
+            "-n",
+            "2",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        std::fs::read_to_string(out.join("demo_2.csv")).unwrap()
+    };
+    let first = write("a");
+    assert_eq!(first, write("b"));
+    let header = first.lines().next().unwrap();
+    assert!(
+        header.contains("object.p.x") && header.contains("obstacle.q.z"),
+        "{header}"
+    );
+    assert_eq!(first.lines().count(), 201);
+}

@@ -324,6 +324,25 @@ pub enum ScenePlan {
         /// Seed of the random situations of `taskc eval --trials`.
         seed: u64,
     },
+    /// The pick-and-place over an obstacle of Sec. IV-C (see `sim::pick_place`).
+    PickPlace {
+        object: [f64; 3],
+        object_yaw: f64,
+        /// The centre of the obstacle box's top face, and its size.
+        obstacle: [f64; 3],
+        obstacle_size: [f64; 3],
+        target: [f64; 3],
+        seed: u64,
+    },
+}
+
+impl ScenePlan {
+    /// Seed of the random situations of `taskc eval --trials`.
+    pub fn seed(&self) -> u64 {
+        match self {
+            ScenePlan::Valve { seed, .. } | ScenePlan::PickPlace { seed, .. } => *seed,
+        }
+    }
 }
 
 fn space_text(space: Space) -> String {
@@ -460,6 +479,21 @@ impl fmt::Display for Program {
                 "  scene: valve at {center:?} m, axis {axis:?}, radius {radius} m, from {} to {} deg, seed {seed}",
                 initial_angle.to_degrees(),
                 goal_angle.to_degrees()
+            )?;
+        }
+        if let Some(ScenePlan::PickPlace {
+            object,
+            object_yaw,
+            obstacle,
+            obstacle_size,
+            target,
+            seed,
+        }) = &self.scene
+        {
+            writeln!(
+                f,
+                "  scene: pick_place, object at {object:?} m turned {} deg, obstacle top {obstacle:?} m size {obstacle_size:?} m, target {target:?} m, seed {seed}",
+                object_yaw.to_degrees()
             )?;
         }
         writeln!(

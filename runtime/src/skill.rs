@@ -488,9 +488,7 @@ pub fn evaluate(
                     .filter(|(file, _)| file.role == Role::Train)
                     .map(|(_, demo)| demo)
                     .collect();
-                let seed = match scene {
-                    crate::plan::ScenePlan::Valve { seed, .. } => *seed,
-                };
+                let seed = scene.seed();
                 Some(crate::sim::run::success_rates(
                     program,
                     &skill.hsmm,

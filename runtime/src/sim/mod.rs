@@ -9,6 +9,7 @@
 //!   limit-respecting differential inverse kinematics;
 //! - [`execute`]: a tool trajectory run through the arm's inverse kinematics;
 //! - [`valve`]: the valve scene of Sec. IV-B, its contact rules, success check and teacher;
+//! - [`pick_place`]: the pick-and-place scene of Sec. IV-C, likewise;
 //! - [`teacher`]: scripted demonstrations with human-like variability, written by [`demo`];
 //! - [`run`]: a trained skill reproduced, executed and checked in its scene;
 //! - [`dance`]: the whole-body motion generator of Sec. IV-A's experiment;
@@ -19,6 +20,7 @@ pub mod dance;
 pub mod demo;
 pub mod execute;
 pub mod path;
+pub mod pick_place;
 pub mod report;
 pub mod run;
 pub mod teacher;

@@ -2,9 +2,10 @@
 //! the tool at home, at rest), the skill reproduces a motion, the arm executes it and the
 //! scene checks it.
 //!
-//! The scene's frames are the task's frames in order (frame 1 the handle at the initial
-//! angle, frame 2 at the goal angle, Sec. IV-B), and the tool pose is read from the layout's
-//! first 3-D Euclidean block (position) and its first quaternion block (orientation).
+//! The scene's frames are the task's frames in order (for the valve frame 1 the handle at the
+//! initial angle and frame 2 at the goal angle, Sec. IV-B; for the pick-and-place the object
+//! and the obstacle, Sec. IV-C), and the tool pose is read from the layout's first 3-D
+//! Euclidean block (position) and its first quaternion block (orientation).
 
 use nalgebra::{DMatrix, DVector, UnitQuaternion, Vector3};
 
@@ -14,8 +15,11 @@ use crate::layout::{Layout, Segment, Space};
 use crate::plan::{Program, ScenePlan};
 use crate::quat;
 use crate::sim::SimError;
+use crate::sim::arm::Joints;
 use crate::sim::arm::{Arm, Pose};
+use crate::sim::demo::FramePose;
 use crate::sim::execute::{Execution, execute};
+use crate::sim::pick_place::PickPlaceScene;
 use crate::sim::report::Report;
 use crate::sim::valve::{Valve, ValveScene};
 use crate::skill::{self, Reproduction, Situation};
@@ -28,17 +32,97 @@ pub struct SceneRun {
     pub report: Report,
 }
 
-/// The valve scene a program's scene plan describes. A wheel whose axis differs from the
-/// recorded one is grasped the same way relative to its axis.
-pub fn valve_scene(plan: &ScenePlan) -> ValveScene {
-    let ScenePlan::Valve {
-        center,
-        axis,
-        radius,
-        initial_angle,
-        goal_angle,
-        ..
-    } = plan;
+/// A scene of the simulator, as a program's scene plan describes it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Scene {
+    Valve(ValveScene),
+    PickPlace(PickPlaceScene),
+}
+
+impl Scene {
+    pub fn from_plan(plan: &ScenePlan) -> Scene {
+        match plan {
+            ScenePlan::Valve {
+                center,
+                axis,
+                radius,
+                initial_angle,
+                goal_angle,
+                ..
+            } => Scene::Valve(valve_scene(
+                center,
+                axis,
+                *radius,
+                *initial_angle,
+                *goal_angle,
+            )),
+            ScenePlan::PickPlace {
+                object,
+                object_yaw,
+                obstacle,
+                obstacle_size,
+                target,
+                ..
+            } => Scene::PickPlace(PickPlaceScene {
+                object: Vector3::from(*object),
+                object_yaw: *object_yaw,
+                obstacle: Vector3::from(*obstacle),
+                obstacle_size: Vector3::from(*obstacle_size),
+                target: Vector3::from(*target),
+                ..PickPlaceScene::new()
+            }),
+        }
+    }
+
+    pub fn frames(&self) -> Vec<FramePose> {
+        match self {
+            Scene::Valve(scene) => scene.frames(),
+            Scene::PickPlace(scene) => scene.frames(),
+        }
+    }
+
+    pub fn home(&self) -> &Joints {
+        match self {
+            Scene::Valve(scene) => &scene.home,
+            Scene::PickPlace(scene) => &scene.home,
+        }
+    }
+
+    pub fn check(&self, execution: &Execution, arm: &Arm) -> Report {
+        match self {
+            Scene::Valve(scene) => scene.check(execution, arm),
+            Scene::PickPlace(scene) => scene.check(execution),
+        }
+    }
+
+    /// One line on the situation.
+    pub fn describe(&self) -> String {
+        match self {
+            Scene::Valve(scene) => format!(
+                "valve from {} deg to {} deg",
+                scene.initial_angle.to_degrees(),
+                scene.goal_angle.to_degrees()
+            ),
+            Scene::PickPlace(scene) => format!(
+                "pick and place: object at ({:.3}, {:.3}) m turned {:.1} deg, obstacle {:.3} m high",
+                scene.object.x,
+                scene.object.y,
+                scene.object_yaw.to_degrees(),
+                scene.obstacle_size.z
+            ),
+        }
+    }
+}
+
+/// The valve scene of a plan's parameters. A wheel whose axis differs from the recorded one
+/// is grasped the same way relative to its axis.
+fn valve_scene(
+    center: &[f64; 3],
+    axis: &[f64; 3],
+    radius: f64,
+    initial_angle: f64,
+    goal_angle: f64,
+) -> ValveScene {
     let recorded = Valve::baxter();
     let axis = Vector3::from(*axis).normalize();
     let tilt = UnitQuaternion::rotation_between(&recorded.axis, &axis)
@@ -48,13 +132,13 @@ pub fn valve_scene(plan: &ScenePlan) -> ValveScene {
         centre: Vector3::from(*center),
         axis,
         zero: tilt * recorded.zero,
-        radius: *radius,
+        radius,
         grasp_at_zero: quat::multiply([q.w, q.i, q.j, q.k], recorded.grasp_at_zero),
     };
     ValveScene {
         valve,
-        goal_angle: *goal_angle,
-        ..ValveScene::new(*initial_angle)
+        goal_angle,
+        ..ValveScene::new(initial_angle)
     }
 }
 
@@ -74,16 +158,16 @@ fn tool_segments(layout: &Layout) -> Result<(Segment, Segment), SimError> {
 }
 
 /// The situation of the scene: its frames and the tool at home, at rest.
-pub fn situation(program: &Program, scene: &ValveScene, arm: &Arm) -> Result<Situation, SimError> {
+pub fn situation(program: &Program, scene: &Scene, arm: &Arm) -> Result<Situation, SimError> {
     let (position, orientation) = tool_segments(&program.layout)?;
-    if program.frames.len() != 2 {
+    let scene_frames = scene.frames();
+    if program.frames.len() != scene_frames.len() {
         return Err(SimError::Frames {
             task: program.frames.len(),
-            scene: 2,
+            scene: scene_frames.len(),
         });
     }
-    let frames = scene
-        .frames()
+    let frames = scene_frames
         .iter()
         .map(|frame| {
             let p = frame.pose.position;
@@ -92,7 +176,7 @@ pub fn situation(program: &Program, scene: &ValveScene, arm: &Arm) -> Result<Sit
                 .map_err(|_| SimError::Scene)
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let home = scene.home_pose(arm);
+    let home = arm.forward(scene.home());
     let mut start = DVector::zeros(program.layout.dim());
     start.rows_mut(position.offset, 3).copy_from(&home.position);
     for (i, value) in home.orientation.iter().enumerate() {
@@ -120,11 +204,11 @@ pub fn tool_poses(layout: &Layout, states: &DMatrix<f64>) -> Result<Vec<Pose>, S
         .collect())
 }
 
-/// Reproduces the skill in the valve scene over `horizon` steps, executes it and checks it.
-pub fn run_valve(
+/// Reproduces the skill in the scene over `horizon` steps, executes it and checks it.
+pub fn run_scene(
     program: &Program,
     hsmm: &Hsmm,
-    scene: &ValveScene,
+    scene: &Scene,
     arm: &Arm,
     horizon: usize,
 ) -> Result<SceneRun, SimError> {
@@ -132,7 +216,7 @@ pub fn run_valve(
     let reproduction = skill::reproduce(program, hsmm, &situation, horizon)
         .map_err(|error| SimError::Reproduction(error.to_string()))?;
     let poses = tool_poses(&program.layout, &reproduction.states)?;
-    let execution = execute(arm, &scene.home, &poses, program.dt)?;
+    let execution = execute(arm, scene.home(), &poses, program.dt)?;
     let report = scene.check(&execution, arm);
     Ok(SceneRun {
         reproduction,
@@ -141,23 +225,27 @@ pub fn run_valve(
     })
 }
 
-/// Success rates over random valve situations the skill was not shown: inside the range
-/// of initial angles of the training demonstrations, and beyond it (up to 45 deg past
-/// either end, half on each side).
+/// Success rates over random situations the skill was not shown: inside the range of the
+/// training demonstrations' situations, and beyond it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SuccessRates {
     pub inside: f64,
     pub beyond: f64,
-    /// The training demonstrations' range of initial angles (rad).
+    /// The training demonstrations' range of the varied quantity: the valve's initial angle
+    /// (rad), or the obstacle's height (m).
     pub range: (f64, f64),
 }
 
-/// How far past the demonstrated range the "beyond" trials go (rad).
-pub const BEYOND: f64 = std::f64::consts::FRAC_PI_4;
+/// How far past the demonstrated range the "beyond" trials go: 45 deg of valve angle, 6 cm
+/// of obstacle height (half of them on each side).
+pub const BEYOND_ANGLE: f64 = std::f64::consts::FRAC_PI_4;
+pub const BEYOND_HEIGHT: f64 = 0.06;
 
-/// `trials` situations inside and `trials` beyond the range of initial angles of the
-/// `training` demonstrations (read from their first frame, the handle at the start), drawn
-/// from `seed`; a situation that cannot even be executed counts as a failure.
+/// `trials` situations inside and `trials` beyond the range of the `training`
+/// demonstrations, drawn from `seed`: for the valve its initial angle (read from frame 1,
+/// the handle at the start), for the pick-and-place the obstacle's height (frame 2's height
+/// above frame 1's, the box's top above the table) with the object moved within ±4 cm and
+/// turned within ±30 deg. A situation that cannot even be executed counts as a failure.
 pub fn success_rates(
     program: &Program,
     hsmm: &Hsmm,
@@ -167,51 +255,71 @@ pub fn success_rates(
     seed: u64,
 ) -> Result<SuccessRates, SimError> {
     use rand::{RngExt, SeedableRng};
-    let scene = valve_scene(plan);
-    let angles: Vec<f64> = training
+    let scene = Scene::from_plan(plan);
+    let frame_position =
+        |demo: &&crate::observations::Demonstration, i: usize| -> Option<Vector3<f64>> {
+            demo.frames
+                .get(i)
+                .map(|f| Vector3::from(f.at(0).pose.position))
+        };
+    let values: Vec<f64> = training
         .iter()
-        .filter_map(|demo| demo.frames.first())
-        .map(|frame| {
-            scene
-                .valve
-                .angle_of(&Vector3::from(frame.at(0).pose.position))
+        .filter_map(|demo| match &scene {
+            Scene::Valve(valve) => frame_position(demo, 0).map(|p| valve.valve.angle_of(&p)),
+            Scene::PickPlace(_) => Some(frame_position(demo, 1)?.z - frame_position(demo, 0)?.z),
         })
         .collect();
-    let (low, high) = angles
+    let (low, high) = values
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &a| {
             (lo.min(a), hi.max(a))
         });
-    if angles.is_empty() || low.is_nan() || high.is_nan() {
+    if values.is_empty() || low.is_nan() || high.is_nan() {
         return Err(SimError::Setting {
             what: "the training demonstrations",
-            expected: "at least one with frames",
+            expected: "at least one with the scene's frames",
             found: "none".into(),
         });
     }
     let arm = Arm::baxter_right();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let mut rate = |draw: &mut dyn FnMut(&mut rand_chacha::ChaCha8Rng) -> f64| {
+    let beyond_by = match scene {
+        Scene::Valve(_) => BEYOND_ANGLE,
+        Scene::PickPlace(_) => BEYOND_HEIGHT,
+    };
+    let mut rate = |beyond: bool| {
         let mut successes = 0;
         for _ in 0..trials {
-            let trial = ValveScene {
-                initial_angle: draw(&mut rng),
-                ..scene.clone()
+            let value = if beyond {
+                let past = rng.random_range(0.0..beyond_by);
+                if rng.random::<bool>() {
+                    high + past
+                } else {
+                    low - past
+                }
+            } else {
+                rng.random_range(low..=high)
             };
-            let run = run_valve(program, hsmm, &trial, &arm, program.controller.horizon);
+            let trial = match &scene {
+                Scene::Valve(valve) => Scene::Valve(ValveScene {
+                    initial_angle: value,
+                    ..valve.clone()
+                }),
+                Scene::PickPlace(nominal) => {
+                    let mut trial = nominal.with_height(value.max(0.01));
+                    trial.object.x += rng.random_range(-0.04..0.04);
+                    trial.object.y += rng.random_range(-0.04..0.04);
+                    trial.object_yaw += rng.random_range(-30f64..30.0).to_radians();
+                    Scene::PickPlace(trial)
+                }
+            };
+            let run = run_scene(program, hsmm, &trial, &arm, program.controller.horizon);
             successes += usize::from(run.is_ok_and(|run| run.report.success()));
         }
         successes as f64 / trials.max(1) as f64
     };
-    let inside = rate(&mut |rng| rng.random_range(low..=high));
-    let beyond = rate(&mut |rng| {
-        let past = rng.random_range(0.0..BEYOND);
-        if rng.random::<bool>() {
-            high + past
-        } else {
-            low - past
-        }
-    });
+    let inside = rate(false);
+    let beyond = rate(true);
     Ok(SuccessRates {
         inside,
         beyond,

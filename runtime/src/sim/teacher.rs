@@ -10,6 +10,7 @@ use crate::sim::arm::{Arm, Joints, Pose, TrackSettings};
 use crate::sim::demo::{self, FramePose};
 use crate::sim::execute::TRACKING_STEP;
 use crate::sim::path::{self, Segment};
+use crate::sim::pick_place::{self, PAPER_HEIGHTS, PickPlaceScene};
 use crate::sim::valve::{PAPER_ANGLES, ValveScene, Variation};
 
 /// How a teacher varies its demonstrations.
@@ -107,13 +108,7 @@ pub fn demonstrate_valve(
     variation: &Variation,
     steps: usize,
 ) -> Result<Demonstration, SimError> {
-    if steps < 2 {
-        return Err(SimError::Setting {
-            what: "the number of steps",
-            expected: "at least 2",
-            found: steps.to_string(),
-        });
-    }
+    check_steps(steps)?;
     let moves = scene.teacher_moves(arm, variation)?;
     let (poses, joints) = perform(arm, &scene.home, &moves)?;
     Ok(Demonstration {
@@ -121,6 +116,95 @@ pub fn demonstrate_valve(
         joints: path::resample_joints(&joints, steps),
         frames: scene.frames(),
     })
+}
+
+/// One demonstration of the pick-and-place scene, resampled to `steps` rows.
+pub fn demonstrate_pick_place(
+    arm: &Arm,
+    scene: &PickPlaceScene,
+    variation: &pick_place::Variation,
+    steps: usize,
+) -> Result<Demonstration, SimError> {
+    check_steps(steps)?;
+    let moves = scene.teacher_moves(arm, variation)?;
+    let (poses, joints) = perform(arm, &scene.home, &moves)?;
+    Ok(Demonstration {
+        poses: path::resample(&poses, steps),
+        joints: path::resample_joints(&joints, steps),
+        frames: scene.frames(),
+    })
+}
+
+fn check_steps(steps: usize) -> Result<(), SimError> {
+    if steps < 2 {
+        return Err(SimError::Setting {
+            what: "the number of steps",
+            expected: "at least 2",
+            found: steps.to_string(),
+        });
+    }
+    Ok(())
+}
+
+/// The pick-and-place situations of `count` demonstrations: the object moved within ±4 cm
+/// and turned within ±30 deg, and the box's height from [`PAPER_HEIGHTS`] in order with
+/// `paper` (then repeated), otherwise drawn within their range.
+pub fn pick_place_scenes(count: usize, paper: bool, seed: u64) -> Vec<PickPlaceScene> {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x91c4_9ace);
+    let nominal = PickPlaceScene::new();
+    (0..count)
+        .map(|i| {
+            let height = if paper {
+                PAPER_HEIGHTS[i % PAPER_HEIGHTS.len()]
+            } else {
+                rng.random_range(PAPER_HEIGHTS[0]..=PAPER_HEIGHTS[PAPER_HEIGHTS.len() - 1])
+            };
+            let mut scene = nominal.with_height(height);
+            scene.object.x += rng.random_range(-0.04..0.04);
+            scene.object.y += rng.random_range(-0.04..0.04);
+            scene.object_yaw = rng.random_range(-30f64..30.0).to_radians();
+            scene
+        })
+        .collect()
+}
+
+/// Writes `count` pick-and-place demonstrations `demo_1.csv` .. into `dir`, like
+/// [`write_valve_demos`].
+pub fn write_pick_place_demos(
+    dir: &Path,
+    count: usize,
+    paper: bool,
+    seed: u64,
+    steps: usize,
+    dt: f64,
+) -> Result<Vec<PathBuf>, WriteError> {
+    let arm = Arm::baxter_right();
+    let style = Style::default();
+    std::fs::create_dir_all(dir).map_err(|e| WriteError::Io(dir.to_path_buf(), e.to_string()))?;
+    let mut files = Vec::with_capacity(count);
+    for (i, scene) in pick_place_scenes(count, paper, seed)
+        .into_iter()
+        .enumerate()
+    {
+        let variation = pick_place::Variation::random(
+            seed.wrapping_add(i as u64),
+            style.timing,
+            style.millimetres,
+        );
+        let demonstration = demonstrate_pick_place(&arm, &scene, &variation, steps)?;
+        let file = dir.join(format!("demo_{}.csv", i + 1));
+        demo::write(
+            &file,
+            &demonstration.poses,
+            &demonstration.joints,
+            dt,
+            &demonstration.frames,
+        )
+        .map_err(|e| WriteError::Io(file.clone(), e.to_string()))?;
+        files.push(file);
+    }
+    Ok(files)
 }
 
 /// The valve situations of `count` demonstrations: with `paper`, the paper's initial
