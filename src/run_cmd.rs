@@ -55,7 +55,7 @@ pub fn run(options: &Options) -> Result<(), Failure> {
         .unwrap_or_else(|| default_model_path(&options.task));
     let skill = read_model(&model_path, &lowered)?;
     if options.sim {
-        return run_in_scene(options, &program, &skill.hsmm);
+        return run_in_scene(options, &lowered, &program, &skill.hsmm);
     }
     let (situation, demo_length) = situation(options, &lowered, &program, &skill.hsmm)?;
     let horizon = options
@@ -80,6 +80,7 @@ pub fn run(options: &Options) -> Result<(), Failure> {
 /// checked; the report goes to standard output, and a failed check exits 1.
 fn run_in_scene(
     options: &Options,
+    lowered: &Lowered,
     program: &Program,
     hsmm: &taskc_runtime::hsmm::Hsmm,
 ) -> Result<(), Failure> {
@@ -103,6 +104,7 @@ fn run_in_scene(
         valve.initial_angle = degrees.to_radians();
     }
     let horizon = options.horizon.unwrap_or(program.controller.horizon);
+    check_horizon(horizon, lowered, program)?;
     let arm = sim::Arm::baxter_right();
     let run = sim::run::run_scene(program, hsmm, &scene, &arm, horizon)
         .map_err(|error| format!("--sim: {error}"))?;

@@ -76,6 +76,21 @@ fn a_skill_learned_from_the_teacher_succeeds_in_the_scene() {
     assert_eq!(output.status.code(), Some(1), "{}", text(&output.stdout));
     assert!(text(&output.stdout).contains("FAIL"));
     assert!(text(&output.stderr).contains("failed the scene's check"));
+    let output = taskc(&[
+        "run",
+        "tasks/valve_sim.task",
+        "--model",
+        model,
+        "--sim",
+        "--horizon",
+        "1",
+    ]);
+    assert_eq!(output.status.code(), Some(1));
+    assert!(
+        text(&output.stderr).contains("at least two"),
+        "{}",
+        text(&output.stderr)
+    );
 }
 
 #[test]

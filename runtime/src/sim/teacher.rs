@@ -181,30 +181,15 @@ pub fn write_pick_place_demos(
 ) -> Result<Vec<PathBuf>, WriteError> {
     let arm = Arm::baxter_right();
     let style = Style::default();
-    std::fs::create_dir_all(dir).map_err(|e| WriteError::Io(dir.to_path_buf(), e.to_string()))?;
-    let mut files = Vec::with_capacity(count);
-    for (i, scene) in pick_place_scenes(count, paper, seed)
-        .into_iter()
-        .enumerate()
-    {
+    let scenes = pick_place_scenes(count, paper, seed);
+    write_demos(dir, dt, count, |i| {
         let variation = pick_place::Variation::random(
             seed.wrapping_add(i as u64),
             style.timing,
             style.millimetres,
         );
-        let demonstration = demonstrate_pick_place(&arm, &scene, &variation, steps)?;
-        let file = dir.join(format!("demo_{}.csv", i + 1));
-        demo::write(
-            &file,
-            &demonstration.poses,
-            &demonstration.joints,
-            dt,
-            &demonstration.frames,
-        )
-        .map_err(|e| WriteError::Io(file.clone(), e.to_string()))?;
-        files.push(file);
-    }
-    Ok(files)
+        demonstrate_pick_place(&arm, &scenes[i], &variation, steps)
+    })
 }
 
 /// The valve situations of `count` demonstrations: with `paper`, the paper's initial
@@ -235,17 +220,30 @@ pub fn write_valve_demos(
 ) -> Result<Vec<PathBuf>, WriteError> {
     let arm = Arm::baxter_right();
     let style = Style::default();
-    std::fs::create_dir_all(dir).map_err(|e| WriteError::Io(dir.to_path_buf(), e.to_string()))?;
-    let mut files = Vec::with_capacity(count);
-    for (i, angle) in valve_angles(count, paper, seed).into_iter().enumerate() {
-        let scene = ValveScene::new(angle);
+    let angles = valve_angles(count, paper, seed);
+    write_demos(dir, dt, count, |i| {
         let variation = Variation::random(
             seed.wrapping_add(i as u64),
             style.timing,
             style.millimetres,
             style.degrees,
         );
-        let demonstration = demonstrate_valve(&arm, &scene, &variation, steps)?;
+        demonstrate_valve(&arm, &ValveScene::new(angles[i]), &variation, steps)
+    })
+}
+
+/// Demonstrations `demonstrate(0)` .. `demonstrate(count - 1)` written as `demo_1.csv` ..
+/// into `dir` (created if missing), rows `dt` seconds apart.
+fn write_demos(
+    dir: &Path,
+    dt: f64,
+    count: usize,
+    mut demonstrate: impl FnMut(usize) -> Result<Demonstration, SimError>,
+) -> Result<Vec<PathBuf>, WriteError> {
+    std::fs::create_dir_all(dir).map_err(|e| WriteError::Io(dir.to_path_buf(), e.to_string()))?;
+    let mut files = Vec::with_capacity(count);
+    for i in 0..count {
+        let demonstration = demonstrate(i)?;
         let file = dir.join(format!("demo_{}.csv", i + 1));
         demo::write(
             &file,
