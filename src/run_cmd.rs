@@ -125,14 +125,11 @@ fn run_in_scene(
     if run.report.success() {
         Ok(())
     } else {
-        let failed: Vec<&str> = run
-            .report
-            .criteria
-            .iter()
-            .filter(|c| !c.passed)
-            .map(|c| c.name)
-            .collect();
-        Err(format!("the skill failed the scene's check: {}", failed.join(", ")).into())
+        Err(format!(
+            "the skill failed the scene's check: {}",
+            run.report.failed().join(", ")
+        )
+        .into())
     }
 }
 

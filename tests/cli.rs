@@ -1,20 +1,12 @@
 //! The `taskc` binary end to end: exit codes, output formats, and that a broken task file
 //! gives a located message rather than a crash.
 
+mod common;
+
+use common::{taskc, text};
+
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn taskc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_taskc"))
-        .args(args)
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("taskc runs")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
+use std::process::Output;
 
 /// Runs `taskc check` on `source` written to a file named `name` in a fresh directory.
 fn check_text(name: &str, source: &str) -> Output {

@@ -1,31 +1,11 @@
 //! The pipeline end to end through the `taskc` binary, on the paper's valve demonstrations:
 //! `compile` (snapshotted), `train`, `run` and `eval`, and the files they write.
 
+mod common;
+
+use common::{succeed, taskc, text};
+
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn taskc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_taskc"))
-        .args(args)
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("taskc runs")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
-
-fn succeed(args: &[&str]) -> String {
-    let output = taskc(args);
-    assert_eq!(
-        output.status.code(),
-        Some(0),
-        "taskc {args:?}: {}",
-        text(&output.stderr)
-    );
-    text(&output.stdout)
-}
 
 fn snapshot(name: &str, value: &str) {
     insta::with_settings!({

@@ -2,32 +2,11 @@
 //! from them executed and checked in the scene (`run --sim`), success rates in unseen
 //! situations (`eval --trials`) and the whole-body generator (`sim dance`).
 
+mod common;
+
+use common::{succeed, taskc, text};
+
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn taskc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_taskc"))
-        .args(args)
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("taskc runs")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
-
-fn succeed(args: &[&str]) -> String {
-    let output = taskc(args);
-    assert_eq!(
-        output.status.code(),
-        Some(0),
-        "taskc {args:?}: {}{}",
-        text(&output.stdout),
-        text(&output.stderr)
-    );
-    text(&output.stdout)
-}
 
 #[test]
 fn the_bundled_demonstrations_are_regenerated_bit_for_bit() {

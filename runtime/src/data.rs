@@ -266,9 +266,13 @@ pub fn demonstration(
     Ok(Demonstration { trajectory, frames })
 }
 
-/// Central differences inside, one-sided at the ends.
+/// Central differences inside, one-sided at the ends; zero for a single value, which has no
+/// rate to estimate.
 pub fn differentiate(series: &[f64], dt: f64) -> Vec<f64> {
     let n = series.len();
+    if n < 2 {
+        return vec![0.0; n];
+    }
     (0..n)
         .map(|t| match t {
             0 => (series[1] - series[0]) / dt,

@@ -13,7 +13,7 @@ use std::time::Instant;
 use nalgebra::{DMatrix, DVector};
 
 use crate::error::TrainError;
-use crate::gmm::{EmSettings, Evaluator, Termination, TpGmm, initial_model, m_step};
+use crate::gmm::{EmSettings, Evaluator, Termination, TpGmm, convergence, initial_model, m_step};
 use crate::observations::Observations;
 
 /// The transition structure.
@@ -390,13 +390,8 @@ pub fn train_from(
         let (posteriors, measured, penalised) = expectation(data, &model, settings, iterations)?;
         log_likelihood.push(measured);
         objective.push(penalised);
-        if let [.., before, last] = objective[..]
-            && iterations >= settings.min_iter
-            && last - before < settings.tol
-        {
-            termination = Termination::Converged {
-                change: last - before,
-            };
+        if let Some(converged) = convergence(&objective, iterations, settings) {
+            termination = converged;
             break;
         }
         if iterations == settings.max_iter {

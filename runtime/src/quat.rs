@@ -1,7 +1,7 @@
 //! Unit quaternions as `[w, x, y, z]`, the convention of the task files and of the paper's
 //! data.
 
-use nalgebra::{Matrix3, Matrix4};
+use nalgebra::{Matrix3, Matrix4, UnitQuaternion};
 
 pub type Quat = [f64; 4];
 
@@ -60,6 +60,17 @@ pub fn rotation_matrix(q: Quat) -> Matrix3<f64> {
         2.0 * (y * z + w * x),
         1.0 - 2.0 * (x * x + y * y),
     )
+}
+
+/// The `[w, x, y, z]` coefficients of a nalgebra rotation.
+pub fn from_unit(rotation: &UnitQuaternion<f64>) -> Quat {
+    let q = rotation.quaternion();
+    [q.w, q.i, q.j, q.k]
+}
+
+/// The angle between two orientations (rad), whatever the quaternions' signs.
+pub fn angle_between(a: Quat, b: Quat) -> f64 {
+    2.0 * dot(normalize(a), normalize(b)).abs().min(1.0).acos()
 }
 
 /// Spherical linear interpolation from `a` (t = 0) to `b` (t = 1), along the shorter arc.

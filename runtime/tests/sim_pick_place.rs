@@ -9,15 +9,6 @@ use taskc_runtime::sim::pick_place::{PickPlaceScene, Variation};
 use taskc_runtime::sim::report::Report;
 use taskc_runtime::sim::teacher::{demonstrate_pick_place, pick_place_scenes};
 
-fn failed(report: &Report) -> Vec<&'static str> {
-    report
-        .criteria
-        .iter()
-        .filter(|c| !c.passed)
-        .map(|c| c.name)
-        .collect()
-}
-
 fn executed(scene: &PickPlaceScene, poses: &[Pose]) -> Report {
     let arm = Arm::baxter_right();
     let execution = execute(&arm, &scene.home, poses, 0.1).unwrap();
@@ -42,23 +33,23 @@ fn the_check_fails_bad_motions_for_the_right_reason() {
     let good = demonstrate_pick_place(&arm, &scene, &Variation::none(), 200).unwrap();
     // Stopping half way: picked, never placed.
     let report = executed(&scene, &good.poses[..100]);
-    assert!(failed(&report).contains(&"placed"), "{report}");
+    assert!(report.failed().contains(&"placed"), "{report}");
     assert!(report.criterion("picked").unwrap().passed, "{report}");
     // The motion demonstrated over a low box, run with a high one: through the box.
     let low =
         demonstrate_pick_place(&arm, &scene.with_height(0.06), &Variation::none(), 200).unwrap();
     let report = executed(&scene.with_height(0.2), &low.poses);
-    assert_eq!(failed(&report), ["clear"], "{report}");
+    assert_eq!(report.failed(), ["clear"], "{report}");
     // The object moved 5 cm after the demonstration: nothing picked, nothing placed.
     let mut moved = scene.clone();
     moved.object += Vector3::new(0.05, 0.0, 0.0);
     let report = executed(&moved, &good.poses);
-    assert!(failed(&report).contains(&"picked"), "{report}");
+    assert!(report.failed().contains(&"picked"), "{report}");
     // Placed 4 cm off the cross.
     let mut elsewhere = scene.clone();
     elsewhere.target += Vector3::new(0.0, 0.04, 0.0);
     let report = executed(&elsewhere, &good.poses);
-    assert_eq!(failed(&report), ["placed"], "{report}");
+    assert_eq!(report.failed(), ["placed"], "{report}");
 }
 
 #[test]

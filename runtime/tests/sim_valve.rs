@@ -3,11 +3,12 @@
 
 use std::path::PathBuf;
 
+use taskc_runtime::quat::angle_between as orientation_error;
 use taskc_runtime::sim::arm::{Arm, Pose};
 use taskc_runtime::sim::execute::execute;
 use taskc_runtime::sim::report::Report;
 use taskc_runtime::sim::teacher::{demonstrate_valve, valve_angles, write_valve_demos};
-use taskc_runtime::sim::valve::{PAPER_ANGLES, ValveScene, Variation, orientation_error};
+use taskc_runtime::sim::valve::{PAPER_ANGLES, ValveScene, Variation};
 
 fn scene(degrees: f64) -> ValveScene {
     ValveScene::new(degrees.to_radians())
@@ -78,31 +79,22 @@ fn executed_report(demonstrated: &ValveScene, actual: &ValveScene, keep: f64) ->
     actual.check(&execution, &arm)
 }
 
-fn failed(report: &Report) -> Vec<&'static str> {
-    report
-        .criteria
-        .iter()
-        .filter(|c| !c.passed)
-        .map(|c| c.name)
-        .collect()
-}
-
 #[test]
 fn the_check_fails_bad_motions_for_the_right_reason() {
     // Turning only half way: the wheel stops 45 deg short of open.
     let mut half = scene(90.0);
     half.goal_angle = 45f64.to_radians();
     let report = executed_report(&half, &scene(90.0), 1.0);
-    assert_eq!(failed(&report), ["turned"], "{report}");
+    assert_eq!(report.failed(), ["turned"], "{report}");
     let turned = report.criterion("turned").unwrap();
     assert!((turned.value - 45.0).abs() < 2.0, "{report}");
     // The motion for a valve at 90 deg, run with the valve at 135 deg: no grasp.
     let report = executed_report(&scene(90.0), &scene(135.0), 1.0);
-    assert!(failed(&report).contains(&"grasped"), "{report}");
-    assert!(failed(&report).contains(&"turned"), "{report}");
+    assert!(report.failed().contains(&"grasped"), "{report}");
+    assert!(report.failed().contains(&"turned"), "{report}");
     // Stopping on the way back: released, but not home.
     let report = executed_report(&scene(90.0), &scene(90.0), 0.85);
-    assert_eq!(failed(&report), ["home"], "{report}");
+    assert_eq!(report.failed(), ["home"], "{report}");
 }
 
 #[test]

@@ -217,6 +217,24 @@ impl TpGmm {
     }
 }
 
+/// `Converged` once `min_iter` iterations have run and the objective per datapoint rose by
+/// less than the tolerance in the last one: the stopping rule of the mixture's EM and of
+/// Baum-Welch alike.
+pub(crate) fn convergence(
+    objective: &[f64],
+    iterations: usize,
+    settings: &EmSettings,
+) -> Option<Termination> {
+    match objective {
+        [.., before, last] if iterations >= settings.min_iter && last - before < settings.tol => {
+            Some(Termination::Converged {
+                change: last - before,
+            })
+        }
+        _ => None,
+    }
+}
+
 /// Why EM stopped.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Termination {
@@ -327,13 +345,8 @@ pub fn train(
         let measured = expectation(data, &model, settings, iterations)?;
         log_likelihood.push(measured.log_likelihood);
         objective.push(measured.objective);
-        if let [.., before, last] = objective[..]
-            && iterations >= settings.min_iter
-            && last - before < settings.tol
-        {
-            termination = Termination::Converged {
-                change: last - before,
-            };
+        if let Some(converged) = convergence(&objective, iterations, settings) {
+            termination = converged;
             break;
         }
         if iterations == settings.max_iter {

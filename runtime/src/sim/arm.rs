@@ -27,7 +27,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use thiserror::Error;
 
-use crate::quat::Quat;
+use crate::quat::{self, Quat};
 
 /// Number of joints.
 pub const DOF: usize = 7;
@@ -152,10 +152,9 @@ pub struct Pose {
 
 impl Pose {
     pub fn from_isometry(isometry: &Isometry3<f64>) -> Pose {
-        let q = isometry.rotation.quaternion();
         Pose {
             position: isometry.translation.vector,
-            orientation: [q.w, q.i, q.j, q.k],
+            orientation: quat::from_unit(&isometry.rotation),
         }
     }
 

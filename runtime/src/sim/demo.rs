@@ -51,12 +51,13 @@ pub fn to_csv(poses: &[Pose], joints: &[Joints], dt: f64, frames: &[FramePose]) 
         .iter()
         .map(|q| std::array::from_fn(|i| q[i]))
         .collect();
+    let (rates, angle_rates) = (rates_of(&values, dt), rates_of(&angles, dt));
     let mut text = header(frames).join(",");
     text.push('\n');
     for (k, row) in values.iter().enumerate() {
-        let rate = rate_at(&values, k, dt);
+        let rate = &rates[k];
         let _ = write!(text, "{}", k as f64 * dt);
-        for value in row.iter().chain(&rate) {
+        for value in row.iter().chain(rate) {
             let _ = write!(text, ",{value}");
         }
         for frame in frames {
@@ -64,8 +65,8 @@ pub fn to_csv(poses: &[Pose], joints: &[Joints], dt: f64, frames: &[FramePose]) 
                 let _ = write!(text, ",{value}");
             }
         }
-        if let Some(angle) = angles.get(k) {
-            for value in angle.iter().chain(&rate_at(&angles, k, dt)) {
+        if let (Some(angle), Some(rate)) = (angles.get(k), angle_rates.get(k)) {
+            for value in angle.iter().chain(rate) {
                 let _ = write!(text, ",{value}");
             }
         }
@@ -91,11 +92,15 @@ fn values_of(pose: &Pose) -> [f64; 7] {
     [p.x, p.y, p.z, w, x, y, z]
 }
 
-fn rate_at(values: &[[f64; 7]], k: usize, dt: f64) -> [f64; 7] {
-    if values.len() < 2 {
-        return [0.0; 7];
-    }
-    let (before, after) = (k.saturating_sub(1), (k + 1).min(values.len() - 1));
-    let span = (after - before) as f64 * dt;
-    std::array::from_fn(|i| (values[after][i] - values[before][i]) / span)
+/// The rates of every column of `values` by [`crate::data::differentiate`], row by row.
+fn rates_of(values: &[[f64; 7]], dt: f64) -> Vec<[f64; 7]> {
+    let columns: Vec<Vec<f64>> = (0..7)
+        .map(|i| {
+            let series: Vec<f64> = values.iter().map(|row| row[i]).collect();
+            crate::data::differentiate(&series, dt)
+        })
+        .collect();
+    (0..values.len())
+        .map(|k| std::array::from_fn(|i| columns[i][k]))
+        .collect()
 }

@@ -82,31 +82,31 @@ fn pose_at(segments: &[Segment], t: f64) -> Pose {
 /// `steps` poses evenly spread over `poses` (interpolated between neighbours), so that a
 /// demonstration of any duration becomes the task's number of rows.
 pub fn resample(poses: &[Pose], steps: usize) -> Vec<Pose> {
-    if poses.len() < 2 || steps < 2 {
-        return poses.iter().copied().take(steps).collect();
-    }
-    let last = (poses.len() - 1) as f64;
-    (0..steps)
-        .map(|k| {
-            let at = last * k as f64 / (steps - 1) as f64;
-            let i = (at.floor() as usize).min(poses.len() - 2);
-            interpolate(&poses[i], &poses[i + 1], at - i as f64)
-        })
-        .collect()
+    resample_with(poses, steps, interpolate)
 }
 
 /// `steps` configurations evenly spread over `joints`, interpolated linearly like
 /// [`resample`].
 pub fn resample_joints(joints: &[Joints], steps: usize) -> Vec<Joints> {
-    if joints.len() < 2 || steps < 2 {
-        return joints.iter().copied().take(steps).collect();
+    resample_with(joints, steps, |a, b, s| a.lerp(b, s))
+}
+
+/// `steps` samples evenly spread over `samples`, each between its two neighbours by
+/// `between(a, b, fraction)`.
+fn resample_with<T: Copy>(
+    samples: &[T],
+    steps: usize,
+    between: impl Fn(&T, &T, f64) -> T,
+) -> Vec<T> {
+    if samples.len() < 2 || steps < 2 {
+        return samples.iter().copied().take(steps).collect();
     }
-    let last = (joints.len() - 1) as f64;
+    let last = (samples.len() - 1) as f64;
     (0..steps)
         .map(|k| {
             let at = last * k as f64 / (steps - 1) as f64;
-            let i = (at.floor() as usize).min(joints.len() - 2);
-            joints[i].lerp(&joints[i + 1], at - i as f64)
+            let i = (at.floor() as usize).min(samples.len() - 2);
+            between(&samples[i], &samples[i + 1], at - i as f64)
         })
         .collect()
 }

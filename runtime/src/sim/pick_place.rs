@@ -110,25 +110,35 @@ impl PickPlaceScene {
         }
     }
 
+    /// The scene with the object moved within ±4 cm on the table and turned within ±30 deg,
+    /// drawn from `rng`: the variation of the paper's protocol, and of `eval --trials`.
+    pub fn moved(&self, rng: &mut ChaCha8Rng) -> PickPlaceScene {
+        let mut scene = self.clone();
+        scene.object.x += rng.random_range(-0.04..0.04);
+        scene.object.y += rng.random_range(-0.04..0.04);
+        scene.object_yaw += rng.random_range(-30f64..30.0).to_radians();
+        scene
+    }
+
     /// The tool pointing down, turned by `yaw` about the vertical. (Of the two ways to
     /// point down with the same yaw, this one leaves the last wrist joint mid-range.)
     pub fn down(yaw: f64) -> Quat {
-        let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw)
-            * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::PI);
-        let q = q.quaternion();
-        [q.w, q.i, q.j, q.k]
+        quat::from_unit(
+            &(UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw)
+                * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::PI)),
+        )
     }
 
     /// The task frames: the object's pose, and the obstacle's top centre with no rotation.
     pub fn frames(&self) -> Vec<FramePose> {
         let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.object_yaw);
-        let q = yaw.quaternion();
+        let q = quat::from_unit(&yaw);
         vec![
             FramePose {
                 name: "object".into(),
                 pose: Pose {
                     position: self.object,
-                    orientation: [q.w, q.i, q.j, q.k],
+                    orientation: q,
                 },
             },
             FramePose {
@@ -205,7 +215,7 @@ impl PickPlaceScene {
                 (None, _) => {
                     let distance = (p - contact.object).norm();
                     contact.closest_approach = contact.closest_approach.min(distance);
-                    let angle = crate::sim::valve::orientation_error(pose.orientation, down);
+                    let angle = quat::angle_between(pose.orientation, down);
                     if distance <= tolerances.grasp_distance && angle <= tolerances.grasp_angle {
                         contact.picked_at = Some(k);
                     }

@@ -71,6 +71,15 @@ impl Report {
         self.criteria.iter().all(|c| c.passed)
     }
 
+    /// The names of the criteria that failed, in order.
+    pub fn failed(&self) -> Vec<&'static str> {
+        self.criteria
+            .iter()
+            .filter(|c| !c.passed)
+            .map(|c| c.name)
+            .collect()
+    }
+
     /// The criterion of this name, if the check has one.
     pub fn criterion(&self, name: &str) -> Option<&Criterion> {
         self.criteria.iter().find(|c| c.name == name)

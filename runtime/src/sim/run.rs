@@ -127,13 +127,13 @@ fn valve_scene(
     let axis = Vector3::from(*axis).normalize();
     let tilt = UnitQuaternion::rotation_between(&recorded.axis, &axis)
         .unwrap_or_else(UnitQuaternion::identity);
-    let q = tilt.quaternion();
+    let q = quat::from_unit(&tilt);
     let valve = Valve {
         centre: Vector3::from(*center),
         axis,
         zero: tilt * recorded.zero,
         radius,
-        grasp_at_zero: quat::multiply([q.w, q.i, q.j, q.k], recorded.grasp_at_zero),
+        grasp_at_zero: quat::multiply(q, recorded.grasp_at_zero),
     };
     ValveScene {
         valve,
@@ -306,11 +306,7 @@ pub fn success_rates(
                     ..valve.clone()
                 }),
                 Scene::PickPlace(nominal) => {
-                    let mut trial = nominal.with_height(value.max(0.01));
-                    trial.object.x += rng.random_range(-0.04..0.04);
-                    trial.object.y += rng.random_range(-0.04..0.04);
-                    trial.object_yaw += rng.random_range(-30f64..30.0).to_radians();
-                    Scene::PickPlace(trial)
+                    Scene::PickPlace(nominal.with_height(value.max(0.01)).moved(&mut rng))
                 }
             };
             let run = run_scene(program, hsmm, &trial, &arm, program.controller.horizon);

@@ -110,12 +110,7 @@ pub fn demonstrate_valve(
 ) -> Result<Demonstration, SimError> {
     check_steps(steps)?;
     let moves = scene.teacher_moves(arm, variation)?;
-    let (poses, joints) = perform(arm, &scene.home, &moves)?;
-    Ok(Demonstration {
-        poses: path::resample(&poses, steps),
-        joints: path::resample_joints(&joints, steps),
-        frames: scene.frames(),
-    })
+    record(arm, &scene.home, &moves, scene.frames(), steps)
 }
 
 /// One demonstration of the pick-and-place scene, resampled to `steps` rows.
@@ -127,11 +122,22 @@ pub fn demonstrate_pick_place(
 ) -> Result<Demonstration, SimError> {
     check_steps(steps)?;
     let moves = scene.teacher_moves(arm, variation)?;
-    let (poses, joints) = perform(arm, &scene.home, &moves)?;
+    record(arm, &scene.home, &moves, scene.frames(), steps)
+}
+
+/// The moves performed from `home` and recorded as `steps` rows with the task frames.
+fn record(
+    arm: &Arm,
+    home: &Joints,
+    moves: &[Move],
+    frames: Vec<FramePose>,
+    steps: usize,
+) -> Result<Demonstration, SimError> {
+    let (poses, joints) = perform(arm, home, moves)?;
     Ok(Demonstration {
         poses: path::resample(&poses, steps),
         joints: path::resample_joints(&joints, steps),
-        frames: scene.frames(),
+        frames,
     })
 }
 
@@ -160,11 +166,7 @@ pub fn pick_place_scenes(count: usize, paper: bool, seed: u64) -> Vec<PickPlaceS
             } else {
                 rng.random_range(PAPER_HEIGHTS[0]..=PAPER_HEIGHTS[PAPER_HEIGHTS.len() - 1])
             };
-            let mut scene = nominal.with_height(height);
-            scene.object.x += rng.random_range(-0.04..0.04);
-            scene.object.y += rng.random_range(-0.04..0.04);
-            scene.object_yaw = rng.random_range(-30f64..30.0).to_radians();
-            scene
+            nominal.with_height(height).moved(&mut rng)
         })
         .collect()
 }

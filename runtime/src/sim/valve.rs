@@ -61,10 +61,10 @@ impl Valve {
     /// The pose that grasps the handle when the wheel is at `angle`.
     pub fn handle(&self, angle: f64) -> Pose {
         let turn = self.turn(angle);
-        let q = turn.quaternion();
+        let q = quat::from_unit(&turn);
         Pose {
             position: self.centre + turn * (self.zero * self.radius),
-            orientation: quat::multiply([q.w, q.i, q.j, q.k], self.grasp_at_zero),
+            orientation: quat::multiply(q, self.grasp_at_zero),
         }
     }
 
@@ -282,7 +282,7 @@ impl ValveScene {
             match (contact.grasped_at, contact.released_at) {
                 (None, _) => {
                     contact.closest_approach = contact.closest_approach.min(distance);
-                    let angle = orientation_error(pose.orientation, handle.orientation);
+                    let angle = quat::angle_between(pose.orientation, handle.orientation);
                     if distance <= tolerances.grasp_distance && angle <= tolerances.grasp_angle {
                         contact.grasped_at = Some(k);
                     }
@@ -358,10 +358,10 @@ impl Variation {
     /// `pose` moved by this variation's noise.
     fn apply(&self, pose: &Pose) -> Pose {
         let noise = UnitQuaternion::from_scaled_axis(self.rotation);
-        let q = noise.quaternion();
+        let q = quat::from_unit(&noise);
         Pose {
             position: pose.position + self.position,
-            orientation: quat::multiply([q.w, q.i, q.j, q.k], pose.orientation),
+            orientation: quat::multiply(q, pose.orientation),
         }
     }
 }
@@ -369,10 +369,10 @@ impl Variation {
 /// `pose` turned with the wheel by `angle` about the valve's axis.
 fn rotate_about(valve: &Valve, pose: &Pose, angle: f64) -> Pose {
     let turn = valve.turn(angle);
-    let q = turn.quaternion();
+    let q = quat::from_unit(&turn);
     Pose {
         position: valve.centre + turn * (pose.position - valve.centre),
-        orientation: quat::multiply([q.w, q.i, q.j, q.k], pose.orientation),
+        orientation: quat::multiply(q, pose.orientation),
     }
 }
 
@@ -381,14 +381,6 @@ fn offset(pose: &Pose, by: Vector3<f64>) -> Pose {
         position: pose.position + by,
         orientation: pose.orientation,
     }
-}
-
-/// The angle between two orientations (rad), whatever the quaternions' signs.
-pub fn orientation_error(a: Quat, b: Quat) -> f64 {
-    2.0 * quat::dot(quat::normalize(a), quat::normalize(b))
-        .abs()
-        .min(1.0)
-        .acos()
 }
 
 /// `angle` into (-π, π].
