@@ -10,19 +10,24 @@ use std::path::Path;
 
 #[test]
 fn the_bundled_demonstrations_are_regenerated_bit_for_bit() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().to_str().unwrap();
-    succeed(&[
-        "sim", "demos", "valve", "--preset", "paper", "-n", "8", "-o", out,
-    ]);
-    for i in 1..=8 {
-        let name = format!("demo_{i}.csv");
-        let bundled = std::fs::read(Path::new("data/valve_sim").join(&name)).unwrap();
-        let fresh = std::fs::read(dir.path().join(&name)).unwrap();
-        assert!(
-            bundled == fresh,
-            "{name} differs from a fresh run of the teacher"
-        );
+    for (scene, bundled) in [
+        ("valve", "data/valve_sim"),
+        ("pick_place", "data/pick_place"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().to_str().unwrap();
+        succeed(&[
+            "sim", "demos", scene, "--preset", "paper", "-n", "8", "-o", out,
+        ]);
+        for i in 1..=8 {
+            let name = format!("demo_{i}.csv");
+            let kept = std::fs::read(Path::new(bundled).join(&name)).unwrap();
+            let fresh = std::fs::read(dir.path().join(&name)).unwrap();
+            assert!(
+                kept == fresh,
+                "{bundled}/{name} differs from a fresh run of the teacher"
+            );
+        }
     }
 }
 
@@ -99,6 +104,27 @@ fn eval_reports_success_inside_and_beyond_the_demonstrated_range() {
         "5",
     ]);
     assert!(table.contains("success inside"), "{table}");
+}
+
+#[test]
+fn a_pick_and_place_skill_succeeds_in_unseen_situations() {
+    let output = succeed(&[
+        "eval",
+        "tasks/pick_place.task",
+        "--alphas",
+        "1",
+        "--trials",
+        "40",
+        "--format",
+        "json",
+    ]);
+    let value: serde_json::Value = serde_json::from_str(&output).unwrap();
+    let row = &value["rows"][0];
+    let inside = row["success_inside"].as_f64().unwrap();
+    assert!(inside >= 0.95, "{output}");
+    // Boxes up to 6 cm beyond the demonstrated heights: the skill still gets over most.
+    let beyond = row["success_beyond"].as_f64().unwrap();
+    assert!(beyond >= 0.5, "{output}");
 }
 
 #[test]

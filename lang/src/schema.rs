@@ -224,7 +224,7 @@ const MODEL: &[Field] = &[
     field(
         "cov_reg",
         Shape::Quantity,
-        "Covariance regulariser: a prior that adds about this much to the diagonal of every component's covariance (exactly cov_reg N / (K N_i) for a component holding N_i of the N datapoints). Default 1e-5.",
+        "Covariance regulariser: added to the diagonal of every component's sample covariance, with the matching penalty in the E-step so that EM stays monotone. Default 1e-5.",
     ),
     field(
         "em",

@@ -10,7 +10,7 @@
 
 use std::time::Instant;
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DMatrixView, DVector};
 
 use crate::error::TrainError;
 use crate::gmm::{EmSettings, Evaluator, Termination, TpGmm, convergence, initial_model, m_step};
@@ -76,6 +76,82 @@ struct Posteriors {
     log_likelihood: f64,
 }
 
+/// One demonstration's scaled forward pass: emissions scaled per step,
+/// `e_t(i) = exp(ln e_t(i) - max_i ln e_t(i))`, the normalised forward variables, their
+/// scales and the demonstration's log-likelihood.
+struct Forward {
+    emissions: DMatrix<f64>,
+    alpha: DMatrix<f64>,
+    scales: Vec<f64>,
+    log_likelihood: f64,
+}
+
+fn forward(
+    log_emissions: DMatrixView<'_, f64>,
+    initial: &[f64],
+    transitions: &DMatrix<f64>,
+) -> Option<Forward> {
+    let (k, length) = log_emissions.shape();
+    let mut emissions = DMatrix::zeros(k, length);
+    let mut shifts = vec![0.0; length];
+    for t in 0..length {
+        let column = log_emissions.column(t);
+        let max = column.max();
+        if !max.is_finite() {
+            return None;
+        }
+        shifts[t] = max;
+        for i in 0..k {
+            emissions[(i, t)] = (column[i] - max).exp();
+        }
+    }
+    let mut alpha = DMatrix::zeros(k, length);
+    let mut scales = vec![0.0; length];
+    let mut log_likelihood = 0.0;
+    for t in 0..length {
+        for j in 0..k {
+            let incoming = if t == 0 {
+                initial[j]
+            } else {
+                (0..k)
+                    .map(|i| alpha[(i, t - 1)] * transitions[(i, j)])
+                    .sum()
+            };
+            alpha[(j, t)] = incoming * emissions[(j, t)];
+        }
+        let scale: f64 = alpha.column(t).sum();
+        if !(scale > 0.0 && scale.is_finite()) {
+            return None;
+        }
+        scales[t] = scale;
+        alpha.column_mut(t).unscale_mut(scale);
+        log_likelihood += scale.ln() + shifts[t];
+    }
+    Some(Forward {
+        emissions,
+        alpha,
+        scales,
+        log_likelihood,
+    })
+}
+
+/// The log-likelihood of every demonstration together, from the scaled forward pass alone.
+fn forward_log_likelihood(
+    log_emissions: &DMatrix<f64>,
+    lengths: &[usize],
+    initial: &[f64],
+    transitions: &DMatrix<f64>,
+) -> Option<f64> {
+    let mut total = 0.0;
+    let mut offset = 0;
+    for &length in lengths {
+        let part = log_emissions.columns(offset, length);
+        total += forward(part, initial, transitions)?.log_likelihood;
+        offset += length;
+    }
+    Some(total)
+}
+
 /// Scaled forward-backward on the log emissions (K x N) of every demonstration.
 fn forward_backward(
     log_emissions: &DMatrix<f64>,
@@ -90,41 +166,13 @@ fn forward_backward(
     let mut log_likelihood = 0.0;
     let mut offset = 0;
     for &length in lengths {
-        // Emissions scaled per step: e_t(i) = exp(ln e_t(i) - max_i ln e_t(i)).
-        let mut emissions = DMatrix::zeros(k, length);
-        let mut shifts = vec![0.0; length];
-        for t in 0..length {
-            let column = log_emissions.column(offset + t);
-            let max = column.max();
-            if !max.is_finite() {
-                return None;
-            }
-            shifts[t] = max;
-            for i in 0..k {
-                emissions[(i, t)] = (column[i] - max).exp();
-            }
-        }
-        let mut alpha = DMatrix::zeros(k, length);
-        let mut scales = vec![0.0; length];
-        for t in 0..length {
-            for j in 0..k {
-                let incoming = if t == 0 {
-                    initial[j]
-                } else {
-                    (0..k)
-                        .map(|i| alpha[(i, t - 1)] * transitions[(i, j)])
-                        .sum()
-                };
-                alpha[(j, t)] = incoming * emissions[(j, t)];
-            }
-            let scale: f64 = alpha.column(t).sum();
-            if !(scale > 0.0 && scale.is_finite()) {
-                return None;
-            }
-            scales[t] = scale;
-            alpha.column_mut(t).unscale_mut(scale);
-            log_likelihood += scale.ln() + shifts[t];
-        }
+        let Forward {
+            emissions,
+            alpha,
+            scales,
+            log_likelihood: part,
+        } = forward(log_emissions.columns(offset, length), initial, transitions)?;
+        log_likelihood += part;
         let mut beta = DMatrix::from_element(k, length, 1.0);
         for t in (0..length.saturating_sub(1)).rev() {
             for i in 0..k {
@@ -298,7 +346,7 @@ fn expectation(
     settings: &EmSettings,
     iteration: usize,
 ) -> Result<(Posteriors, f64, f64), TrainError> {
-    let (k, n) = (settings.k, data.points() as f64);
+    let n = data.points() as f64;
     let evaluator =
         Evaluator::new(&model.emissions, settings.parallel).map_err(|error| match error {
             TrainError::NotPositiveDefinite {
@@ -310,14 +358,32 @@ fn expectation(
             },
             other => other,
         })?;
-    let log_emissions = evaluator.log_densities(data);
+    let mut log_emissions = evaluator.log_densities(data);
     let (lengths, initial, transitions) = (data.lengths(), &model.initial, &model.transitions);
+    let unpenalised = settings.cov_reg > 0.0;
+    let log_likelihood = if unpenalised {
+        forward_log_likelihood(&log_emissions, lengths, initial, transitions)
+            .or_else(|| {
+                forward_backward_log(&log_emissions, lengths, initial, transitions)
+                    .map(|posteriors| posteriors.log_likelihood)
+            })
+            .ok_or(TrainError::NonFiniteLikelihood { iteration })?
+    } else {
+        f64::NAN
+    };
+    // As in the mixture, the regulariser's penalty enters every emission.
+    for (i, penalty) in evaluator.penalties(settings.cov_reg).iter().enumerate() {
+        log_emissions.row_mut(i).add_scalar_mut(*penalty);
+    }
     let posteriors = forward_backward(&log_emissions, lengths, initial, transitions)
         .or_else(|| forward_backward_log(&log_emissions, lengths, initial, transitions))
         .ok_or(TrainError::NonFiniteLikelihood { iteration })?;
-    let prior = -0.5 * settings.cov_reg * n / k as f64 * evaluator.precision_trace();
-    let log_likelihood = posteriors.log_likelihood / n;
-    let objective = (posteriors.log_likelihood + prior) / n;
+    let objective = posteriors.log_likelihood / n;
+    let log_likelihood = if unpenalised {
+        log_likelihood / n
+    } else {
+        objective
+    };
     Ok((posteriors, log_likelihood, objective))
 }
 
@@ -510,6 +576,9 @@ mod tests {
         let logged =
             forward_backward_log(&log_emissions, &lengths, &initial, &transitions).unwrap();
         assert!((scaled.log_likelihood - logged.log_likelihood).abs() < 1e-10);
+        let forward_only =
+            forward_log_likelihood(&log_emissions, &lengths, &initial, &transitions).unwrap();
+        assert_eq!(forward_only, scaled.log_likelihood);
         assert!((&scaled.states - &logged.states).amax() < 1e-12);
         assert!((&scaled.transitions - &logged.transitions).amax() < 1e-10);
     }

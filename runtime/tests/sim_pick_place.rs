@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use taskc_runtime::sim::arm::{Arm, Pose};
 use taskc_runtime::sim::execute::execute;
 use taskc_runtime::sim::path::{self, Segment};
-use taskc_runtime::sim::pick_place::{PickPlaceScene, Variation};
+use taskc_runtime::sim::pick_place::{ObjectRanges, PickPlaceScene, Variation};
 use taskc_runtime::sim::report::Report;
 use taskc_runtime::sim::teacher::{demonstrate_pick_place, pick_place_scenes};
 
@@ -31,10 +31,15 @@ fn the_check_fails_bad_motions_for_the_right_reason() {
     let arm = Arm::baxter_right();
     let scene = PickPlaceScene::new().with_height(0.14);
     let good = demonstrate_pick_place(&arm, &scene, &Variation::none(), 200).unwrap();
-    // Stopping half way: picked, never placed.
+    // Stopping half way: picked, never placed, the object still hanging above the table.
     let report = executed(&scene, &good.poses[..100]);
     assert!(report.failed().contains(&"placed"), "{report}");
     assert!(report.criterion("picked").unwrap().passed, "{report}");
+    let hanging = good.poses[99].position.z - scene.target.z;
+    assert!(
+        report.criterion("placed").unwrap().value >= hanging,
+        "{report}"
+    );
     // The motion demonstrated over a low box, run with a high one: through the box.
     let low =
         demonstrate_pick_place(&arm, &scene.with_height(0.06), &Variation::none(), 200).unwrap();
@@ -80,4 +85,40 @@ fn the_box_distance_is_zero_inside_and_euclidean_outside() {
     );
     let contact = scene.contact(&through);
     assert_eq!(contact.clearance, 0.0);
+}
+
+#[test]
+fn the_paper_preset_trains_on_the_corners_of_the_object_poses_and_tests_inside() {
+    let nominal = PickPlaceScene::new();
+    let scenes = pick_place_scenes(8, true, 0);
+    let offsets: Vec<[f64; 3]> = scenes.iter().map(|s| s.object_offset(&nominal)).collect();
+    let training: Vec<[f64; 3]> = offsets.iter().step_by(2).copied().collect();
+    let spanned = ObjectRanges::spanning(&training);
+    let protocol = ObjectRanges::protocol();
+    for (got, want) in [
+        (spanned.x, protocol.x),
+        (spanned.y, protocol.y),
+        (spanned.yaw, protocol.yaw),
+    ] {
+        assert!((got.0 - want.0).abs() < 1e-12 && (got.1 - want.1).abs() < 1e-12);
+    }
+    for offset in offsets.iter().skip(1).step_by(2) {
+        assert!(
+            offset[0].abs() < 0.04 && offset[1].abs() < 0.04,
+            "{offset:?}"
+        );
+        assert!(offset[2].abs() < 30f64.to_radians(), "{offset:?}");
+    }
+    // The box is raised in successive demonstrations.
+    let heights: Vec<f64> = scenes.iter().map(|s| s.obstacle_size.z).collect();
+    assert!(
+        heights.windows(2).all(|pair| pair[1] > pair[0]),
+        "{heights:?}"
+    );
+    // Situations drawn within a range stay inside it.
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3);
+    for _ in 0..50 {
+        let [x, y, yaw] = nominal.moved(&mut rng, &spanned).object_offset(&nominal);
+        assert!(x.abs() <= 0.04 && y.abs() <= 0.04 && yaw.abs() <= 30f64.to_radians());
+    }
 }

@@ -62,7 +62,7 @@ pub struct Evaluator {
     frames: Frames,
     /// `-1/2 sum_j (D ln 2 pi + ln |Sigma_ij|)` of each component.
     log_norms: Vec<f64>,
-    /// `sum_j tr(Sigma_ij^-1)` of each component, for the regulariser's prior term.
+    /// `sum_j tr(Sigma_ij^-1)` of each component, for the regulariser's penalty.
     precision_traces: Vec<f64>,
     parallel: bool,
 }
@@ -148,9 +148,14 @@ impl Evaluator {
         self.log_norms.len()
     }
 
-    /// `sum_i sum_j tr(Sigma_ij^-1)`.
-    pub fn precision_trace(&self) -> f64 {
-        self.precision_traces.iter().sum()
+    /// The regulariser's penalty of each component, `-(cov_reg / 2) sum_j tr(Sigma_ij^-1)`:
+    /// the log of the factor every datapoint's joint density with the component is
+    /// multiplied by (see [`crate::gmm::mstep`]).
+    pub fn penalties(&self, cov_reg: f64) -> Vec<f64> {
+        self.precision_traces
+            .iter()
+            .map(|trace| -0.5 * cov_reg * trace)
+            .collect()
     }
 
     /// `sum_j ln N(x_t^(j) | mu_i^(j), Sigma_i^(j))` for every component i (rows) and
@@ -403,4 +408,96 @@ pub fn responsibilities(log_joint: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64),
         total += max + sum.ln();
     }
     Ok((gamma, total))
+}
+
+/// The total `sum_t ln sum_i exp(value_ti - penalty_i)` of log joint densities that
+/// include a penalty per component, from their responsibilities `gamma` and penalised
+/// total, without another exponential per pair: the column sums are
+/// `exp(penalised_t) sum_i gamma_ti exp(-penalty_i)`.
+pub fn without_penalties(gamma: &DMatrix<f64>, penalised: f64, penalties: &[f64]) -> f64 {
+    let largest = penalties
+        .iter()
+        .map(|p| -p)
+        .fold(f64::NEG_INFINITY, f64::max);
+    if !largest.is_finite() {
+        return penalised;
+    }
+    let factors: Vec<f64> = penalties.iter().map(|p| (-p - largest).exp()).collect();
+    let k = penalties.len();
+    let mut total = penalised;
+    for column in gamma.as_slice().chunks_exact(k) {
+        let sum: f64 = column.iter().zip(&factors).map(|(h, f)| h * f).sum();
+        total += largest
+            + if sum.is_normal() {
+                sum.ln()
+            } else {
+                // The components this datapoint belongs to are penalised far less than
+                // the least penalised one: shift by theirs instead.
+                exact_column_sum(column, penalties)
+            };
+    }
+    total
+}
+
+/// `ln sum_i gamma_i exp(-penalty_i) - max_i(-penalty_i)` over the components with a
+/// responsibility, shifted by their own largest `-penalty_i`.
+fn exact_column_sum(column: &[f64], penalties: &[f64]) -> f64 {
+    let held = || {
+        column
+            .iter()
+            .zip(penalties)
+            .filter(|(h, _)| **h > 0.0)
+            .map(|(h, p)| (h, -p))
+    };
+    let shift = held().map(|(_, q)| q).fold(f64::NEG_INFINITY, f64::max);
+    let largest = penalties
+        .iter()
+        .map(|p| -p)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let sum: f64 = held().map(|(h, q)| h * (q - shift).exp()).sum();
+    sum.ln() + shift - largest
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `sum_t ln sum_i exp(value_ti - penalty_i)` computed directly.
+    fn direct(joint: &DMatrix<f64>, penalties: &[f64]) -> f64 {
+        joint
+            .column_iter()
+            .map(|column| {
+                let values: Vec<f64> = column.iter().zip(penalties).map(|(v, p)| v - p).collect();
+                let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                max + values.iter().map(|v| (v - max).exp()).sum::<f64>().ln()
+            })
+            .sum()
+    }
+
+    #[test]
+    fn the_likelihood_without_penalties_equals_the_direct_sum() {
+        let penalties = [-0.5, -3.0, -12.0, 0.0];
+        let joint = DMatrix::from_fn(4, 9, |i, t| -(((i * 3 + t * 5) % 7) as f64) - 2.0);
+        let (gamma, penalised) = responsibilities(&joint).unwrap();
+        let total = without_penalties(&gamma, penalised, &penalties);
+        assert!((total - direct(&joint, &penalties)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_likelihood_without_penalties_survives_a_penalty_range_beyond_exp() {
+        // Component 0 is penalised by 2000 nats more than component 1, and holds the
+        // first datapoints: one global shift would underflow there.
+        let penalties = [-2000.0, 0.0];
+        let joint = DMatrix::from_fn(2, 4, |i, t| if (i == 0) == (t < 2) { 0.0 } else { -5000.0 });
+        let (gamma, penalised) = responsibilities(&joint).unwrap();
+        let total = without_penalties(&gamma, penalised, &penalties);
+        assert!((total - direct(&joint, &penalties)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn no_penalties_change_nothing() {
+        let joint = DMatrix::from_fn(3, 5, |i, t| -((i + 2 * t) as f64));
+        let (gamma, penalised) = responsibilities(&joint).unwrap();
+        assert!((without_penalties(&gamma, penalised, &[0.0; 3]) - penalised).abs() < 1e-12);
+    }
 }

@@ -256,7 +256,7 @@ pub struct TrainingReport {
     /// Average log-likelihood per datapoint of the parameters after each M-step, starting
     /// with those of the initialisation.
     pub log_likelihood: Vec<f64>,
-    /// The same plus the regulariser's log-prior per datapoint: what EM increases.
+    /// The same with the regulariser's penalty (see [`mstep`]): what EM increases.
     pub objective: Vec<f64>,
     /// EM iterations (M-steps after the initial one).
     pub iterations: usize,
@@ -264,8 +264,9 @@ pub struct TrainingReport {
     pub seconds: f64,
 }
 
-/// The log-likelihood and the objective (log-likelihood plus the regulariser's log-prior)
-/// of a model, each per datapoint, with the responsibilities they came from.
+/// The log-likelihood and the objective (the log-likelihood with the regulariser's penalty
+/// in every datapoint's density) of a model, each per datapoint, with the
+/// responsibilities of the objective.
 #[derive(Clone, Debug)]
 pub struct Expectation {
     pub responsibilities: DMatrix<f64>,
@@ -280,18 +281,26 @@ pub fn expectation(
     settings: &EmSettings,
     iteration: usize,
 ) -> Result<Expectation, TrainError> {
-    let (k, n) = (model.components(), data.points() as f64);
+    let n = data.points() as f64;
     let evaluator = Evaluator::new(model, settings.parallel)
         .map_err(|error| with_regulariser(error, settings))?;
-    let log_priors: Vec<f64> = model.priors.iter().map(|p| p.ln()).collect();
+    // The regulariser's penalty enters every datapoint's joint density with a component,
+    // so the responsibilities are those of the penalised objective EM increases.
+    let penalties = evaluator.penalties(settings.cov_reg);
+    let log_priors: Vec<f64> = model
+        .priors
+        .iter()
+        .zip(&penalties)
+        .map(|(p, penalty)| p.ln() + penalty)
+        .collect();
     let joint = evaluator.log_joint(data, &log_priors);
-    let (responsibilities, total) = estep::responsibilities(&joint)
+    let (responsibilities, penalised) = estep::responsibilities(&joint)
         .map_err(|_| TrainError::NonFiniteLikelihood { iteration })?;
-    let prior = -0.5 * settings.cov_reg * n / k as f64 * evaluator.precision_trace();
+    let total = estep::without_penalties(&responsibilities, penalised, &penalties);
     Ok(Expectation {
         responsibilities,
         log_likelihood: total / n,
-        objective: (total + prior) / n,
+        objective: penalised / n,
     })
 }
 

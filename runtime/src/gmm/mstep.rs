@@ -2,12 +2,19 @@
 //! covariances of every component in every frame from responsibilities (Alg. 1, lines 4-14,
 //! repeated for each of the P frames as Sec. III prescribes).
 //!
-//! The regulariser is a fixed prior on each covariance, `ln p(Sigma) = -(c/2) tr(Sigma^-1)`
-//! with `c = cov_reg N / K`. Its maximum-a-posteriori update adds `c / n_i` to the diagonal
-//! of the sample covariance (Eq. 8): `cov_reg` itself for a component that holds its share
-//! `N / K` of the data, more for a smaller one. Because the prior is fixed, EM provably
-//! increases the log-likelihood plus the log-prior, which is what training reports as its
-//! objective; the semi-tied update works on these regularised covariances.
+//! The regulariser adds `cov_reg` to the diagonal of every sample covariance (Eq. 8), as
+//! the author's code does. It is the exact M-step of a penalised objective: every
+//! datapoint's joint density with component i is multiplied by
+//! `exp(-(cov_reg / 2) tr(Sigma_i^-1))`, summed over the frames, and the E-step includes that
+//! factor in the responsibilities (see [`crate::gmm::expectation`]). EM then provably
+//! increases `sum_t ln sum_i pi_i exp(-(cov_reg / 2) tr(Sigma_i^-1)) N(xi_t | mu_i, Sigma_i)`,
+//! which training reports as its objective; the semi-tied update works on the regularised
+//! covariances.
+//!
+//! The penalty is per datapoint so that the ridge is the same for every component. A fixed
+//! prior on each covariance instead (a ridge `c / n_i`) grows as a component's share `n_i`
+//! shrinks, and EM then gains by emptying the smallest component: on the pick-and-place
+//! demonstrations it did, for every K (EXPERIMENTS.md).
 
 use nalgebra::{DMatrix, DVector};
 
@@ -50,7 +57,6 @@ pub fn m_step(
                 .collect()
         })
         .collect();
-    let prior_strength = settings.cov_reg * n as f64 / k as f64;
     // Frames are independent given the responsibilities: each is one task when parallel.
     let frame_count = data.frame_count();
     let frames: Vec<Result<FrameGaussians, TrainError>> =
@@ -61,7 +67,7 @@ pub fn m_step(
                 map_indices(k, components_in_parallel, |i| {
                     let (mean, mut covariance, points) =
                         weighted_moments(x, gamma, i, &active[i], weights[i]);
-                    let ridge = prior_strength / weights[i];
+                    let ridge = settings.cov_reg;
                     for d in 0..covariance.nrows() {
                         covariance[(d, d)] += ridge;
                     }

@@ -25,6 +25,15 @@ use crate::sim::path::Segment;
 use crate::sim::report::{Criterion, Report};
 use crate::sim::teacher::Move;
 
+/// How long the teacher keeps the tool still on the object and on the target (s): the
+/// suction cup needs the time to seal and to let go, and a learned skill needs the pause
+/// to come all the way down.
+pub const HOLD: f64 = 2.0;
+
+/// The height above the object and above the target (m) from which the teacher comes
+/// down slowly.
+pub const APPROACH: f64 = 0.05;
+
 /// One pick-and-place situation (metres, radians, Baxter's base frame).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PickPlaceScene {
@@ -84,6 +93,63 @@ pub const PICK_PLACE_HOME: [f64; 7] = [
 /// successive demonstrations, and small changes of the object's pose.
 pub const PAPER_HEIGHTS: [f64; 8] = [0.06, 0.08, 0.10, 0.12, 0.14, 0.16, 0.18, 0.20];
 
+/// The object's offset on the table `[x, y]` (m) and yaw (deg) in demonstrations 1 to 8 of
+/// the paper's protocol, which does not list them. The odd (training) demonstrations take
+/// four corners of the ±4 cm, ±30 deg range with no correlation between the three, the even
+/// (test) ones lie inside it: testing interpolates in the object's pose, and in the height
+/// of every box but the last (20 cm, beyond the 18 cm of demonstration 7).
+pub const PAPER_OBJECTS: [[f64; 3]; 8] = [
+    [-0.04, -0.04, -30.0],
+    [0.02, -0.01, -15.0],
+    [0.04, 0.04, -30.0],
+    [-0.01, 0.02, 20.0],
+    [0.04, -0.04, 30.0],
+    [-0.02, -0.02, 5.0],
+    [-0.04, 0.04, 30.0],
+    [0.01, 0.03, -10.0],
+];
+
+/// How far the object is moved from its nominal pose in the demonstrations and in
+/// `eval --trials`: ±4 cm on the table in x and y, ±30 deg of yaw.
+pub const OBJECT_SHIFT: f64 = 0.04;
+pub const OBJECT_TURN_DEG: f64 = 30.0;
+
+/// Ranges of the object's offset from its nominal pose (m, m, rad), for drawing situations.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObjectRanges {
+    pub x: (f64, f64),
+    pub y: (f64, f64),
+    pub yaw: (f64, f64),
+}
+
+impl ObjectRanges {
+    /// The whole range of the protocol.
+    pub fn protocol() -> ObjectRanges {
+        let turn = OBJECT_TURN_DEG.to_radians();
+        ObjectRanges {
+            x: (-OBJECT_SHIFT, OBJECT_SHIFT),
+            y: (-OBJECT_SHIFT, OBJECT_SHIFT),
+            yaw: (-turn, turn),
+        }
+    }
+
+    /// The smallest ranges that hold every offset of `offsets` (`[x, y, yaw]`).
+    pub fn spanning(offsets: &[[f64; 3]]) -> ObjectRanges {
+        let span = |i: usize| {
+            offsets
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), offset| {
+                    (lo.min(offset[i]), hi.max(offset[i]))
+                })
+        };
+        ObjectRanges {
+            x: span(0),
+            y: span(1),
+            yaw: span(2),
+        }
+    }
+}
+
 impl PickPlaceScene {
     /// The scene of `tasks/pick_place.task`: the object in front of the robot on its right,
     /// the box beyond it and the cross beyond the box, on a table 0.12 m below the base
@@ -110,14 +176,37 @@ impl PickPlaceScene {
         }
     }
 
-    /// The scene with the object moved within ±4 cm on the table and turned within ±30 deg,
-    /// drawn from `rng`: the variation of the paper's protocol, and of `eval --trials`.
-    pub fn moved(&self, rng: &mut ChaCha8Rng) -> PickPlaceScene {
+    /// The scene with the object moved by `[x, y]` (m) on the table and turned by `yaw`
+    /// (rad) from this scene's pose.
+    pub fn with_object(&self, offset: [f64; 3]) -> PickPlaceScene {
         let mut scene = self.clone();
-        scene.object.x += rng.random_range(-0.04..0.04);
-        scene.object.y += rng.random_range(-0.04..0.04);
-        scene.object_yaw += rng.random_range(-30f64..30.0).to_radians();
+        scene.object.x += offset[0];
+        scene.object.y += offset[1];
+        scene.object_yaw += offset[2];
         scene
+    }
+
+    /// The object's offset `[x, y, yaw]` from `nominal`'s.
+    pub fn object_offset(&self, nominal: &PickPlaceScene) -> [f64; 3] {
+        [
+            self.object.x - nominal.object.x,
+            self.object.y - nominal.object.y,
+            self.object_yaw - nominal.object_yaw,
+        ]
+    }
+
+    /// The scene with the object moved and turned within `ranges`, drawn from `rng`: the
+    /// variation of the protocol (with [`ObjectRanges::protocol`]) and of `eval --trials`.
+    pub fn moved(&self, rng: &mut ChaCha8Rng, ranges: &ObjectRanges) -> PickPlaceScene {
+        let mut draw = |(low, high): (f64, f64)| {
+            if low < high {
+                rng.random_range(low..high)
+            } else {
+                low
+            }
+        };
+        let offset = [draw(ranges.x), draw(ranges.y), draw(ranges.yaw)];
+        self.with_object(offset)
     }
 
     /// The tool pointing down, turned by `yaw` about the vertical. (Of the two ways to
@@ -180,18 +269,24 @@ impl PickPlaceScene {
         let across = arm
             .solve(&above_target, &over, &IkSettings::default())?
             .joints;
+        // The last few centimetres down to the object and to the target are a slow approach
+        // from a point straight above them, as a careful operator does.
+        let pre_grasp = at(grasp.position + Vector3::z() * APPROACH);
+        let pre_place = at(place.position + Vector3::z() * APPROACH);
         let timing = |i: usize, seconds: f64| seconds * variation.timing[i];
         Ok(vec![
             Move::Joints(self.home, timing(0, 0.5)),
             Move::Joints(reach, timing(1, 3.0)),
-            Move::Path(Segment::line(above_object, grasp, timing(2, 2.0))),
-            Move::Path(Segment::hold(grasp, timing(3, 1.0))),
-            Move::Path(Segment::line(grasp, above_object, timing(4, 2.0))),
-            Move::Joints(over, timing(5, 2.5)),
-            Move::Joints(across, timing(6, 2.5)),
-            Move::Path(Segment::line(above_target, place, timing(7, 2.0))),
-            Move::Path(Segment::hold(place, timing(8, 1.0))),
-            Move::Path(Segment::line(place, above_target, timing(9, 1.5))),
+            Move::Path(Segment::line(above_object, pre_grasp, timing(2, 1.5))),
+            Move::Path(Segment::line(pre_grasp, grasp, timing(3, 1.5))),
+            Move::Path(Segment::hold(grasp, timing(4, HOLD))),
+            Move::Path(Segment::line(grasp, above_object, timing(5, 2.0))),
+            Move::Joints(over, timing(6, 2.5)),
+            Move::Joints(across, timing(7, 2.5)),
+            Move::Path(Segment::line(above_target, pre_place, timing(8, 1.5))),
+            Move::Path(Segment::line(pre_place, place, timing(9, 1.5))),
+            Move::Path(Segment::hold(place, timing(10, HOLD))),
+            Move::Path(Segment::line(place, above_target, timing(11, 1.5))),
         ])
     }
 
@@ -248,12 +343,13 @@ impl PickPlaceScene {
         let contact = self.contact(&execution.poses);
         let picked = contact.picked_at.is_some();
         let placed = contact.placed_at.is_some();
-        let miss = Vector3::new(
-            contact.object.x - self.target.x,
-            contact.object.y - self.target.y,
-            0.0,
-        )
-        .norm();
+        // A put-down object rests on the table, so only its horizontal miss counts; one
+        // still hanging at the tool misses by its height above the target too.
+        let mut miss = contact.object - self.target;
+        if placed {
+            miss.z = 0.0;
+        }
+        let miss = miss.norm();
         Report {
             criteria: vec![
                 Criterion::at_most(
@@ -306,7 +402,7 @@ pub struct Contact {
 /// place points' offsets and the clearance above the box.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Variation {
-    pub timing: [f64; 10],
+    pub timing: [f64; 12],
     pub grasp: Vector3<f64>,
     pub place: Vector3<f64>,
     pub clearance: f64,
@@ -315,7 +411,7 @@ pub struct Variation {
 impl Variation {
     pub fn none() -> Variation {
         Variation {
-            timing: [1.0; 10],
+            timing: [1.0; 12],
             grasp: Vector3::zeros(),
             place: Vector3::zeros(),
             clearance: 0.0,

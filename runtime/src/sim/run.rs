@@ -19,7 +19,7 @@ use crate::sim::arm::Joints;
 use crate::sim::arm::{Arm, Pose};
 use crate::sim::demo::FramePose;
 use crate::sim::execute::{Execution, execute};
-use crate::sim::pick_place::PickPlaceScene;
+use crate::sim::pick_place::{ObjectRanges, PickPlaceScene};
 use crate::sim::report::Report;
 use crate::sim::valve::{Valve, ValveScene};
 use crate::skill::{self, Reproduction, Situation};
@@ -243,9 +243,10 @@ pub const BEYOND_HEIGHT: f64 = 0.06;
 
 /// `trials` situations inside and `trials` beyond the range of the `training`
 /// demonstrations, drawn from `seed`: for the valve its initial angle (read from frame 1,
-/// the handle at the start), for the pick-and-place the obstacle's height (frame 2's height
-/// above frame 1's, the box's top above the table) with the object moved within ±4 cm and
-/// turned within ±30 deg. A situation that cannot even be executed counts as a failure.
+/// the handle at the start); for the pick-and-place the obstacle's height (frame 2's height
+/// above frame 1's, the box's top above the table), with the object moved and turned within
+/// the training demonstrations' range of its pose (frame 1) in both cases. A situation that
+/// cannot even be executed counts as a failure.
 pub fn success_rates(
     program: &Program,
     hsmm: &Hsmm,
@@ -256,19 +257,12 @@ pub fn success_rates(
 ) -> Result<SuccessRates, SimError> {
     use rand::{RngExt, SeedableRng};
     let scene = Scene::from_plan(plan);
-    let frame_position =
-        |demo: &&crate::observations::Demonstration, i: usize| -> Option<Vector3<f64>> {
-            demo.frames
-                .get(i)
-                .map(|f| Vector3::from(f.at(0).pose.position))
-        };
-    let values: Vec<f64> = training
+    let situations: Vec<(f64, [f64; 3])> = training
         .iter()
-        .filter_map(|demo| match &scene {
-            Scene::Valve(valve) => frame_position(demo, 0).map(|p| valve.valve.angle_of(&p)),
-            Scene::PickPlace(_) => Some(frame_position(demo, 1)?.z - frame_position(demo, 0)?.z),
-        })
+        .filter_map(|demo| demonstrated(&scene, demo))
         .collect();
+    let values: Vec<f64> = situations.iter().map(|(value, _)| *value).collect();
+    let offsets: Vec<[f64; 3]> = situations.iter().map(|(_, offset)| *offset).collect();
     let (low, high) = values
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &a| {
@@ -281,6 +275,7 @@ pub fn success_rates(
             found: "none".into(),
         });
     }
+    let objects = ObjectRanges::spanning(&offsets);
     let arm = Arm::baxter_right();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let beyond_by = match scene {
@@ -305,9 +300,11 @@ pub fn success_rates(
                     initial_angle: value,
                     ..valve.clone()
                 }),
-                Scene::PickPlace(nominal) => {
-                    Scene::PickPlace(nominal.with_height(value.max(0.01)).moved(&mut rng))
-                }
+                Scene::PickPlace(nominal) => Scene::PickPlace(
+                    nominal
+                        .with_height(value.max(0.01))
+                        .moved(&mut rng, &objects),
+                ),
             };
             let run = run_scene(program, hsmm, &trial, &arm, program.controller.horizon);
             successes += usize::from(run.is_ok_and(|run| run.report.success()));
@@ -321,4 +318,35 @@ pub fn success_rates(
         beyond,
         range: (low, high),
     })
+}
+
+/// The situation a demonstration shows, read from its frames' first poses: the varied
+/// quantity (the valve's initial angle, or the obstacle's height above the table) and the
+/// object's offset `[x, y, yaw]` from the scene's (zero for the valve).
+fn demonstrated(
+    scene: &Scene,
+    demo: &crate::observations::Demonstration,
+) -> Option<(f64, [f64; 3])> {
+    let pose = |i: usize| demo.frames.get(i).map(|frame| frame.at(0).pose);
+    match scene {
+        Scene::Valve(valve) => {
+            let handle = Vector3::from(pose(0)?.position);
+            Some((valve.valve.angle_of(&handle), [0.0; 3]))
+        }
+        Scene::PickPlace(nominal) => {
+            let (object, obstacle) = (pose(0)?, pose(1)?);
+            let [w, _, _, z] = object.quat;
+            let offset = [
+                object.position[0] - nominal.object.x,
+                object.position[1] - nominal.object.y,
+                wrapped(2.0 * z.atan2(w) - nominal.object_yaw),
+            ];
+            Some((obstacle.position[2] - object.position[2], offset))
+        }
+    }
+}
+
+/// An angle in (-pi, pi].
+fn wrapped(angle: f64) -> f64 {
+    angle.sin().atan2(angle.cos())
 }

@@ -10,7 +10,7 @@ use crate::sim::arm::{Arm, Joints, Pose, TrackSettings};
 use crate::sim::demo::{self, FramePose};
 use crate::sim::execute::TRACKING_STEP;
 use crate::sim::path::{self, Segment};
-use crate::sim::pick_place::{self, PAPER_HEIGHTS, PickPlaceScene};
+use crate::sim::pick_place::{self, ObjectRanges, PAPER_HEIGHTS, PAPER_OBJECTS, PickPlaceScene};
 use crate::sim::valve::{PAPER_ANGLES, ValveScene, Variation};
 
 /// How a teacher varies its demonstrations.
@@ -152,21 +152,29 @@ fn check_steps(steps: usize) -> Result<(), SimError> {
     Ok(())
 }
 
-/// The pick-and-place situations of `count` demonstrations: the object moved within ±4 cm
-/// and turned within ±30 deg, and the box's height from [`PAPER_HEIGHTS`] in order with
-/// `paper` (then repeated), otherwise drawn within their range.
+/// The pick-and-place situations of `count` demonstrations: with `paper`, the box's height
+/// from [`PAPER_HEIGHTS`] and the object's pose from [`PAPER_OBJECTS`] in order (then
+/// repeated); otherwise the height drawn within their range and the object moved within
+/// ±4 cm and turned within ±30 deg.
 pub fn pick_place_scenes(count: usize, paper: bool, seed: u64) -> Vec<PickPlaceScene> {
     use rand::{RngExt, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x91c4_9ace);
     let nominal = PickPlaceScene::new();
     (0..count)
         .map(|i| {
-            let height = if paper {
-                PAPER_HEIGHTS[i % PAPER_HEIGHTS.len()]
+            if paper {
+                let [x, y, yaw] = PAPER_OBJECTS[i % PAPER_OBJECTS.len()];
+                let height = PAPER_HEIGHTS[i % PAPER_HEIGHTS.len()];
+                nominal
+                    .with_height(height)
+                    .with_object([x, y, yaw.to_radians()])
             } else {
-                rng.random_range(PAPER_HEIGHTS[0]..=PAPER_HEIGHTS[PAPER_HEIGHTS.len() - 1])
-            };
-            nominal.with_height(height).moved(&mut rng)
+                let height =
+                    rng.random_range(PAPER_HEIGHTS[0]..=PAPER_HEIGHTS[PAPER_HEIGHTS.len() - 1]);
+                nominal
+                    .with_height(height)
+                    .moved(&mut rng, &ObjectRanges::protocol())
+            }
         })
         .collect()
 }
