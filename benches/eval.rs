@@ -24,7 +24,9 @@ fn eval_valve(c: &mut Criterion) {
                 &[0.0, 0.5, 1.0],
                 0,
             )
-            .expect("evaluation runs")
+            .into_iter()
+            .map(|(_, row)| row.expect("evaluation runs"))
+            .collect::<Vec<_>>()
         })
     });
     let lowered = compile_path(Path::new("tasks/valve.task"), &FsLoader)

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use serde_json::json;
-use taskc_runtime::skill::{self, EvalRow};
+use taskc_runtime::skill::{self, EvalError, EvalRow};
 
 use crate::output::stdout;
 use crate::pipeline::{Failure, lower};
@@ -60,25 +60,44 @@ pub fn run(task: &Path, alphas: &[f64], trials: usize, format: EvalFormat) -> Re
         &lowered.demonstrations,
         alphas,
         trials,
-    )
-    .map_err(|error| format!("evaluation failed: {error}"))?;
+    );
     let text = match format {
         EvalFormat::Json => {
+            let rows: Vec<serde_json::Value> = rows.iter().map(json_row).collect();
             let value = json!({ "task": lowered.plan.task, "rows": rows });
             serde_json::to_string_pretty(&value).expect("rows are plain data") + "\n"
         }
         EvalFormat::Table => table(&lowered.plan.task, &rows),
     };
     stdout(&text);
-    Ok(())
+    let failed: Vec<String> = rows
+        .iter()
+        .filter(|(_, row)| row.is_err())
+        .map(|(alpha, _)| alpha.to_string())
+        .collect();
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(format!("evaluation failed for alpha {}", failed.join(", ")).into())
+    }
 }
 
-fn table(task: &str, rows: &[EvalRow]) -> String {
+/// A row as JSON: the measurements, or the tying factor and its error.
+fn json_row((alpha, row): &(f64, Result<EvalRow, EvalError>)) -> serde_json::Value {
+    match row {
+        Ok(row) => serde_json::to_value(row).expect("rows are plain data"),
+        Err(error) => json!({ "alpha": alpha, "error": error.to_string() }),
+    }
+}
+
+fn table(task: &str, rows: &[(f64, Result<EvalRow, EvalError>)]) -> String {
     let paper = paper_rows(task);
     let mut out = format!(
         "task `{task}`: train on the train split, reproduce every demonstration from its frames and first state\n\n"
     );
-    let trials = rows.iter().any(|row| row.success_inside.is_some());
+    let trials = rows
+        .iter()
+        .any(|(_, row)| row.as_ref().is_ok_and(|row| row.success_inside.is_some()));
     out += "alpha   train MSE   test MSE   cov. params   train s   iterations";
     if trials {
         out += "   success inside   beyond";
@@ -87,7 +106,14 @@ fn table(task: &str, rows: &[EvalRow]) -> String {
         out += "  |  paper: train MSE   test MSE   cov. params   train s";
     }
     out += "\n";
-    for row in rows {
+    for (alpha, row) in rows {
+        let row = match row {
+            Ok(row) => row,
+            Err(error) => {
+                out += &format!("{alpha:<5}   failed: {error}\n");
+                continue;
+            }
+        };
         out += &format!(
             "{:<5}   {:>9.4}   {:>8.4}   {:>11}   {:>7.3}   {:>10}",
             row.alpha,

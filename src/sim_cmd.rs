@@ -82,10 +82,41 @@ pub fn demos(options: &DemosOptions) -> Result<(), Failure> {
         ),
     }
     .map_err(|error| Failure::Message(error.to_string()))?;
-    for file in files {
+    for file in &files {
         println!("{}", file.display());
     }
+    warn_of_stale_demos(&options.output, options.count);
     Ok(())
+}
+
+/// Files `demo_N.csv` with N beyond the ones just written are left from an earlier run: a
+/// task's pattern `demo_*.csv` would train on them too. They are the user's, so taskc names
+/// them rather than deleting them.
+fn warn_of_stale_demos(dir: &std::path::Path, count: usize) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let mut stale: Vec<(usize, String)> = entries
+        .filter_map(|entry| entry.ok()?.file_name().into_string().ok())
+        .filter_map(|name| {
+            let number = name
+                .strip_prefix("demo_")?
+                .strip_suffix(".csv")?
+                .parse()
+                .ok()?;
+            (number > count).then_some((number, name))
+        })
+        .collect();
+    if stale.is_empty() {
+        return;
+    }
+    stale.sort();
+    let names: Vec<String> = stale.into_iter().map(|(_, name)| name).collect();
+    eprintln!(
+        "warning: {} also holds {} from an earlier run; a task reading `demo_*.csv` there would use them too: remove them or write to an empty folder",
+        dir.display(),
+        names.join(", ")
+    );
 }
 
 pub struct DanceOptions {

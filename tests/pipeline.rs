@@ -109,6 +109,53 @@ fn eval_reproduces_table_one_on_the_valve_data() {
     );
 }
 
+#[test]
+fn eval_reports_a_failing_alpha_in_its_row_and_measures_the_others() {
+    // No regulariser and 60 components of about three datapoints each: every tying factor
+    // fails, each for its own reason, and each is still tried after the one before failed.
+    let dir = tempfile::tempdir().unwrap();
+    let root = std::env::current_dir().unwrap();
+    let task = std::fs::read_to_string("tasks/valve.task")
+        .unwrap()
+        .replace(
+            "\"../data/baxter_valve/demo_*.csv\"",
+            &format!(
+                "\"{}\"",
+                root.join("data/baxter_valve/demo_*.csv").display()
+            ),
+        )
+        .replace("cov_reg = 1e-4", "cov_reg = 0")
+        .replace("k = 7 #", "k = 60 #");
+    let path = dir.path().join("starved.task");
+    std::fs::write(&path, task).unwrap();
+    let path = path.to_str().unwrap();
+    let output = taskc(&["eval", path]);
+    assert_eq!(output.status.code(), Some(1));
+    let table = text(&output.stdout);
+    let failed: Vec<&str> = table.lines().filter(|l| l.contains("failed:")).collect();
+    assert_eq!(failed.len(), 3, "{table}");
+    assert!(
+        failed[0].starts_with("0 ") && failed[0].contains("cov_reg"),
+        "{table}"
+    );
+    assert!(
+        text(&output.stderr).contains("evaluation failed for alpha 0, 0.5, 1"),
+        "{}",
+        text(&output.stderr)
+    );
+    let output = taskc(&["eval", path, "--alphas", "0", "--format", "json"]);
+    assert_eq!(output.status.code(), Some(1));
+    let value: serde_json::Value = serde_json::from_str(&text(&output.stdout)).unwrap();
+    let row = &value["rows"][0];
+    assert_eq!(row["alpha"], 0.0);
+    assert!(
+        row["error"]
+            .as_str()
+            .unwrap()
+            .contains("not positive definite")
+    );
+}
+
 fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
     let mut reader = csv::Reader::from_path(path).unwrap();
     let header = reader

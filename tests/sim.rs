@@ -279,4 +279,22 @@ fn pick_and_place_demonstrations_are_deterministic_and_carry_both_frames() {
         "{header}"
     );
     assert_eq!(first.lines().count(), 201);
+    // Fewer demonstrations into the same folder: the one left over is named, not deleted.
+    let again = dir.path().join("a");
+    let output = taskc(&[
+        "sim",
+        "demos",
+        "pick_place",
+        "-n",
+        "1",
+        "-o",
+        again.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(0));
+    let warning = text(&output.stderr);
+    assert!(
+        warning.contains("warning") && warning.contains("demo_2.csv"),
+        "{warning}"
+    );
+    assert!(again.join("demo_2.csv").exists());
 }

@@ -75,7 +75,7 @@ pub enum TrainError {
     )]
     EmptyComponent { component: usize, iteration: usize },
     #[error(
-        "the covariance of component {component} in frame {frame} is not positive definite after regularisation: increase cov_reg (now {cov_reg:e}) or reduce K"
+        "the covariance of component {component} in frame {frame} is not positive definite after regularisation: increase cov_reg (now {cov_reg}) or reduce K"
     )]
     NotPositiveDefinite {
         component: usize,

@@ -440,84 +440,100 @@ pub fn situation_of(demonstration: &Demonstration, observed: usize) -> Situation
     }
 }
 
-/// Table I: for each tying factor, train on the training demonstrations, reproduce every
-/// demonstration of both splits from its own frames and first state over its own length,
-/// and report the mean squared errors (averaged over demonstrations), the covariance
-/// parameter count, the training time and the EM iterations.
+/// Table I: [`evaluate_alpha`] for each tying factor. A tying factor that fails (training
+/// loses a component, a reproduction fails) gives its error in its place, so that the
+/// others are still measured.
 pub fn evaluate(
     plan: &TrainingPlan,
     program: &Program,
     demonstrations: &[Demonstration],
     alphas: &[f64],
     trials: usize,
-) -> Result<Vec<EvalRow>, EvalError> {
-    let mut rows = Vec::with_capacity(alphas.len());
-    for &alpha in alphas {
-        let started = std::time::Instant::now();
-        let skill = train(plan, demonstrations, Some(alpha))?;
-        let train_seconds = started.elapsed().as_secs_f64();
-        let mut errors = [Vec::new(), Vec::new()];
-        let used = plan
-            .demonstrations
-            .iter()
-            .zip(demonstrations)
-            .filter(|(file, _)| file.role != Role::Unused);
-        for (file, demo) in used {
-            let reproduction = reproduce(
+) -> Vec<(f64, Result<EvalRow, EvalError>)> {
+    alphas
+        .iter()
+        .map(|&alpha| {
+            let row = evaluate_alpha(plan, program, demonstrations, alpha, trials);
+            (alpha, row)
+        })
+        .collect()
+}
+
+/// One row of Table I: train on the training demonstrations with tying factor `alpha`,
+/// reproduce every demonstration of both splits from its own frames and first state over
+/// its own length, and report the mean squared errors (averaged over demonstrations), the
+/// covariance parameter count, the training time and the EM iterations; with `trials`, also
+/// the success rates in the task's scene.
+pub fn evaluate_alpha(
+    plan: &TrainingPlan,
+    program: &Program,
+    demonstrations: &[Demonstration],
+    alpha: f64,
+    trials: usize,
+) -> Result<EvalRow, EvalError> {
+    let started = std::time::Instant::now();
+    let skill = train(plan, demonstrations, Some(alpha))?;
+    let train_seconds = started.elapsed().as_secs_f64();
+    let mut errors = [Vec::new(), Vec::new()];
+    let used = plan
+        .demonstrations
+        .iter()
+        .zip(demonstrations)
+        .filter(|(file, _)| file.role != Role::Unused);
+    for (file, demo) in used {
+        let reproduction = reproduce(
+            program,
+            &skill.hsmm,
+            &situation_of(demo, 1),
+            demo.trajectory.ncols(),
+        )?;
+        let bucket = usize::from(file.role == Role::Test);
+        errors[bucket].push(mse(&plan.layout, demo, &reproduction));
+    }
+    let mean = |values: &[f64]| {
+        if values.is_empty() {
+            f64::NAN
+        } else {
+            values.iter().sum::<f64>() / values.len() as f64
+        }
+    };
+    let rates = match (&program.scene, trials) {
+        (Some(scene), 1..) => {
+            let training: Vec<&Demonstration> = plan
+                .demonstrations
+                .iter()
+                .zip(demonstrations)
+                .filter(|(file, _)| file.role == Role::Train)
+                .map(|(_, demo)| demo)
+                .collect();
+            let seed = scene.seed();
+            Some(crate::sim::run::success_rates(
                 program,
                 &skill.hsmm,
-                &situation_of(demo, 1),
-                demo.trajectory.ncols(),
-            )?;
-            let bucket = usize::from(file.role == Role::Test);
-            errors[bucket].push(mse(&plan.layout, demo, &reproduction));
+                scene,
+                &training,
+                trials,
+                seed,
+            )?)
         }
-        let mean = |values: &[f64]| {
-            if values.is_empty() {
-                f64::NAN
-            } else {
-                values.iter().sum::<f64>() / values.len() as f64
-            }
-        };
-        let rates = match (&program.scene, trials) {
-            (Some(scene), 1..) => {
-                let training: Vec<&Demonstration> = plan
-                    .demonstrations
-                    .iter()
-                    .zip(demonstrations)
-                    .filter(|(file, _)| file.role == Role::Train)
-                    .map(|(_, demo)| demo)
-                    .collect();
-                let seed = scene.seed();
-                Some(crate::sim::run::success_rates(
-                    program,
-                    &skill.hsmm,
-                    scene,
-                    &training,
-                    trials,
-                    seed,
-                )?)
-            }
-            _ => None,
-        };
-        let model = &skill.hsmm.hmm.emissions;
-        rows.push(EvalRow {
+        _ => None,
+    };
+    let model = &skill.hsmm.hmm.emissions;
+    Ok(EvalRow {
+        alpha,
+        train_mse: mean(&errors[0]),
+        test_mse: mean(&errors[1]),
+        cov_params: crate::metrics::covariance_parameters(
+            model.frames.len(),
+            model.components(),
+            model.dim(),
             alpha,
-            train_mse: mean(&errors[0]),
-            test_mse: mean(&errors[1]),
-            cov_params: crate::metrics::covariance_parameters(
-                model.frames.len(),
-                model.components(),
-                model.dim(),
-                alpha,
-            ),
-            train_seconds,
-            iterations: skill.mixture_report.iterations + skill.hmm_report.iterations,
-            success_inside: rates.map(|r| r.inside),
-            success_beyond: rates.map(|r| r.beyond),
-        });
-    }
-    Ok(rows)
+        ),
+        train_seconds,
+        iterations: skill.mixture_report.iterations + skill.hmm_report.iterations,
+        success_inside: rates.map(|r| r.inside),
+        success_beyond: rates.map(|r| r.beyond),
+    })
 }
 
 #[derive(Clone, Debug, PartialEq, Error)]

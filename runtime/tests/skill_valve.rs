@@ -74,7 +74,10 @@ fn plans() -> (TrainingPlan, Program) {
 fn table_one_on_the_valve_data() {
     let (plan, program) = plans();
     let demos = valve_demos(&[1, 2, 3, 4, 5, 6, 7, 8]);
-    let rows = skill::evaluate(&plan, &program, &demos, &[0.0, 0.5, 1.0], 0).unwrap();
+    let rows: Vec<skill::EvalRow> = skill::evaluate(&plan, &program, &demos, &[0.0, 0.5, 1.0], 0)
+        .into_iter()
+        .map(|(_, row)| row.unwrap())
+        .collect();
     let counts: Vec<usize> = rows.iter().map(|row| row.cov_params).collect();
     assert_eq!(counts, [1470, 1470, 588]);
     assert!(
