@@ -118,55 +118,83 @@ pub fn invert_lower(l: &DMatrix<f64>) -> DMatrix<f64> {
     inverse
 }
 
-/// Solves `A x = b` for a symmetric positive definite `A` (n x n, column-major; only its
-/// lower triangle is read), overwriting `a` with its Cholesky factor and `b` with `x`.
-/// Returns `false` when `A` is not positive definite.
-pub fn cholesky_solve(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
-    crate::kernels::dispatch_dim!(n, N => cholesky_solve_fixed::<N>(a, b), _ => cholesky_solve_any(a, n, b))
+/// The Cholesky factors of many small symmetric positive definite matrices at once.
+///
+/// Matrix m's lower-triangle entry `(i, j)` (`i >= j`) is at `(i (i + 1) / 2 + j) lanes + m`:
+/// the matrices are interleaved entry by entry, so each step of the factorisation is one
+/// loop over the matrices that the compiler vectorises, and no step waits for the previous
+/// matrix. The semi-tied update factorises its D matrices `G_d` this way before the row
+/// updates need them (Eq. 5).
+#[derive(Clone, Debug)]
+pub struct CholeskyBatch {
+    n: usize,
+    lanes: usize,
+    /// The factors `L`, laid out as the matrices were.
+    factors: Vec<f64>,
 }
 
-/// [`cholesky_solve`] for a size known at compile time, so that its short loops unroll.
-fn cholesky_solve_fixed<const N: usize>(a: &mut [f64], b: &mut [f64]) -> bool {
-    cholesky_solve_any(a, N, b)
+impl CholeskyBatch {
+    /// Factorises `lanes` matrices of size n from `packed` (laid out as described above),
+    /// or `None` when one is not positive definite.
+    pub fn new(mut packed: Vec<f64>, n: usize, lanes: usize) -> Option<CholeskyBatch> {
+        debug_assert_eq!(packed.len(), n * (n + 1) / 2 * lanes);
+        if !factorise_batch(&mut packed, n, lanes) {
+            return None;
+        }
+        Some(CholeskyBatch {
+            n,
+            lanes,
+            factors: packed,
+        })
+    }
+
+    /// Solves `A_m x = b` for matrix m, into `b`.
+    pub fn solve(&self, m: usize, b: &mut [f64]) {
+        let (n, lanes) = (self.n, self.lanes);
+        let at = |i: usize, j: usize| self.factors[(i * (i + 1) / 2 + j) * lanes + m];
+        // L y = b, then L^T x = y.
+        for i in 0..n {
+            let dot: f64 = (0..i).map(|j| at(i, j) * b[j]).sum();
+            b[i] = (b[i] - dot) / at(i, i);
+        }
+        for i in (0..n).rev() {
+            let dot: f64 = (i + 1..n).map(|j| at(j, i) * b[j]).sum();
+            b[i] = (b[i] - dot) / at(i, i);
+        }
+    }
 }
 
-#[inline(always)]
-fn cholesky_solve_any(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
-    // Right-looking: after each column is scaled, the trailing lower triangle takes a rank-one
-    // update, column by column, so the inner loops run down contiguous columns.
-    for j in 0..n {
-        let pivot = a[j + j * n];
-        if !(pivot > 0.0 && pivot.is_finite()) {
-            return false;
-        }
-        let root = pivot.sqrt();
-        for i in j..n {
-            a[i + j * n] /= root;
-        }
-        for k in j + 1..n {
-            let factor = a[k + j * n];
-            let (left, right) = a.split_at_mut(k * n);
-            let source = &left[j * n + k..j * n + n];
-            for (target, value) in right[k..n].iter_mut().zip(source) {
-                *target -= value * factor;
+/// Cholesky-Banachiewicz, row by row, on interleaved matrices (see [`CholeskyBatch`]).
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+fn factorise_batch(a: &mut [f64], n: usize, lanes: usize) -> bool {
+    let mut sum = vec![0.0; lanes];
+    for i in 0..n {
+        let row_i = i * (i + 1) / 2;
+        for j in 0..=i {
+            let row_j = j * (j + 1) / 2;
+            sum.copy_from_slice(&a[(row_i + j) * lanes..(row_i + j + 1) * lanes]);
+            for k in 0..j {
+                let l_ik = &a[(row_i + k) * lanes..(row_i + k + 1) * lanes];
+                let l_jk = &a[(row_j + k) * lanes..(row_j + k + 1) * lanes];
+                for ((s, x), y) in sum.iter_mut().zip(l_ik).zip(l_jk) {
+                    *s -= x * y;
+                }
+            }
+            let out_at = (row_i + j) * lanes;
+            if i == j {
+                if !sum.iter().all(|s| *s > 0.0 && s.is_finite()) {
+                    return false;
+                }
+                for (out, s) in a[out_at..out_at + lanes].iter_mut().zip(&sum) {
+                    *out = s.sqrt();
+                }
+            } else {
+                let diagonal_at = (row_j + j) * lanes;
+                for m in 0..lanes {
+                    a[out_at + m] = sum[m] / a[diagonal_at + m];
+                }
             }
         }
-    }
-    // L y = b by columns, then L^T x = y, where row j of L^T is column j of L.
-    for j in 0..n {
-        b[j] /= a[j + j * n];
-        let value = b[j];
-        for (target, l) in b[j + 1..n].iter_mut().zip(&a[j * n + j + 1..j * n + n]) {
-            *target -= l * value;
-        }
-    }
-    for j in (0..n).rev() {
-        let dot: f64 = a[j * n + j + 1..j * n + n]
-            .iter()
-            .zip(&b[j + 1..n])
-            .map(|(l, x)| l * x)
-            .sum();
-        b[j] = (b[j] - dot) / a[j + j * n];
     }
     true
 }
@@ -180,19 +208,34 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     #[test]
-    fn solves_like_nalgebra() {
+    fn batched_cholesky_solves_like_nalgebra() {
         let mut rng = ChaCha8Rng::seed_from_u64(4);
-        for n in [1, 2, 5, 14, 40] {
-            let a = random_spd(n, &mut rng);
-            let b = DVector::from_fn(n, |_, _| rng.random_range(-1.0..1.0));
-            let expected = a.clone().cholesky().unwrap().solve(&b);
-            let mut factor = a.as_slice().to_vec();
-            let mut x = b.as_slice().to_vec();
-            assert!(cholesky_solve(&mut factor, n, &mut x));
-            for i in 0..n {
-                assert!((x[i] - expected[i]).abs() < 1e-10 * expected.amax().max(1.0));
+        for (n, lanes) in [(1, 1), (2, 3), (5, 4), (14, 14), (20, 7)] {
+            let matrices: Vec<DMatrix<f64>> = (0..lanes).map(|_| random_spd(n, &mut rng)).collect();
+            let mut packed = vec![0.0; n * (n + 1) / 2 * lanes];
+            for (m, a) in matrices.iter().enumerate() {
+                for i in 0..n {
+                    for j in 0..=i {
+                        packed[(i * (i + 1) / 2 + j) * lanes + m] = a[(i, j)];
+                    }
+                }
+            }
+            let batch = CholeskyBatch::new(packed, n, lanes).unwrap();
+            for (m, a) in matrices.iter().enumerate() {
+                let b = DVector::from_fn(n, |_, _| rng.random_range(-1.0..1.0));
+                let expected = a.clone().cholesky().unwrap().solve(&b);
+                let mut x = b.as_slice().to_vec();
+                batch.solve(m, &mut x);
+                for i in 0..n {
+                    assert!((x[i] - expected[i]).abs() < 1e-10 * expected.amax().max(1.0));
+                }
             }
         }
+        // One matrix of the batch not positive definite: no factors.
+        let mut packed = vec![1.0, 1.0, 0.0, 0.5, 2.0, 1.0];
+        assert!(CholeskyBatch::new(packed.clone(), 2, 2).is_some());
+        packed[5] = -1.0;
+        assert!(CholeskyBatch::new(packed, 2, 2).is_none());
     }
 
     #[test]
@@ -222,8 +265,7 @@ mod tests {
 
     #[test]
     fn refuses_an_indefinite_matrix() {
-        let mut a = vec![1.0, 2.0, 2.0, 1.0];
-        let mut b = vec![1.0, 1.0];
-        assert!(!cholesky_solve(&mut a, 2, &mut b));
+        // [[1, 2], [2, 1]], packed lower: 1; 2, 1.
+        assert!(CholeskyBatch::new(vec![1.0, 2.0, 1.0], 2, 1).is_none());
     }
 }

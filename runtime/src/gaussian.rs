@@ -131,9 +131,16 @@ impl Gaussian {
 }
 
 /// `(M + M^T) / 2`: removes the rounding asymmetry products leave in a covariance.
-pub fn symmetrize(matrix: DMatrix<f64>) -> DMatrix<f64> {
-    let transposed = matrix.transpose();
-    (matrix + transposed) * 0.5
+pub fn symmetrize(mut matrix: DMatrix<f64>) -> DMatrix<f64> {
+    let n = matrix.nrows();
+    for c in 0..n {
+        for r in c + 1..n {
+            let mean = (matrix[(r, c)] + matrix[(c, r)]) * 0.5;
+            matrix[(r, c)] = mean;
+            matrix[(c, r)] = mean;
+        }
+    }
+    matrix
 }
 
 #[cfg(test)]

@@ -203,18 +203,102 @@ pub fn gram_any(gram: &mut [f64], w: &[f64], dim: usize) {
     }
 }
 
-/// `row[t] -= 1/2 sum_d (z_dt - mean_d)^2 inverse_d`, where `z_by_dim` holds the values of
-/// each dimension over all datapoints contiguously (dimension d at `d * row.len()`), so that
-/// the loop runs over datapoints, vectorised, with no horizontal sums: a sum over d inside
-/// the loop would make every addition wait for the one before it.
+/// Datapoints evaluated together by [`tied_distances`]: one AVX2 register of doubles.
+const LANES: usize = 4;
+
+/// Components evaluated together by [`tied_distances`]: their sums for [`LANES`]
+/// datapoints stay in registers while the datapoints' coordinates stream past once.
+const GROUP: usize = 8;
+
+/// `out[t K + i] -= 1/2 sum_d (z_dt - means[i D + d])^2 inverses[i D + d]` for every
+/// component i of K and datapoint t of n (`out` is K x n, column-major), where `z_by_dim`
+/// holds each dimension's values over the datapoints contiguously (dimension d at `d n`).
+///
+/// The loops run over blocks of [`LANES`] datapoints and groups of up to [`GROUP`]
+/// components, summing over d in registers: each coordinate is loaded once per group
+/// rather than once per component, and no sum waits for the one before it.
+pub fn tied_distances(
+    out: &mut [f64],
+    z_by_dim: &[f64],
+    n: usize,
+    means: &[f64],
+    inverses: &[f64],
+) {
+    let dim = z_by_dim.len() / n.max(1);
+    let k = means.len() / dim.max(1);
+    let mut first = 0;
+    while first < k {
+        let count = GROUP.min(k - first);
+        let group = Group {
+            first,
+            k,
+            dim,
+            means: &means[first * dim..(first + count) * dim],
+            inverses: &inverses[first * dim..(first + count) * dim],
+        };
+        match count {
+            1 => distance_group::<1>(out, z_by_dim, n, &group),
+            2 => distance_group::<2>(out, z_by_dim, n, &group),
+            3 => distance_group::<3>(out, z_by_dim, n, &group),
+            4 => distance_group::<4>(out, z_by_dim, n, &group),
+            5 => distance_group::<5>(out, z_by_dim, n, &group),
+            6 => distance_group::<6>(out, z_by_dim, n, &group),
+            7 => distance_group::<7>(out, z_by_dim, n, &group),
+            _ => distance_group::<GROUP>(out, z_by_dim, n, &group),
+        }
+        first += count;
+    }
+}
+
+/// Components `first .. first + G` of K: their means and inverse diagonals, D each.
+struct Group<'a> {
+    first: usize,
+    k: usize,
+    dim: usize,
+    means: &'a [f64],
+    inverses: &'a [f64],
+}
+
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
-pub fn scaled_distances(row: &mut [f64], z_by_dim: &[f64], mean: &[f64], inverse: &[f64]) {
-    let n = row.len();
-    for ((values, m), inv) in z_by_dim.chunks_exact(n).zip(mean).zip(inverse) {
-        let half = 0.5 * inv;
-        for (out, z) in row.iter_mut().zip(values) {
-            let diff = z - m;
-            *out -= half * diff * diff;
+fn distance_group<const G: usize>(out: &mut [f64], z_by_dim: &[f64], n: usize, group: &Group) {
+    let (dim, k, first) = (group.dim, group.k, group.first);
+    // The group's means and halved inverses by dimension, so that the innermost loops
+    // run over fixed-size arrays.
+    let by_dim = |values: &[f64], scale: f64| -> Vec<[f64; G]> {
+        (0..dim)
+            .map(|d| std::array::from_fn(|c| scale * values[c * dim + d]))
+            .collect()
+    };
+    let (means, halves) = (by_dim(group.means, 1.0), by_dim(group.inverses, 0.5));
+    let full = n / LANES * LANES;
+    for t0 in (0..full).step_by(LANES) {
+        let mut sums = [[0.0; LANES]; G];
+        for ((mean, half), values) in means.iter().zip(&halves).zip(z_by_dim.chunks_exact(n)) {
+            let z: &[f64; LANES] = values[t0..t0 + LANES]
+                .try_into()
+                .expect("a block of LANES values");
+            for c in 0..G {
+                for lane in 0..LANES {
+                    let diff = z[lane] - mean[c];
+                    sums[c][lane] += half[c] * diff * diff;
+                }
+            }
+        }
+        for lane in 0..LANES {
+            let column = &mut out[(t0 + lane) * k + first..][..G];
+            for c in 0..G {
+                column[c] -= sums[c][lane];
+            }
+        }
+    }
+    for t in full..n {
+        for c in 0..G {
+            let mut sum = 0.0;
+            for d in 0..dim {
+                let diff = z_by_dim[d * n + t] - means[d][c];
+                sum += halves[d][c] * diff * diff;
+            }
+            out[t * k + first + c] -= sum;
         }
     }
 }
@@ -268,22 +352,31 @@ mod tests {
     }
 
     #[test]
-    fn scaled_distances_are_weighted_squares() {
-        let z = [1.0, 2.0, 3.0, 10.0, 20.0, 30.0];
-        let mut row = [0.0; 3];
-        scaled_distances(&mut row, &z, &[1.0, 10.0], &[2.0, 0.5]);
-        assert_eq!(row, [0.0, -(1.0 + 25.0), -(4.0 + 100.0)]);
-        // Longer than a block, against the plain formula.
-        let n = 21;
-        let z: Vec<f64> = (0..3 * n).map(|v| (v % 5) as f64).collect();
-        let mut row = vec![1.0; n];
-        scaled_distances(&mut row, &z, &[0.5, 1.0, 2.0], &[1.0, 2.0, 4.0]);
-        for t in 0..n {
-            let expected = 1.0
-                - (0..3)
-                    .map(|d| 0.5 * [1.0, 2.0, 4.0][d] * (z[d * n + t] - [0.5, 1.0, 2.0][d]).powi(2))
-                    .sum::<f64>();
-            assert!((row[t] - expected).abs() < 1e-12);
+    fn tied_distances_are_weighted_squares() {
+        // Every group size and a tail of datapoints beyond the last full block, against
+        // the plain formula.
+        for k in 1..=19 {
+            let (n, dim) = (23, 3);
+            let z: Vec<f64> = (0..dim * n).map(|v| (v % 5) as f64 * 0.7).collect();
+            let means: Vec<f64> = (0..k * dim).map(|v| (v % 7) as f64 * 0.3).collect();
+            let inverses: Vec<f64> = (0..k * dim).map(|v| 1.0 + (v % 3) as f64).collect();
+            let mut out: Vec<f64> = (0..k * n).map(|v| v as f64).collect();
+            tied_distances(&mut out, &z, n, &means, &inverses);
+            for t in 0..n {
+                for i in 0..k {
+                    let sum: f64 = (0..dim)
+                        .map(|d| {
+                            0.5 * inverses[i * dim + d]
+                                * (z[d * n + t] - means[i * dim + d]).powi(2)
+                        })
+                        .sum();
+                    let expected = (t * k + i) as f64 - sum;
+                    assert!(
+                        (out[t * k + i] - expected).abs() < 1e-12,
+                        "k {k}, t {t}, i {i}"
+                    );
+                }
+            }
         }
     }
 }

@@ -183,26 +183,38 @@ impl Evaluator {
         data: &Observations,
         constants: &[f64],
     ) -> DMatrix<f64> {
-        let (k, n, dim) = (self.components(), data.points(), data.dim());
-        // Each frame's distances are one task when parallel; they are added in frame order.
-        let per_frame: Vec<Vec<Vec<f64>>> = map_indices(frames.len(), self.parallel, |j| {
+        let (k, n) = (self.components(), data.points());
+        let distances = |j: usize, out: &mut [f64]| {
             let frame = &frames[j];
             let z = crate::dense::product(data.frame(j), Op::Transposed, &frame.b, Op::Transposed);
-            (0..k)
-                .map(|i| {
-                    let mut row = vec![0.0; n];
-                    let mean = &frame.projected_means[i * dim..(i + 1) * dim];
-                    let inverse = &frame.inverse_diagonals[i * dim..(i + 1) * dim];
-                    crate::kernels::scaled_distances(&mut row, z.as_slice(), mean, inverse);
-                    row
-                })
-                .collect()
-        });
-        DMatrix::from_fn(k, n, |i, t| {
-            per_frame
-                .iter()
-                .fold(constants[i], |value, frame| value + frame[i][t])
-        })
+            crate::kernels::tied_distances(
+                out,
+                z.as_slice(),
+                n,
+                &frame.projected_means,
+                &frame.inverse_diagonals,
+            );
+        };
+        let mut out = DMatrix::from_fn(k, n, |i, _| constants[i]);
+        if self.parallel && frames.len() > 1 {
+            // Each frame's distances are one task; they are added in frame order, as the
+            // sequential loop does.
+            let parts: Vec<Vec<f64>> = map_indices(frames.len(), true, |j| {
+                let mut part = vec![0.0; k * n];
+                distances(j, &mut part);
+                part
+            });
+            for part in parts {
+                for (value, distance) in out.as_mut_slice().iter_mut().zip(part) {
+                    *value += distance;
+                }
+            }
+        } else {
+            for j in 0..frames.len() {
+                distances(j, out.as_mut_slice());
+            }
+        }
+        out
     }
 
     /// `ln pi_i + sum_j ln N(...)` for every component and datapoint, with the pairs that

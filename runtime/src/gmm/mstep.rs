@@ -39,7 +39,7 @@ pub fn m_step(
     iteration: usize,
 ) -> Result<TpGmm, TrainError> {
     let (k, n) = gamma.shape();
-    let weights: Vec<f64> = gamma.row_iter().map(|row| row.sum()).collect();
+    let (weights, active) = supports(gamma);
     if let Some(i) = weights.iter().position(|&w| w.is_nan() || w <= MIN_WEIGHT) {
         return Err(TrainError::EmptyComponent {
             component: i + 1,
@@ -47,16 +47,6 @@ pub fn m_step(
         });
     }
     let priors: Vec<f64> = weights.iter().map(|w| w / n as f64).collect();
-    let active: Vec<Vec<usize>> = gamma
-        .row_iter()
-        .map(|row| {
-            row.iter()
-                .enumerate()
-                .filter(|(_, h)| **h > 0.0)
-                .map(|(t, _)| t)
-                .collect()
-        })
-        .collect();
     // Frames are independent given the responsibilities: each is one task when parallel.
     let frame_count = data.frame_count();
     let frames: Vec<Result<FrameGaussians, TrainError>> =
@@ -90,6 +80,23 @@ pub fn m_step(
         priors,
         frames,
     })
+}
+
+/// Each component's total responsibility `n_i` and the datapoints it holds (those with a
+/// responsibility above zero), in one pass down the columns of `gamma` (K x N).
+fn supports(gamma: &DMatrix<f64>) -> (Vec<f64>, Vec<Vec<usize>>) {
+    let k = gamma.nrows();
+    let mut weights = vec![0.0; k];
+    let mut active = vec![Vec::new(); k];
+    for (t, column) in gamma.as_slice().chunks_exact(k).enumerate() {
+        for (i, &h) in column.iter().enumerate() {
+            weights[i] += h;
+            if h > 0.0 {
+                active[i].push(t);
+            }
+        }
+    }
+    (weights, active)
 }
 
 /// Eq. 10: full covariances for alpha = 0; otherwise the semi-tied update, blended with the

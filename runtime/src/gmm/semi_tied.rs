@@ -65,9 +65,6 @@ impl Scatter {
     }
 }
 
-/// Below this dimension the row solves of Eq. 5 run on slices; above it, through faer.
-const SMALL_DIM: usize = 32;
-
 /// Runs `sweeps` sweeps of the row-by-row update on `b`.
 pub fn update(
     mut b: DMatrix<f64>,
@@ -91,18 +88,12 @@ pub fn update(
         let weights = DMatrix::from_fn(scatters.len(), dim, |i, d| {
             scatters[i].weight / diagonals[i][d]
         });
-        let g_all = crate::dense::product(
-            &packed,
-            crate::dense::Op::Plain,
-            &weights,
-            crate::dense::Op::Plain,
-        );
+        // The G_d depend on B only through the diagonals of the sweep's start, so they are
+        // all factorised before the rows change.
+        let g = GMatrices::new(&packed, &weights)?;
         for d in 0..dim {
-            let mut g = unpack(g_all.column(d).as_slice(), dim);
             row.copy_from_slice(b_inverse.column(d).as_slice());
-            if !solve_spd(&mut g, dim, &mut row) {
-                return Err(Singular);
-            }
+            g.solve(d, &mut row)?;
             // c_d G_d^-1 c_d^T, with c_d the column of B^-1 that `row` was solved from.
             let quadratic: f64 = row
                 .iter()
@@ -126,20 +117,57 @@ pub fn update(
     })
 }
 
-/// `G x = rhs` for a symmetric positive definite G (full storage), into `rhs`.
-fn solve_spd(g: &mut DMatrix<f64>, dim: usize, rhs: &mut [f64]) -> bool {
-    if dim <= SMALL_DIM {
-        return crate::dense::cholesky_solve(g.as_mut_slice(), dim, rhs);
+/// Up to this dimension the `G_d` are factorised together, interleaved (see
+/// [`crate::dense::CholeskyBatch`]); above it, each through faer when its row comes, while
+/// it is in the cache: all D factors of the whole-body model would take 6.6 MB.
+const SMALL_DIM: usize = 32;
+
+/// Every `G_d` of a sweep (Eq. 7): factorised together, or packed and factorised one by
+/// one.
+enum GMatrices {
+    Batch(crate::dense::CholeskyBatch),
+    Each(DMatrix<f64>),
+}
+
+impl GMatrices {
+    /// From the packed covariances (`D (D + 1) / 2 x K`) and the weights `n_i / diag_i[d]`
+    /// (K x D): `G_d = sum_i weights[i, d] S_i`.
+    fn new(packed: &DMatrix<f64>, weights: &DMatrix<f64>) -> Result<GMatrices, Singular> {
+        use crate::dense::Op;
+        let dim = weights.ncols();
+        if dim <= SMALL_DIM {
+            // D x D(D+1)/2: entry e of every G_d together, as the batch wants them.
+            let by_entry = crate::dense::product(weights, Op::Transposed, packed, Op::Transposed);
+            let batch =
+                crate::dense::CholeskyBatch::new(by_entry.data.into(), dim, dim).ok_or(Singular)?;
+            return Ok(GMatrices::Batch(batch));
+        }
+        Ok(GMatrices::Each(crate::dense::product(
+            packed,
+            Op::Plain,
+            weights,
+            Op::Plain,
+        )))
     }
-    let Some(l) = crate::dense::cholesky(g) else {
-        return false;
-    };
-    let mut x = DVector::from_column_slice(rhs);
-    if !l.solve_lower_triangular_mut(&mut x) || !l.tr_solve_lower_triangular_mut(&mut x) {
-        return false;
+
+    /// `G_d x = rhs`, into `rhs`.
+    fn solve(&self, d: usize, rhs: &mut [f64]) -> Result<(), Singular> {
+        match self {
+            GMatrices::Batch(batch) => batch.solve(d, rhs),
+            GMatrices::Each(packed) => {
+                let dim = rhs.len();
+                let l = crate::dense::cholesky(&unpack(packed.column(d).as_slice(), dim))
+                    .ok_or(Singular)?;
+                let mut x = DVector::from_column_slice(rhs);
+                if !l.solve_lower_triangular_mut(&mut x) || !l.tr_solve_lower_triangular_mut(&mut x)
+                {
+                    return Err(Singular);
+                }
+                rhs.copy_from_slice(x.as_slice());
+            }
+        }
+        Ok(())
     }
-    rhs.copy_from_slice(x.as_slice());
-    true
 }
 
 /// The upper triangles of the components' covariances, one column each
