@@ -400,13 +400,19 @@ pub fn responsibilities(log_joint: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64),
     let (k, n) = log_joint.shape();
     let mut gamma = DMatrix::zeros(k, n);
     let mut total = 0.0;
-    for t in 0..n {
-        let column = log_joint.column(t);
-        let max = column.max();
+    let columns = log_joint.as_slice().chunks_exact(k);
+    for (column, out) in columns.zip(gamma.as_mut_slice().chunks_exact_mut(k)) {
+        // A NaN is kept, so that it is reported rather than skipped.
+        let max = column.iter().fold(f64::NEG_INFINITY, |max, &value| {
+            if value > max || value.is_nan() {
+                value
+            } else {
+                max
+            }
+        });
         if !max.is_finite() {
             return Err(max);
         }
-        let out = &mut gamma.as_mut_slice()[t * k..(t + 1) * k];
         let mut sum = 0.0;
         for (value, h) in column.iter().zip(out.iter_mut()) {
             if *value >= max - MARGIN {

@@ -255,16 +255,15 @@ fn diagonals_with(
     // `(B S_i)[d, e] B[d, e]` summed over e, column by column so that the sums run across
     // the rows d together instead of one long chain per row.
     let bs = crate::dense::product(b, crate::dense::Op::Plain, stacked, crate::dense::Op::Plain);
+    // Both are column-major: column e of B, and of component i's block of B S, as slices.
+    let b_columns: Vec<&[f64]> = b.as_slice().chunks_exact(dim).collect();
+    let bs_columns: Vec<&[f64]> = bs.as_slice().chunks_exact(dim).collect();
     (0..scatters.len())
         .map(|i| {
             let mut diagonal = vec![0.0; dim];
-            for (e, b_column) in b.column_iter().enumerate() {
-                let bs_column = bs.column(i * dim + e);
-                for ((value, x), y) in diagonal
-                    .iter_mut()
-                    .zip(bs_column.iter())
-                    .zip(b_column.iter())
-                {
+            for (e, b_column) in b_columns.iter().enumerate() {
+                let bs_column = bs_columns[i * dim + e];
+                for ((value, x), y) in diagonal.iter_mut().zip(bs_column).zip(*b_column) {
                     *value += x * y;
                 }
             }
