@@ -1,5 +1,6 @@
 //! EM for the TP semi-tied GMM at the sizes of the paper's experiments (issue targets in
-//! parentheses, peers measured on this machine with one core):
+//! parentheses, with the peers the issue timed on its machine; `benches/peers/em_peers.py`
+//! times the same peers on the machine at hand):
 //!
 //! - one EM iteration at the valve size, P = 2, N = 800, D = 14, K = 7, alpha = 1, on the
 //!   real demonstrations 1-4 (<= 0.3 ms; plain NumPy 6.2 ms);
