@@ -330,4 +330,130 @@ mod qp {
         );
         let _ = first;
     }
+
+    /// Which limit a QP solution holds at a bound: +1 at the upper end, -1 at the lower, 0
+    /// strictly inside.
+    fn side(value: f64, (min, max): (f64, f64)) -> f64 {
+        if (value - max).abs() < 1e-7 {
+            1.0
+        } else if (value - min).abs() < 1e-7 {
+            -1.0
+        } else {
+            0.0
+        }
+    }
+
+    /// Independent of OSQP: the controls that minimise Eq. 17 with the QP's active limits
+    /// held as equalities, by the lifted form `x = S_x x_1 + S_u u` and one dense KKT solve,
+    /// and the multipliers' signs, which make that point the optimum of the inequalities.
+    #[test]
+    fn the_qp_optimum_is_the_exact_optimum_of_its_active_limits() {
+        let (n, horizon) = (2, 14);
+        let (problem, start) = random_problem(21, n, horizon, 2, true);
+        let (free, _) = riccati::solve(&problem, &start).unwrap();
+        let fastest = free.states.rows(n, n).amax();
+        let hardest = free.controls.amax();
+        let mut limits = Limits::none(n);
+        limits.velocity = vec![(-0.7 * fastest, 0.7 * fastest); n];
+        limits.control = vec![(-0.5 * hardest, 0.5 * hardest); n];
+        let mut start = start;
+        for i in n..2 * n {
+            start[i] = start[i].clamp(-0.7 * fastest, 0.7 * fastest);
+        }
+        let constrained = solve(&problem, &start, &limits).unwrap();
+
+        let (a, b, dim) = (problem.system.a(), problem.system.b(), 2 * n);
+        let controls = n * (horizon - 1);
+        let mut s_x = DMatrix::zeros(dim * horizon, dim);
+        let mut s_u = DMatrix::zeros(dim * horizon, controls);
+        let mut power = DMatrix::identity(dim, dim);
+        for t in 0..horizon {
+            s_x.view_mut((t * dim, 0), (dim, dim)).copy_from(&power);
+            power = &a * power;
+        }
+        for t in 1..horizon {
+            let mut block = b.clone();
+            for s in (0..t).rev() {
+                s_u.view_mut((t * dim, s * n), (dim, n)).copy_from(&block);
+                block = &a * block;
+            }
+        }
+        let mut hessian = DMatrix::zeros(controls, controls);
+        let mut gradient = DVector::zeros(controls);
+        let free_states = &s_x * &start;
+        for t in 0..horizon {
+            let rows = s_u.rows(t * dim, dim);
+            let q = problem.reference.precision(t);
+            hessian += rows.transpose() * q * rows;
+            let error = problem.reference.mean(t) - free_states.rows(t * dim, dim);
+            gradient += rows.transpose() * q * error;
+        }
+        for s in 0..horizon - 1 {
+            let mut block = hessian.view_mut((s * n, s * n), (n, n));
+            block += &problem.control_weight;
+        }
+        // The active limits as rows `c u = d`, with the side each holds.
+        let mut active: Vec<(DVector<f64>, f64, f64)> = Vec::new();
+        for t in 1..horizon {
+            for k in 0..dim {
+                let bounds = if k < n {
+                    limits.position[k]
+                } else {
+                    limits.velocity[k - n]
+                };
+                let side = side(constrained.states[(k, t)], bounds);
+                if side != 0.0 {
+                    let row = s_u.row(t * dim + k).transpose();
+                    let bound = if side > 0.0 { bounds.1 } else { bounds.0 };
+                    active.push((row, bound - free_states[t * dim + k], side));
+                }
+            }
+        }
+        for s in 0..horizon - 1 {
+            for i in 0..n {
+                let side = side(constrained.controls[(i, s)], limits.control[i]);
+                if side != 0.0 {
+                    let mut row = DVector::zeros(controls);
+                    row[s * n + i] = 1.0;
+                    let bound = if side > 0.0 {
+                        limits.control[i].1
+                    } else {
+                        limits.control[i].0
+                    };
+                    active.push((row, bound, side));
+                }
+            }
+        }
+        assert!(active.len() >= 2, "limits bind: {}", active.len());
+        // [2H, C^T; C, 0] [u; lambda] = [2g; d]: stationarity 2 (H u - g) + C^T lambda = 0.
+        let size = controls + active.len();
+        let mut kkt = DMatrix::zeros(size, size);
+        let mut right = DVector::zeros(size);
+        kkt.view_mut((0, 0), (controls, controls))
+            .copy_from(&(&hessian * 2.0));
+        right.rows_mut(0, controls).copy_from(&(&gradient * 2.0));
+        for (j, (row, bound, _)) in active.iter().enumerate() {
+            kkt.view_mut((controls + j, 0), (1, controls))
+                .copy_from(&row.transpose());
+            kkt.view_mut((0, controls + j), (controls, 1))
+                .copy_from(row);
+            right[controls + j] = *bound;
+        }
+        let exact = kkt.lu().solve(&right).unwrap();
+        let expected = DMatrix::from_column_slice(n, horizon - 1, &exact.as_slice()[..controls]);
+        assert!(
+            relative(&constrained.controls, &expected) < 1e-6,
+            "{}",
+            relative(&constrained.controls, &expected)
+        );
+        // An upper limit pushes back with lambda >= 0, a lower one with lambda <= 0.
+        let scale = exact.rows(controls, active.len()).amax();
+        for (j, (_, _, side)) in active.iter().enumerate() {
+            assert!(
+                side * exact[controls + j] >= -1e-6 * scale,
+                "limit {j} pulls"
+            );
+        }
+        assert!(constrained.cost >= free.cost);
+    }
 }

@@ -1,20 +1,27 @@
 //! LQT with box limits as a quadratic program, solved by OSQP (the `qp` feature).
 //!
-//! The sparse formulation keeps states and controls both as variables,
-//! `z = [x_1, u_1, x_2, ..., u_T-1, x_T]`, the dynamics as equality constraints
-//! (`x_1 = start`, `x_t+1 - A x_t - B u_t = 0`) and each finite limit as a row of `l <= z <=
-//! u`. The objective is Eq. 17: `1/2 z^T P z + q^T z` with `P = blkdiag(2 Q_t, 2 R)` and
-//! `q = [-2 Q_t mu_t; 0]`. An infeasible problem is an error, never a clamp: a start outside
-//! the limits is refused before solving, and limits that contradict the dynamics come back
-//! from OSQP as primal infeasibility.
+//! The sparse formulation keeps the states as variables, `z = [x_1, x_2, ..., x_T]` with
+//! `x_t = [p_t; v_t]`. The controls are not variables of their own: the double integrator's
+//! velocity row `v_t+1 = v_t + dt u_t` gives each control exactly as
+//! `u_t = (v_t+1 - v_t) / dt`, and its position row becomes `p_t+1 = p_t + dt/2 (v_t +
+//! v_t+1)`, the only equality constraints beside `x_1 = start`. This is the same discrete
+//! problem as the one with controls as variables, on a KKT system of about half the size,
+//! which OSQP factors and solves with about half the work. The objective is Eq. 17,
+//! `1/2 z^T P z + q^T z`, with `2 Q_t` on each state, the control cost
+//! `(v_t+1 - v_t)^T R (v_t+1 - v_t) / dt^2` coupling neighbouring velocities, and
+//! `q = -2 Q_t mu_t`. Each finite limit is a row of `l <= A z <= u`: on a state entry, or on
+//! `(v_t+1 - v_t) / dt` for a control. An infeasible problem is an error, never a clamp: a
+//! start outside the limits is refused before solving, and limits that contradict the
+//! dynamics come back from OSQP as primal infeasibility.
 //!
-//! [`QpTracker`] keeps the solver between solves, so that a receding-horizon controller
-//! that re-plans from a new start state starts OSQP from the last solution.
+//! [`QpTracker`] keeps the solver between solves, so that a
+//! receding-horizon controller that re-plans from a new start state starts OSQP from the
+//! last solution.
 
 use std::borrow::Cow;
 
 use nalgebra::{DMatrix, DVector};
-use osqp::{CscMatrix, Problem, Settings, Status};
+use osqp::{CscMatrix, PolishStatus, Problem, Settings, Status};
 
 use crate::lqt::{Limits, LqtError, Solution, Tracking};
 
@@ -24,7 +31,18 @@ const INFINITY: f64 = 1e30;
 /// How far a returned solution may break a limit or the dynamics.
 pub const TOLERANCE: f64 = 1e-5;
 
-/// Column-major triplets, made into a CSC matrix.
+/// The tolerance of the first, quick solve (OSQP's `eps_abs` and `eps_rel`).
+const LOOSE: f64 = 1e-4;
+
+/// The tolerance ADMM goes on to when the quick solve's polishing falls short.
+const TIGHT: f64 = 1e-6;
+
+/// The primal and dual residuals (unscaled, infinity norm) a polished quick solve must reach
+/// to be taken: those of an exact solution of the polished active set, well below [`TIGHT`].
+const ACCEPT: f64 = 1e-7;
+
+/// Matrix entries by row and column, made into a CSC matrix; entries pushed twice at one
+/// place are summed.
 struct Triplets {
     rows: usize,
     cols: usize,
@@ -40,8 +58,15 @@ impl Triplets {
 
     fn into_csc(mut self) -> CscMatrix<'static> {
         self.entries.sort_by_key(|&(row, col, _)| (col, row));
+        let mut summed: Vec<(usize, usize, f64)> = Vec::with_capacity(self.entries.len());
+        for (row, col, value) in self.entries {
+            match summed.last_mut() {
+                Some(last) if (last.0, last.1) == (row, col) => last.2 += value,
+                _ => summed.push((row, col, value)),
+            }
+        }
         let mut indptr = vec![0; self.cols + 1];
-        for &(_, col, _) in &self.entries {
+        for &(_, col, _) in &summed {
             indptr[col + 1] += 1;
         }
         for c in 0..self.cols {
@@ -51,49 +76,58 @@ impl Triplets {
             nrows: self.rows,
             ncols: self.cols,
             indptr: Cow::Owned(indptr),
-            indices: Cow::Owned(self.entries.iter().map(|e| e.0).collect()),
-            data: Cow::Owned(self.entries.iter().map(|e| e.2).collect()),
+            indices: Cow::Owned(summed.iter().map(|e| e.0).collect()),
+            data: Cow::Owned(summed.iter().map(|e| e.2).collect()),
         }
     }
 }
 
-/// Where each part of `z` starts.
+/// Where each state's positions and velocities are in `z`: step by step, so that the KKT
+/// system OSQP factors is banded, each step coupling only with its neighbours.
 struct Layout {
     n: usize,
     horizon: usize,
 }
 
-/// Variables are interleaved in time, `[x_1, u_1, x_2, u_2, ..., x_T]`, so that the KKT
-/// system OSQP factors is banded: each step couples only with its neighbours.
 impl Layout {
-    fn state(&self, t: usize) -> usize {
-        t * 3 * self.n
+    fn position(&self, t: usize) -> usize {
+        t * 2 * self.n
     }
 
-    fn control(&self, t: usize) -> usize {
-        t * 3 * self.n + 2 * self.n
+    fn velocity(&self, t: usize) -> usize {
+        t * 2 * self.n + self.n
     }
 
     fn variables(&self) -> usize {
-        self.state(self.horizon - 1) + 2 * self.n
+        self.horizon * 2 * self.n
+    }
+
+    /// The motion `z` holds: its states, and the controls that the velocities imply.
+    fn motion(&self, z: &[f64], dt: f64) -> (DMatrix<f64>, DMatrix<f64>) {
+        let (n, horizon) = (self.n, self.horizon);
+        let states = DMatrix::from_fn(2 * n, horizon, |i, t| z[self.position(t) + i]);
+        let controls = DMatrix::from_fn(n, horizon - 1, |i, t| {
+            (z[self.velocity(t + 1) + i] - z[self.velocity(t) + i]) / dt
+        });
+        (states, controls)
     }
 }
 
-/// The solver's settings: tight tolerances with polishing, so that a solution whose limits
-/// are inactive matches the unconstrained one closely.
+/// The solver's settings. Termination is checked every 5 iterations rather than OSQP's
+/// default 25: a check costs a fraction of an iteration here, and the quick solve of
+/// [`QpTracker::solve`] often ends within 50.
 fn settings() -> Settings {
     Settings::default()
         .verbose(false)
-        .eps_abs(1e-6)
-        .eps_rel(1e-6)
         .max_iter(40_000)
+        .check_termination(Some(5))
         .polish(true)
         .warm_start(true)
 }
 
 /// `P` and `q` of the objective.
 fn objective(problem: &Tracking, layout: &Layout) -> (CscMatrix<'static>, Vec<f64>) {
-    let (n, horizon) = (layout.n, layout.horizon);
+    let (n, horizon, dt) = (layout.n, layout.horizon, problem.system.dt);
     let variables = layout.variables();
     let mut p = Triplets {
         rows: variables,
@@ -103,7 +137,7 @@ fn objective(problem: &Tracking, layout: &Layout) -> (CscMatrix<'static>, Vec<f6
     let mut q = vec![0.0; variables];
     for t in 0..horizon {
         let (precision, mean) = (problem.reference.precision(t), problem.reference.mean(t));
-        let at = layout.state(t);
+        let at = layout.position(t);
         for c in 0..2 * n {
             for r in 0..=c {
                 p.push(at + r, at + c, 2.0 * precision[(r, c)]);
@@ -112,15 +146,44 @@ fn objective(problem: &Tracking, layout: &Layout) -> (CscMatrix<'static>, Vec<f6
         let linear = precision * mean * -2.0;
         q[at..at + 2 * n].copy_from_slice(linear.as_slice());
     }
+    // (v' - v)^T R (v' - v) / dt^2 = [v; v']^T [R, -R; -R, R] [v; v'] / dt^2.
+    let weight = &problem.control_weight * (2.0 / (dt * dt));
     for t in 0..horizon - 1 {
-        let at = layout.control(t);
+        let (v, next) = (layout.velocity(t), layout.velocity(t + 1));
         for c in 0..n {
             for r in 0..=c {
-                p.push(at + r, at + c, 2.0 * problem.control_weight[(r, c)]);
+                p.push(v + r, v + c, weight[(r, c)]);
+                p.push(next + r, next + c, weight[(r, c)]);
+            }
+            for r in 0..n {
+                p.push(v + r, next + c, -weight[(r, c)]);
             }
         }
     }
     (p.into_csc(), q)
+}
+
+/// The constraint rows and their bounds, as they are pushed.
+struct Rows {
+    a: Triplets,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+}
+
+impl Rows {
+    /// Starts a row with bounds `[min, max]`; returns its index.
+    fn row(&mut self, min: f64, max: f64) -> usize {
+        self.lower.push(min);
+        self.upper.push(max);
+        self.lower.len() - 1
+    }
+
+    /// A row for a limit, unless both its ends are infinite.
+    fn limit(&mut self, (min, max): (f64, f64)) -> Option<usize> {
+        let finite = |value: f64, infinity: f64| if value.is_finite() { value } else { infinity };
+        (min.is_finite() || max.is_finite())
+            .then(|| self.row(finite(min, -INFINITY), finite(max, INFINITY)))
+    }
 }
 
 /// The constraint rows: the start, the dynamics, then every finite limit. Returns the
@@ -132,60 +195,51 @@ fn constraints(
     limits: &Limits,
 ) -> (CscMatrix<'static>, Vec<f64>, Vec<f64>) {
     let (n, horizon, dt) = (layout.n, layout.horizon, problem.system.dt);
-    let mut a = Triplets {
-        rows: 0,
-        cols: layout.variables(),
-        entries: Vec::new(),
+    let mut rows = Rows {
+        a: Triplets {
+            rows: 0,
+            cols: layout.variables(),
+            entries: Vec::new(),
+        },
+        lower: Vec::new(),
+        upper: Vec::new(),
     };
-    let (mut lower, mut upper) = (Vec::new(), Vec::new());
-    let mut row = 0;
     for i in 0..2 * n {
-        a.push(row, layout.state(0) + i, 1.0);
-        lower.push(start[i]);
-        upper.push(start[i]);
-        row += 1;
+        let row = rows.row(start[i], start[i]);
+        rows.a.push(row, layout.position(0) + i, 1.0);
     }
     for t in 0..horizon - 1 {
-        let (x, next, u) = (layout.state(t), layout.state(t + 1), layout.control(t));
+        let (p, v) = (layout.position(t), layout.velocity(t));
+        let (next_p, next_v) = (layout.position(t + 1), layout.velocity(t + 1));
         for i in 0..n {
-            // position: x'_i - x_i - dt v_i - dt^2/2 u_i = 0
-            a.push(row, next + i, 1.0);
-            a.push(row, x + i, -1.0);
-            a.push(row, x + n + i, -dt);
-            a.push(row, u + i, -0.5 * dt * dt);
-            lower.push(0.0);
-            upper.push(0.0);
-            row += 1;
-            // velocity: v'_i - v_i - dt u_i = 0
-            a.push(row, next + n + i, 1.0);
-            a.push(row, x + n + i, -1.0);
-            a.push(row, u + i, -dt);
-            lower.push(0.0);
-            upper.push(0.0);
-            row += 1;
+            // p'_i - p_i - dt/2 (v_i + v'_i) = 0
+            let row = rows.row(0.0, 0.0);
+            rows.a.push(row, next_p + i, 1.0);
+            rows.a.push(row, p + i, -1.0);
+            rows.a.push(row, v + i, -0.5 * dt);
+            rows.a.push(row, next_v + i, -0.5 * dt);
         }
     }
-    let mut bound = |a: &mut Triplets, column: usize, (min, max): (f64, f64)| {
-        if min.is_finite() || max.is_finite() {
-            a.push(row, column, 1.0);
-            lower.push(if min.is_finite() { min } else { -INFINITY });
-            upper.push(if max.is_finite() { max } else { INFINITY });
-            row += 1;
-        }
-    };
     for t in 1..horizon {
         for i in 0..n {
-            bound(&mut a, layout.state(t) + i, limits.position[i]);
-            bound(&mut a, layout.state(t) + n + i, limits.velocity[i]);
+            if let Some(row) = rows.limit(limits.position[i]) {
+                rows.a.push(row, layout.position(t) + i, 1.0);
+            }
+            if let Some(row) = rows.limit(limits.velocity[i]) {
+                rows.a.push(row, layout.velocity(t) + i, 1.0);
+            }
         }
     }
     for t in 0..horizon - 1 {
         for i in 0..n {
-            bound(&mut a, layout.control(t) + i, limits.control[i]);
+            if let Some(row) = rows.limit(limits.control[i]) {
+                rows.a.push(row, layout.velocity(t + 1) + i, 1.0 / dt);
+                rows.a.push(row, layout.velocity(t) + i, -1.0 / dt);
+            }
         }
     }
-    a.rows = row;
-    (a.into_csc(), lower, upper)
+    rows.a.rows = rows.lower.len();
+    (rows.a.into_csc(), rows.lower, rows.upper)
 }
 
 /// A QP-constrained LQT problem kept between solves.
@@ -247,11 +301,39 @@ impl QpTracker {
     ///
     /// [`resolve`]: QpTracker::resolve
     pub fn solve(&mut self) -> Result<Solution, LqtError> {
-        let (n, horizon) = (self.layout.n, self.layout.horizon);
+        let z = self.optimum()?;
+        let (states, controls) = self.layout.motion(&z, self.tracking.system.dt);
+        let cost = self.tracking.cost(&states, &controls);
+        let solution = Solution {
+            states,
+            controls,
+            cost,
+        };
+        self.verify(&solution)?;
+        Ok(solution)
+    }
+
+    /// OSQP's solution, first at a loose tolerance, where polishing usually finds the exact
+    /// optimum of the active limits in few iterations; only when that answer falls short of
+    /// [`ACCEPT`] does ADMM go on, from where it stopped, to the tight tolerance.
+    fn optimum(&mut self) -> Result<Vec<f64>, LqtError> {
+        self.iterations = 0;
+        let (quick, exact) = self.run(LOOSE)?;
+        if exact {
+            return Ok(quick);
+        }
+        Ok(self.run(TIGHT)?.0)
+    }
+
+    /// One OSQP solve to tolerance `eps`: the variables, and whether polishing made them the
+    /// exact optimum of its active set.
+    fn run(&mut self, eps: f64) -> Result<(Vec<f64>, bool), LqtError> {
+        self.problem.update_eps_abs(eps);
+        self.problem.update_eps_rel(eps);
         let status = self.problem.solve();
-        self.iterations = status.iter();
-        let z: Vec<f64> = match status {
-            Status::Solved(solution) | Status::SolvedInaccurate(solution) => solution.x().to_vec(),
+        self.iterations += status.iter();
+        let solution = match status {
+            Status::Solved(solution) | Status::SolvedInaccurate(solution) => solution,
             Status::PrimalInfeasible(_) | Status::PrimalInfeasibleInaccurate(_) => {
                 return Err(LqtError::Infeasible);
             }
@@ -266,16 +348,10 @@ impl QpTracker {
             }
             _ => return Err(LqtError::Solver("the problem is not convex".into())),
         };
-        let states = DMatrix::from_fn(2 * n, horizon, |i, t| z[self.layout.state(t) + i]);
-        let controls = DMatrix::from_fn(n, horizon - 1, |i, t| z[self.layout.control(t) + i]);
-        let cost = self.tracking.cost(&states, &controls);
-        let solution = Solution {
-            states,
-            controls,
-            cost,
-        };
-        self.verify(&solution)?;
-        Ok(solution)
+        let exact = solution.polish_status() == PolishStatus::Successful
+            && solution.pri_res() <= ACCEPT
+            && solution.dua_res() <= ACCEPT;
+        Ok((solution.x().to_vec(), exact))
     }
 
     /// Re-solves from a new start state, starting OSQP from the last solution.

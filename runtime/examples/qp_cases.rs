@@ -1,0 +1,114 @@
+//! Times the QP-constrained LQT on a set of problems at the valve size, T = 200 and 7
+//! coordinates, and prints OSQP's iterations (development aid):
+//! `cargo run --release -p taskc-runtime --features qp --example qp_cases`.
+//!
+//! The first case is the benchmark's reference with its limits; the others are random
+//! precisions visited in turn, with velocity limits at 60 % and position limits at 80 % of
+//! what the unconstrained motion reaches, which bind for much of the horizon.
+
+use std::time::Instant;
+
+use nalgebra::{DMatrix, DVector};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use taskc_runtime::gaussian::Gaussian;
+use taskc_runtime::lqt::qp::QpTracker;
+use taskc_runtime::lqt::{DoubleIntegrator, Limits, Reference, Tracking, riccati};
+
+const COORDINATES: usize = 7;
+const HORIZON: usize = 200;
+
+fn tracking(reference: Reference, control_weight: DMatrix<f64>) -> Tracking {
+    Tracking {
+        system: DoubleIntegrator {
+            coordinates: COORDINATES,
+            dt: 0.1,
+        },
+        reference,
+        control_weight,
+    }
+}
+
+/// The benchmark's problem: 7 targets of about 29 steps each, as an HSMM plan gives.
+fn benchmark() -> Tracking {
+    let n = COORDINATES;
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let targets: Vec<Gaussian> = (0..7)
+        .map(|_| {
+            let m = DMatrix::from_fn(2 * n, 2 * n, |_, _| rng.random_range(-1.0..1.0));
+            let covariance = (&m * m.transpose()) * 1e-3 + DMatrix::identity(2 * n, 2 * n) * 1e-4;
+            let mut mean = DVector::from_fn(2 * n, |_, _| rng.random_range(-0.5..0.5));
+            mean.rows_mut(n, n).fill(0.0);
+            Gaussian::new(mean, covariance)
+        })
+        .collect();
+    let sequence = (0..HORIZON).map(|t| (t * 7 / HORIZON).min(6)).collect();
+    let reference = Reference::from_gaussians(&targets, sequence, 2e-3, n).unwrap();
+    tracking(reference, DMatrix::identity(n, n) * 9.0)
+}
+
+fn random_spd(rng: &mut ChaCha8Rng, dim: usize, scale: f64) -> DMatrix<f64> {
+    let m = DMatrix::from_fn(dim, dim, |_, _| rng.random_range(-1.0..1.0));
+    (&m * m.transpose() + DMatrix::identity(dim, dim) * 0.1) * scale
+}
+
+fn random(seed: u64) -> Tracking {
+    let (n, targets) = (COORDINATES, 7);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut reference = Reference {
+        means: Vec::new(),
+        precisions: Vec::new(),
+        sequence: (0..HORIZON).map(|t| t * targets / HORIZON).collect(),
+    };
+    for _ in 0..targets {
+        reference.precisions.push(random_spd(&mut rng, 2 * n, 10.0));
+        let mean = DVector::from_fn(2 * n, |_, _| rng.random_range(-1.0..1.0));
+        reference.means.push(mean);
+    }
+    let control_weight = random_spd(&mut rng, n, 0.1);
+    tracking(reference, control_weight)
+}
+
+fn limits(problem: &Tracking, start: &DVector<f64>, benchmark: bool) -> Limits {
+    let n = COORDINATES;
+    let (free, _) = riccati::solve(problem, start).unwrap();
+    let fastest = free.states.rows(n, n).amax();
+    let farthest = free.states.rows(0, n).amax();
+    let mut limits = Limits::none(n);
+    limits.velocity = vec![(-0.6 * fastest, 0.6 * fastest); n];
+    limits.position = if benchmark {
+        vec![(-0.45, 0.45); n]
+    } else {
+        vec![(-0.8 * farthest, 0.8 * farthest); n]
+    };
+    limits
+}
+
+fn main() {
+    let start = DVector::zeros(2 * COORDINATES);
+    let cases =
+        std::iter::once((benchmark(), true)).chain((1..8).map(|seed| (random(seed), false)));
+    let mut total = 0.0;
+    for (index, (problem, benchmark)) in cases.enumerate() {
+        let limits = limits(&problem, &start, benchmark);
+        let (free, _) = riccati::solve(&problem, &start).unwrap();
+        let mut best = f64::INFINITY;
+        let mut report = String::new();
+        for _ in 0..5 {
+            let started = Instant::now();
+            let mut tracker = QpTracker::new(&problem, &start, &limits).unwrap();
+            report = match tracker.solve() {
+                Ok(solution) => format!(
+                    "{} iterations, cost {:.4} x the unconstrained",
+                    tracker.iterations,
+                    solution.cost / free.cost
+                ),
+                Err(error) => format!("error: {error}"),
+            };
+            best = best.min(started.elapsed().as_secs_f64() * 1e3);
+        }
+        total += best;
+        println!("case {index}: {best:6.2} ms, {report}");
+    }
+    println!("all cases: {total:.2} ms");
+}
