@@ -17,8 +17,25 @@ pub struct Clustering {
     pub iterations: usize,
 }
 
+/// `|a - b|^2`, summed in four interleaved lanes: one running sum would chain every
+/// addition on the one before and leave the vector units idle.
+#[inline(always)]
 fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
+    let mut lanes = [0.0; 4];
+    let (a_chunks, b_chunks) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = a_chunks
+        .remainder()
+        .iter()
+        .zip(b_chunks.remainder())
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum();
+    for (x, y) in a_chunks.zip(b_chunks) {
+        for lane in 0..4 {
+            let d = x[lane] - y[lane];
+            lanes[lane] += d * d;
+        }
+    }
+    (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]) + tail
 }
 
 /// k-means on the columns of `points` (D x N), deterministic from `seed`.
@@ -94,6 +111,7 @@ fn seed_centres(points: &DMatrix<f64>, k: usize, rng: &mut ChaCha8Rng) -> DMatri
 }
 
 /// Gives each point its nearest centroid; returns whether any label changed.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 fn assign(points: &DMatrix<f64>, centroids: &DMatrix<f64>, labels: &mut [usize]) -> bool {
     let mut changed = false;
     for (t, label) in labels.iter_mut().enumerate() {
@@ -115,11 +133,11 @@ fn assign(points: &DMatrix<f64>, centroids: &DMatrix<f64>, labels: &mut [usize])
 
 fn fill_empty_clusters(points: &DMatrix<f64>, centroids: &mut DMatrix<f64>, labels: &mut [usize]) {
     let k = centroids.ncols();
+    let mut counts = vec![0usize; k];
+    for &label in labels.iter() {
+        counts[label] += 1;
+    }
     for empty in 0..k {
-        let mut counts = vec![0usize; k];
-        for &label in labels.iter() {
-            counts[label] += 1;
-        }
         if counts[empty] > 0 {
             continue;
         }
@@ -138,6 +156,8 @@ fn fill_empty_clusters(points: &DMatrix<f64>, centroids: &mut DMatrix<f64>, labe
             }
         }
         if let Some((_, t)) = farthest {
+            counts[labels[t]] -= 1;
+            counts[empty] += 1;
             labels[t] = empty;
             centroids.set_column(empty, &points.column(t));
         }
