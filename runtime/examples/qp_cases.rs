@@ -6,12 +6,14 @@
 //! precisions visited in turn, with velocity limits at 60 % and position limits at 80 % of
 //! what the unconstrained motion reaches, which bind for much of the horizon.
 
+#[path = "../tests/common/tracking.rs"]
+mod tracking;
+
 use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use taskc_runtime::gaussian::Gaussian;
 use taskc_runtime::lqt::qp::QpTracker;
 use taskc_runtime::lqt::{DoubleIntegrator, Limits, Reference, Tracking, riccati};
 
@@ -27,24 +29,6 @@ fn tracking(reference: Reference, control_weight: DMatrix<f64>) -> Tracking {
         reference,
         control_weight,
     }
-}
-
-/// The benchmark's problem: 7 targets of about 29 steps each, as an HSMM plan gives.
-fn benchmark() -> Tracking {
-    let n = COORDINATES;
-    let mut rng = ChaCha8Rng::seed_from_u64(1);
-    let targets: Vec<Gaussian> = (0..7)
-        .map(|_| {
-            let m = DMatrix::from_fn(2 * n, 2 * n, |_, _| rng.random_range(-1.0..1.0));
-            let covariance = (&m * m.transpose()) * 1e-3 + DMatrix::identity(2 * n, 2 * n) * 1e-4;
-            let mut mean = DVector::from_fn(2 * n, |_, _| rng.random_range(-0.5..0.5));
-            mean.rows_mut(n, n).fill(0.0);
-            Gaussian::new(mean, covariance)
-        })
-        .collect();
-    let sequence = (0..HORIZON).map(|t| (t * 7 / HORIZON).min(6)).collect();
-    let reference = Reference::from_gaussians(&targets, sequence, 2e-3, n).unwrap();
-    tracking(reference, DMatrix::identity(n, n) * 9.0)
 }
 
 fn random_spd(rng: &mut ChaCha8Rng, dim: usize, scale: f64) -> DMatrix<f64> {
@@ -86,8 +70,8 @@ fn limits(problem: &Tracking, start: &DVector<f64>, benchmark: bool) -> Limits {
 
 fn main() {
     let start = DVector::zeros(2 * COORDINATES);
-    let cases =
-        std::iter::once((benchmark(), true)).chain((1..8).map(|seed| (random(seed), false)));
+    let cases = std::iter::once((tracking::valve_like().0, true))
+        .chain((1..8).map(|seed| (random(seed), false)));
     let mut total = 0.0;
     for (index, (problem, benchmark)) in cases.enumerate() {
         let limits = limits(&problem, &start, benchmark);

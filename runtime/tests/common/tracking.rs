@@ -1,0 +1,33 @@
+//! The LQT problem of the controller benchmarks at the valve size: T = 200 steps, 7
+//! coordinates (D = 14), a step-wise reference of 7 random targets of about 29 steps each,
+//! as an HSMM plan gives, tracked from rest at the origin.
+
+use nalgebra::{DMatrix, DVector};
+use rand::{RngExt, SeedableRng};
+use taskc_runtime::gaussian::Gaussian;
+use taskc_runtime::lqt::{DoubleIntegrator, Reference, Tracking};
+
+pub fn valve_like() -> (Tracking, DVector<f64>) {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let n = 7;
+    let targets: Vec<Gaussian> = (0..7)
+        .map(|_| {
+            let m = DMatrix::from_fn(2 * n, 2 * n, |_, _| rng.random_range(-1.0..1.0));
+            let covariance = (&m * m.transpose()) * 1e-3 + DMatrix::identity(2 * n, 2 * n) * 1e-4;
+            let mut mean = DVector::from_fn(2 * n, |_, _| rng.random_range(-0.5..0.5));
+            mean.rows_mut(n, n).fill(0.0);
+            Gaussian::new(mean, covariance)
+        })
+        .collect();
+    let sequence = (0..200).map(|t| (t * 7 / 200).min(6)).collect();
+    let reference = Reference::from_gaussians(&targets, sequence, 2e-3, n).unwrap();
+    let problem = Tracking {
+        system: DoubleIntegrator {
+            coordinates: n,
+            dt: 0.1,
+        },
+        reference,
+        control_weight: DMatrix::identity(n, n) * 9.0,
+    };
+    (problem, DVector::zeros(2 * n))
+}
