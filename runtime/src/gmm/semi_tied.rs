@@ -283,10 +283,12 @@ fn replace_row(
 ) -> Result<f64, Singular> {
     let dim = b.nrows();
     let delta: Vec<f64> = (0..dim).map(|e| row[e] - b[(d, e)]).collect();
-    let u: Vec<f64> = b_inverse.column(d).iter().copied().collect();
-    // v = delta^T B^-1, column by column of B^-1.
+    let u: Vec<f64> = b_inverse.column(d).as_slice().to_vec();
+    // v = delta^T B^-1, column by column of B^-1 (as slices: nalgebra's strided column
+    // iterators cost more than the products here).
     let v: Vec<f64> = b_inverse
-        .column_iter()
+        .as_slice()
+        .chunks_exact(dim)
         .map(|column| column.iter().zip(&delta).map(|(a, b)| a * b).sum())
         .collect();
     let denominator = 1.0 + delta.iter().zip(&u).map(|(a, b)| a * b).sum::<f64>();
