@@ -9,13 +9,15 @@
 #[path = "../tests/common/tracking.rs"]
 mod tracking;
 
+use tracking::random_spd;
+
 use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use taskc_runtime::lqt::qp::QpTracker;
-use taskc_runtime::lqt::{DoubleIntegrator, Limits, Reference, Tracking, riccati};
+use taskc_runtime::lqt::{DoubleIntegrator, Limits, Reference, Solution, Tracking, riccati};
 
 const COORDINATES: usize = 7;
 const HORIZON: usize = 200;
@@ -31,11 +33,6 @@ fn tracking(reference: Reference, control_weight: DMatrix<f64>) -> Tracking {
     }
 }
 
-fn random_spd(rng: &mut ChaCha8Rng, dim: usize, scale: f64) -> DMatrix<f64> {
-    let m = DMatrix::from_fn(dim, dim, |_, _| rng.random_range(-1.0..1.0));
-    (&m * m.transpose() + DMatrix::identity(dim, dim) * 0.1) * scale
-}
-
 fn random(seed: u64) -> Tracking {
     let (n, targets) = (COORDINATES, 7);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -45,17 +42,17 @@ fn random(seed: u64) -> Tracking {
         sequence: (0..HORIZON).map(|t| t * targets / HORIZON).collect(),
     };
     for _ in 0..targets {
-        reference.precisions.push(random_spd(&mut rng, 2 * n, 10.0));
+        reference.precisions.push(random_spd(2 * n, &mut rng, 10.0));
         let mean = DVector::from_fn(2 * n, |_, _| rng.random_range(-1.0..1.0));
         reference.means.push(mean);
     }
-    let control_weight = random_spd(&mut rng, n, 0.1);
+    let control_weight = random_spd(n, &mut rng, 0.1);
     tracking(reference, control_weight)
 }
 
-fn limits(problem: &Tracking, start: &DVector<f64>, benchmark: bool) -> Limits {
+/// Limits that bind on the unconstrained motion `free`.
+fn limits(free: &Solution, benchmark: bool) -> Limits {
     let n = COORDINATES;
-    let (free, _) = riccati::solve(problem, start).unwrap();
     let fastest = free.states.rows(n, n).amax();
     let farthest = free.states.rows(0, n).amax();
     let mut limits = Limits::none(n);
@@ -74,8 +71,8 @@ fn main() {
         .chain((1..8).map(|seed| (random(seed), false)));
     let mut total = 0.0;
     for (index, (problem, benchmark)) in cases.enumerate() {
-        let limits = limits(&problem, &start, benchmark);
         let (free, _) = riccati::solve(&problem, &start).unwrap();
+        let limits = limits(&free, benchmark);
         let mut best = f64::INFINITY;
         let mut report = String::new();
         for _ in 0..5 {

@@ -9,10 +9,10 @@ use taskc_runtime::lqt::{
     DoubleIntegrator, LqtError, Reference, Tracking, batch, renormalise_quaternions, riccati,
 };
 
-fn random_spd(dim: usize, rng: &mut ChaCha8Rng, scale: f64) -> DMatrix<f64> {
-    let m = DMatrix::from_fn(dim, dim, |_, _| rng.random_range(-1.0..1.0));
-    (&m * m.transpose() + DMatrix::identity(dim, dim) * 0.1) * scale
-}
+#[path = "common/tracking.rs"]
+mod tracking;
+
+use tracking::random_spd;
 
 /// A random problem: `targets` random references visited in random order over `horizon`
 /// steps; `cross` keeps the position-velocity cross terms of the precisions, otherwise they

@@ -1,9 +1,13 @@
 //! The LQT problem of the controller benchmarks at the valve size: T = 200 steps, 7
 //! coordinates (D = 14), a step-wise reference of 7 random targets of about 29 steps each,
-//! as an HSMM plan gives, tracked from rest at the origin.
+//! as an HSMM plan gives, tracked from rest at the origin; and random precisions for other
+//! problems.
+
+#![allow(dead_code)]
 
 use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use taskc_runtime::gaussian::Gaussian;
 use taskc_runtime::lqt::{DoubleIntegrator, Reference, Tracking};
 
@@ -30,4 +34,11 @@ pub fn valve_like() -> (Tracking, DVector<f64>) {
         control_weight: DMatrix::identity(n, n) * 9.0,
     };
     (problem, DVector::zeros(2 * n))
+}
+
+/// A random symmetric positive definite matrix, `(M M^T + 0.1 I) scale` with M uniform in
+/// [-1, 1].
+pub fn random_spd(dim: usize, rng: &mut ChaCha8Rng, scale: f64) -> DMatrix<f64> {
+    let m = DMatrix::from_fn(dim, dim, |_, _| rng.random_range(-1.0..1.0));
+    (&m * m.transpose() + DMatrix::identity(dim, dim) * 0.1) * scale
 }
