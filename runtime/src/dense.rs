@@ -3,7 +3,9 @@
 //! The models hold nalgebra matrices. Products, Cholesky factorisations and triangular
 //! inverses of the larger ones go through faer on the same column-major storage (no copies),
 //! which blocks them for the cache and runs them several times faster than nalgebra's
-//! generic loops; both libraries are column-major, so a matrix is a view in either. Small
+//! generic loops; both libraries are column-major, so a matrix is a view in either.
+//! Products with few rows go through [`crate::kernels::narrow_product`] instead, which
+//! keeps to 256-bit vectors. Small
 //! solves that run once per row of B are written out here on slices, where allocating a
 //! matrix would cost more than the arithmetic.
 
@@ -53,6 +55,10 @@ pub fn gemm(
     faer::linalg::matmul::matmul(view_mut(out), accum, a, b, alpha, Par::Seq);
 }
 
+/// Up to this many rows in a plain left factor, [`product`] uses
+/// [`crate::kernels::narrow_product`] instead of faer.
+pub const NARROW_ROWS: usize = 16;
+
 /// `op(a) op(b)` as a new matrix.
 pub fn product(a: &DMatrix<f64>, a_op: Op, b: &DMatrix<f64>, b_op: Op) -> DMatrix<f64> {
     let rows = if a_op == Op::Plain {
@@ -66,7 +72,17 @@ pub fn product(a: &DMatrix<f64>, a_op: Op, b: &DMatrix<f64>, b_op: Op) -> DMatri
         b.nrows()
     };
     let mut out = DMatrix::zeros(rows, cols);
-    gemm(&mut out, 1.0, a, a_op, b, b_op, false);
+    if a_op == Op::Plain && rows <= NARROW_ROWS {
+        let strides = match b_op {
+            Op::Plain => (1, b.nrows()),
+            Op::Transposed => (b.nrows(), 1),
+        };
+        let (out_slice, a, b) = (out.as_mut_slice(), a.as_slice(), b.as_slice());
+        crate::kernels::dispatch_dim!(rows, M => crate::kernels::narrow_product::<M>(out_slice, a, b, strides),
+            _ => crate::kernels::narrow_product_any(out_slice, a, b, strides, rows));
+    } else {
+        gemm(&mut out, 1.0, a, a_op, b, b_op, false);
+    }
     out
 }
 
@@ -165,8 +181,43 @@ impl CholeskyBatch {
 }
 
 /// Cholesky-Banachiewicz, row by row, on interleaved matrices (see [`CholeskyBatch`]).
-#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 fn factorise_batch(a: &mut [f64], n: usize, lanes: usize) -> bool {
+    crate::kernels::dispatch_dim!(lanes, L => factorise_lanes::<L>(a, n), _ => factorise_any(a, n, lanes))
+}
+
+/// [`factorise_batch`] for a number of matrices known at compile time: each entry of all
+/// of them is one fixed-size array, so the loops over the matrices unroll completely.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+fn factorise_lanes<const L: usize>(a: &mut [f64], n: usize) -> bool {
+    let entries = a.as_chunks_mut::<L>().0;
+    for i in 0..n {
+        let row_i = i * (i + 1) / 2;
+        for j in 0..=i {
+            let row_j = j * (j + 1) / 2;
+            let mut sum = entries[row_i + j];
+            for k in 0..j {
+                let (x, y) = (&entries[row_i + k], &entries[row_j + k]);
+                for m in 0..L {
+                    sum[m] = (-x[m]).mul_add(y[m], sum[m]);
+                }
+            }
+            if i == j {
+                if !sum.iter().all(|s| *s > 0.0 && s.is_finite()) {
+                    return false;
+                }
+                entries[row_i + j] = sum.map(f64::sqrt);
+            } else {
+                let diagonal = entries[row_j + j];
+                entries[row_i + j] = std::array::from_fn(|m| sum[m] / diagonal[m]);
+            }
+        }
+    }
+    true
+}
+
+/// [`factorise_batch`] for any number of matrices, with the same operations.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+fn factorise_any(a: &mut [f64], n: usize, lanes: usize) -> bool {
     let mut sum = vec![0.0; lanes];
     for i in 0..n {
         let row_i = i * (i + 1) / 2;
@@ -177,7 +228,7 @@ fn factorise_batch(a: &mut [f64], n: usize, lanes: usize) -> bool {
                 let l_ik = &a[(row_i + k) * lanes..(row_i + k + 1) * lanes];
                 let l_jk = &a[(row_j + k) * lanes..(row_j + k + 1) * lanes];
                 for ((s, x), y) in sum.iter_mut().zip(l_ik).zip(l_jk) {
-                    *s -= x * y;
+                    *s = (-x).mul_add(*y, *s);
                 }
             }
             let out_at = (row_i + j) * lanes;
@@ -261,6 +312,27 @@ mod tests {
         }
         let indefinite = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
         assert!(cholesky(&indefinite).is_none());
+    }
+
+    #[test]
+    fn fixed_and_general_batch_factorisations_agree_bit_for_bit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for lanes in [1, 3, 14, 16] {
+            let n = 6;
+            let mut packed = vec![0.0; n * (n + 1) / 2 * lanes];
+            for m in 0..lanes {
+                let a = random_spd(n, &mut rng);
+                for i in 0..n {
+                    for j in 0..=i {
+                        packed[(i * (i + 1) / 2 + j) * lanes + m] = a[(i, j)];
+                    }
+                }
+            }
+            let mut general = packed.clone();
+            assert!(factorise_batch(&mut packed, n, lanes));
+            assert!(factorise_any(&mut general, n, lanes));
+            assert_eq!(packed, general, "{lanes} matrices");
+        }
     }
 
     #[test]

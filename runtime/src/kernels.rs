@@ -3,6 +3,8 @@
 //! vectorises them completely. Each kernel is also compiled for AVX2 with FMA and chosen at
 //! run time when the processor has it, so the binary stays portable. Fixed and general
 //! versions compute the same sums in the same order, so the choice never changes a bit.
+//! Multiply-adds that are written `mul_add` are fused in every version, in hardware with
+//! FMA and in software without it (slower, same bits).
 
 /// Calls `$fixed` with the const `$d` bound to `$dim` when it is between 1 and 16, else
 /// `$general`.
@@ -94,7 +96,7 @@ pub fn centred_rows<const D: usize>(
     for (t, h) in weights.clone() {
         let x = &columns[t];
         for d in 0..D {
-            sum[d] += h * x[d];
+            sum[d] = h.mul_add(x[d], sum[d]);
         }
     }
     for value in &mut sum {
@@ -122,7 +124,7 @@ pub fn centred_rows_any(
     mean.iter_mut().for_each(|m| *m = 0.0);
     for (t, h) in weights.clone() {
         for (m, v) in mean.iter_mut().zip(&points[t * dim..(t + 1) * dim]) {
-            *m += h * v;
+            *m = h.mul_add(*v, *m);
         }
     }
     mean.iter_mut().for_each(|m| *m /= total);
@@ -158,8 +160,8 @@ pub fn gram<const D: usize>(gram: &mut [f64], w: &[f64]) {
         for row in rows {
             let (a, b) = (row[c], if paired { row[c + 1] } else { 0.0 });
             for r in start..D {
-                first[r] += a * row[r];
-                second[r] += b * row[r];
+                first[r] = a.mul_add(row[r], first[r]);
+                second[r] = b.mul_add(row[r], second[r]);
             }
         }
         out[c] = first;
@@ -187,7 +189,7 @@ pub fn gram_any(gram: &mut [f64], w: &[f64], dim: usize) {
         for row in w.chunks_exact(dim) {
             let a = row[c];
             for r in start..dim {
-                column[r] += a * row[r];
+                column[r] = a.mul_add(row[r], column[r]);
             }
         }
     }
@@ -303,6 +305,110 @@ fn distance_group<const G: usize>(out: &mut [f64], z_by_dim: &[f64], n: usize, g
     }
 }
 
+/// `z[d n + t] = sum_e B[d, e] X[e, t]` for the n datapoints of X (D x n, column-major) and
+/// B (D x D, column-major): the datapoints projected into the basis and laid out by latent
+/// coordinate, as [`tied_distances`] reads them.
+///
+/// The loops run over blocks of [`LANES`] datapoints, keeping the block's D sums in
+/// registers while the columns of B stream past, so that every store writes one whole
+/// register of a coordinate's row.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+pub fn project<const D: usize>(z: &mut [f64], b: &[f64], points: &[f64]) {
+    let n = points.len() / D;
+    let columns: &[[f64; D]] = points.as_chunks::<D>().0;
+    let b_columns: &[[f64; D]] = b.as_chunks::<D>().0;
+    let full = n / LANES * LANES;
+    for t0 in (0..full).step_by(LANES) {
+        let mut sums = [[0.0; LANES]; D];
+        for (e, b_column) in b_columns.iter().enumerate() {
+            let x: [f64; LANES] = std::array::from_fn(|lane| columns[t0 + lane][e]);
+            for d in 0..D {
+                for lane in 0..LANES {
+                    sums[d][lane] = b_column[d].mul_add(x[lane], sums[d][lane]);
+                }
+            }
+        }
+        for (d, sum) in sums.iter().enumerate() {
+            z[d * n + t0..d * n + t0 + LANES].copy_from_slice(sum);
+        }
+    }
+    for (t, x) in columns.iter().enumerate().skip(full) {
+        for d in 0..D {
+            let mut sum = 0.0;
+            for (b_column, x_e) in b_columns.iter().zip(x) {
+                sum = b_column[d].mul_add(*x_e, sum);
+            }
+            z[d * n + t] = sum;
+        }
+    }
+}
+
+/// [`project`] for any dimension, adding in the same order.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+pub fn project_any(z: &mut [f64], b: &[f64], points: &[f64], dim: usize) {
+    let n = points.len() / dim;
+    for t in 0..n {
+        let x = &points[t * dim..(t + 1) * dim];
+        for d in 0..dim {
+            let mut sum = 0.0;
+            for (e, x_e) in x.iter().enumerate() {
+                sum = b[e * dim + d].mul_add(*x_e, sum);
+            }
+            z[d * n + t] = sum;
+        }
+    }
+}
+
+/// `out = A B` for A with M rows (column-major, `inner` columns) and B with `cols` columns,
+/// whose entry (l, c) is `b[l strides.0 + c strides.1]`; `out` is M x `cols`, column-major.
+/// Each entry is summed over l in order.
+///
+/// This serves the small products of EM, which have a few rows. faer would run them with
+/// 512-bit instructions where the processor has them, and on the Xeon these numbers come
+/// from, the code that runs after even one such small product is slower for tens of
+/// microseconds: one 14 x 98 product before the valve model's E-step made it 29 us slower,
+/// in an EM iteration of 210 us. Keeping to 256-bit vectors took the valve training from
+/// 11.5 to 10.1 ms.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+pub fn narrow_product<const M: usize>(
+    out: &mut [f64],
+    a: &[f64],
+    b: &[f64],
+    strides: (usize, usize),
+) {
+    let a_columns: &[[f64; M]] = a.as_chunks::<M>().0;
+    for (c, column) in out.as_chunks_mut::<M>().0.iter_mut().enumerate() {
+        let mut sum = [0.0; M];
+        for (l, a_column) in a_columns.iter().enumerate() {
+            let factor = b[l * strides.0 + c * strides.1];
+            for r in 0..M {
+                sum[r] += a_column[r] * factor;
+            }
+        }
+        *column = sum;
+    }
+}
+
+/// [`narrow_product`] for any number of rows, adding in the same order.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+pub fn narrow_product_any(
+    out: &mut [f64],
+    a: &[f64],
+    b: &[f64],
+    strides: (usize, usize),
+    rows: usize,
+) {
+    for (c, column) in out.chunks_exact_mut(rows).enumerate() {
+        column.iter_mut().for_each(|v| *v = 0.0);
+        for (l, a_column) in a.chunks_exact(rows).enumerate() {
+            let factor = b[l * strides.0 + c * strides.1];
+            for (value, a_r) in column.iter_mut().zip(a_column) {
+                *value += a_r * factor;
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -375,6 +481,62 @@ mod tests {
                         (out[t * k + i] - expected).abs() < 1e-12,
                         "k {k}, t {t}, i {i}"
                     );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn fixed_and_general_projections_agree_bit_for_bit_and_with_the_product() {
+        for dim in 1..=18 {
+            // 11 datapoints: two blocks of four and a tail.
+            let n = 11;
+            let points: Vec<f64> = (0..dim * n)
+                .map(|v| ((v * 37 % 11) as f64 - 5.0) * 0.37)
+                .collect();
+            let b: Vec<f64> = (0..dim * dim)
+                .map(|v| ((v * 13 % 7) as f64 - 3.0) * 0.21)
+                .collect();
+            let mut fixed = vec![f64::NAN; dim * n];
+            let mut general = vec![f64::NAN; dim * n];
+            dispatch_dim!(dim, D => project::<D>(&mut fixed, &b, &points), _ => project_any(&mut fixed, &b, &points, dim));
+            project_any(&mut general, &b, &points, dim);
+            assert_eq!(fixed, general, "dimension {dim}");
+            for t in 0..n {
+                for d in 0..dim {
+                    let expected: f64 =
+                        (0..dim).map(|e| b[e * dim + d] * points[t * dim + e]).sum();
+                    assert!((fixed[d * n + t] - expected).abs() < 1e-12);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn fixed_and_general_narrow_products_agree_bit_for_bit_and_with_the_product() {
+        for rows in 1..=18 {
+            let (inner, cols) = (5, 9);
+            let a: Vec<f64> = (0..rows * inner)
+                .map(|v| ((v * 37 % 11) as f64 - 5.0) * 0.37)
+                .collect();
+            let b: Vec<f64> = (0..inner * cols)
+                .map(|v| ((v * 13 % 7) as f64 - 3.0) * 0.21)
+                .collect();
+            // B plain (inner x cols) and transposed (stored cols x inner).
+            for strides in [(1, inner), (cols, 1)] {
+                let mut fixed = vec![f64::NAN; rows * cols];
+                let mut general = vec![f64::NAN; rows * cols];
+                dispatch_dim!(rows, M => narrow_product::<M>(&mut fixed, &a, &b, strides),
+                    _ => narrow_product_any(&mut fixed, &a, &b, strides, rows));
+                narrow_product_any(&mut general, &a, &b, strides, rows);
+                assert_eq!(fixed, general, "rows {rows}");
+                for r in 0..rows {
+                    for c in 0..cols {
+                        let expected: f64 = (0..inner)
+                            .map(|l| a[l * rows + r] * b[l * strides.0 + c * strides.1])
+                            .sum();
+                        assert!((fixed[c * rows + r] - expected).abs() < 1e-12);
+                    }
                 }
             }
         }

@@ -175,8 +175,8 @@ impl Evaluator {
     }
 
     /// `constants[i] - 1/2 sum_j (tied Mahalanobis distance)` for every component and
-    /// datapoint. Each frame's datapoints are projected once, `(B X)^T`, by one matrix
-    /// product that leaves each latent coordinate contiguous over the datapoints.
+    /// datapoint. Each frame's datapoints are projected once, `(B X)^T`, with each latent
+    /// coordinate contiguous over the datapoints (see [`project`]).
     fn tied_values(
         &self,
         frames: &[TiedFrame],
@@ -186,10 +186,10 @@ impl Evaluator {
         let (k, n) = (self.components(), data.points());
         let distances = |j: usize, out: &mut [f64]| {
             let frame = &frames[j];
-            let z = crate::dense::product(data.frame(j), Op::Transposed, &frame.b, Op::Transposed);
+            let z = project(data.frame(j), &frame.b);
             crate::kernels::tied_distances(
                 out,
-                z.as_slice(),
+                &z,
                 n,
                 &frame.projected_means,
                 &frame.inverse_diagonals,
@@ -306,6 +306,23 @@ impl Evaluator {
     }
 }
 
+/// `(B X)^T` of the datapoints X (D x n), as a column-major n x D matrix: each latent
+/// coordinate contiguous over the datapoints. Up to 16 dimensions by a kernel of 256-bit
+/// vectors (see [`crate::kernels::narrow_product`] for why not faer), above by faer.
+fn project(x: &DMatrix<f64>, b: &DMatrix<f64>) -> Vec<f64> {
+    let dim = x.nrows();
+    if dim > crate::dense::NARROW_ROWS {
+        return crate::dense::product(x, Op::Transposed, b, Op::Transposed)
+            .data
+            .into();
+    }
+    let mut z = vec![0.0; x.len()];
+    let (b, points) = (b.as_slice(), x.as_slice());
+    crate::kernels::dispatch_dim!(dim, D => crate::kernels::project::<D>(&mut z, b, points),
+        _ => crate::kernels::project_any(&mut z, b, points, dim));
+    z
+}
+
 /// `row[t] -= 1/2 lb_t`, where `lb_t` is a lower bound of the Mahalanobis distance of
 /// datapoint t: the larger of `|d|^2 / spread` and the sum of squares of the first rows of
 /// `P d`, with `d = x_t - mean`.
@@ -400,6 +417,8 @@ pub fn responsibilities(log_joint: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64),
     let (k, n) = log_joint.shape();
     let mut gamma = DMatrix::zeros(k, n);
     let mut total = 0.0;
+    // The column sums lie in [1, K]: their logarithms are summed as one product.
+    let mut sums = LogProduct::new();
     let columns = log_joint.as_slice().chunks_exact(k);
     for (column, out) in columns.zip(gamma.as_mut_slice().chunks_exact_mut(k)) {
         // A NaN is kept, so that it is reported rather than skipped.
@@ -420,12 +439,50 @@ pub fn responsibilities(log_joint: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64),
                 sum += *h;
             }
         }
+        let scale = 1.0 / sum;
         for h in out.iter_mut() {
-            *h /= sum;
+            *h *= scale;
         }
-        total += max + sum.ln();
+        total += max;
+        sums.push(sum);
     }
-    Ok((gamma, total))
+    Ok((gamma, total + sums.ln()))
+}
+
+/// `ln prod_t s_t` of positive factors, with one logarithm per few hundred factors instead
+/// of one each: the running product is folded into the sum of logarithms before it can
+/// leave the range of doubles.
+struct LogProduct {
+    product: f64,
+    logs: f64,
+}
+
+impl LogProduct {
+    /// Factors this far from 1 are taken by their logarithm at once.
+    const FAR: f64 = 1e100;
+
+    fn new() -> LogProduct {
+        LogProduct {
+            product: 1.0,
+            logs: 0.0,
+        }
+    }
+
+    fn push(&mut self, factor: f64) {
+        if !(1.0 / Self::FAR..=Self::FAR).contains(&factor) {
+            self.logs += factor.ln();
+            return;
+        }
+        self.product *= factor;
+        if !(1.0 / Self::FAR..=Self::FAR).contains(&self.product) {
+            self.logs += self.product.ln();
+            self.product = 1.0;
+        }
+    }
+
+    fn ln(&self) -> f64 {
+        self.logs + self.product.ln()
+    }
 }
 
 /// The total `sum_t ln sum_i exp(value_ti - penalty_i)` of log joint densities that
@@ -443,18 +500,19 @@ pub fn without_penalties(gamma: &DMatrix<f64>, penalised: f64, penalties: &[f64]
     let factors: Vec<f64> = penalties.iter().map(|p| (-p - largest).exp()).collect();
     let k = penalties.len();
     let mut total = penalised;
+    let mut sums = LogProduct::new();
     for column in gamma.as_slice().chunks_exact(k) {
         let sum: f64 = column.iter().zip(&factors).map(|(h, f)| h * f).sum();
-        total += largest
-            + if sum.is_normal() {
-                sum.ln()
-            } else {
-                // The components this datapoint belongs to are penalised far less than
-                // the least penalised one: shift by theirs instead.
-                exact_column_sum(column, penalties)
-            };
+        total += largest;
+        if sum.is_normal() {
+            sums.push(sum);
+        } else {
+            // The components this datapoint belongs to are penalised far less than the
+            // least penalised one: shift by theirs instead.
+            total += exact_column_sum(column, penalties);
+        }
     }
-    total
+    total + sums.ln()
 }
 
 /// `ln sum_i gamma_i exp(-penalty_i) - max_i(-penalty_i)` over the components with a
@@ -510,6 +568,26 @@ mod tests {
         let (gamma, penalised) = responsibilities(&joint).unwrap();
         let total = without_penalties(&gamma, penalised, &penalties);
         assert!((total - direct(&joint, &penalties)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_log_product_equals_the_sum_of_logarithms() {
+        // Factors that drive the running product past both ends of the range, and single
+        // factors beyond it.
+        let factors: Vec<f64> = (0..2000)
+            .map(|t| match t % 7 {
+                0 => 1e-150,
+                1 => 1e120,
+                _ => 1.0 + (t % 13) as f64 * 0.5,
+            })
+            .chain([1e-300, 1e300, f64::MIN_POSITIVE])
+            .collect();
+        let mut product = LogProduct::new();
+        for &factor in &factors {
+            product.push(factor);
+        }
+        let direct: f64 = factors.iter().map(|f| f.ln()).sum();
+        assert!((product.ln() - direct).abs() < 1e-12 * direct.abs());
     }
 
     #[test]

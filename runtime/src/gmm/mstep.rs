@@ -72,7 +72,7 @@ pub fn m_step(
                     )
                 });
             let (means, scatters): (Vec<_>, Vec<_>) = moments.into_iter().unzip();
-            tie(j, means, scatters, settings, previous)
+            tie(j, means, scatters, settings, previous, iteration)
         });
     let frames = frames.into_iter().collect::<Result<Vec<_>, _>>()?;
     Ok(TpGmm {
@@ -99,6 +99,11 @@ fn supports(gamma: &DMatrix<f64>) -> (Vec<f64>, Vec<Vec<usize>>) {
     (weights, active)
 }
 
+/// The semi-tied update starts from the inverse of B that the last iteration's rank-one
+/// updates kept current, except every this many iterations, when it is computed afresh so
+/// that rounding cannot accumulate (see [`semi_tied::update_carried`]).
+pub const FRESH_INVERSE_EVERY: usize = 8;
+
 /// Eq. 10: full covariances for alpha = 0; otherwise the semi-tied update, blended with the
 /// sample covariances for 0 < alpha < 1. For alpha = 1 the covariances are left to be
 /// composed when training ends, since the E-step works from B and the diagonals alone.
@@ -108,6 +113,7 @@ fn tie(
     scatters: Vec<Scatter>,
     settings: &EmSettings,
     previous: Option<&TpGmm>,
+    iteration: usize,
 ) -> Result<FrameGaussians, TrainError> {
     if settings.alpha == 0.0 {
         let covariances = scatters
@@ -121,14 +127,19 @@ fn tie(
         });
     }
     let dim = means[0].len();
-    let start = previous
-        .and_then(|model| model.frames[j].semi_tied.as_ref())
-        .map_or_else(
-            || DMatrix::identity(dim, dim) * settings.b0,
-            |semi_tied| semi_tied.b.clone(),
-        );
-    let semi_tied = semi_tied::update(start, &scatters, settings.sweeps)
-        .map_err(|_| TrainError::SingularBasis { frame: j + 1 })?;
+    let previous = previous.and_then(|model| model.frames[j].semi_tied.as_ref());
+    let fitted = match previous {
+        None => semi_tied::update(
+            DMatrix::identity(dim, dim) * settings.b0,
+            &scatters,
+            settings.sweeps,
+        ),
+        Some(previous) if iteration.is_multiple_of(FRESH_INVERSE_EVERY) => {
+            semi_tied::update(previous.b.clone(), &scatters, settings.sweeps)
+        }
+        Some(previous) => semi_tied::update_carried(previous, &scatters, settings.sweeps),
+    };
+    let semi_tied = fitted.map_err(|_| TrainError::SingularBasis { frame: j + 1 })?;
     let covariances = if settings.alpha < 1.0 {
         let samples: Vec<DMatrix<f64>> = scatters
             .into_iter()

@@ -66,8 +66,26 @@ impl Scatter {
 }
 
 /// Runs `sweeps` sweeps of the row-by-row update on `b`.
-pub fn update(
+pub fn update(b: DMatrix<f64>, scatters: &[Scatter], sweeps: usize) -> Result<SemiTied, Singular> {
+    fit(b, None, scatters, sweeps)
+}
+
+/// [`update`] from the basis of the last EM iteration, starting its first sweep from the
+/// inverse and determinant that the rank-one updates kept current instead of a fresh LU
+/// factorisation. Rounding then accumulates over the iterations, so the caller refreshes
+/// from time to time with [`update`].
+pub fn update_carried(
+    previous: &SemiTied,
+    scatters: &[Scatter],
+    sweeps: usize,
+) -> Result<SemiTied, Singular> {
+    let carried = (previous.h.clone(), previous.log_abs_det_b);
+    fit(previous.b.clone(), Some(carried), scatters, sweeps)
+}
+
+fn fit(
     mut b: DMatrix<f64>,
+    mut carried: Option<(DMatrix<f64>, f64)>,
     scatters: &[Scatter],
     sweeps: usize,
 ) -> Result<SemiTied, Singular> {
@@ -79,13 +97,15 @@ pub fn update(
     let mut log_abs_det_b = 0.0;
     let mut row = vec![0.0; dim];
     for _ in 0..sweeps {
-        // A fresh inverse at the start of each sweep keeps rounding from accumulating.
-        let lu = b.clone().lu();
-        log_abs_det_b = lu.u().diagonal().iter().map(|u| u.abs().ln()).sum();
-        b_inverse = lu.try_inverse().ok_or(Singular)?;
+        // Otherwise a fresh inverse at the start of each sweep keeps rounding from
+        // accumulating.
+        (b_inverse, log_abs_det_b) = match carried.take() {
+            Some(carried) => carried,
+            None => inverse(&b)?,
+        };
         let diagonals = diagonals_with(&b, scatters, &stacked);
         // Column d holds G_d of Eq. 7, packed: sum_i n_i / diag_i[d] S_i for every d at once.
-        let weights = DMatrix::from_fn(scatters.len(), dim, |i, d| {
+        let weights = DMatrix::from_fn(dim, scatters.len(), |d, i| {
             scatters[i].weight / diagonals[i][d]
         });
         // The G_d depend on B only through the diagonals of the sweep's start, so they are
@@ -117,6 +137,13 @@ pub fn update(
     })
 }
 
+/// `B^-1` and `ln |det B|` by LU factorisation.
+fn inverse(b: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64), Singular> {
+    let lu = b.clone().lu();
+    let log_abs_det = lu.u().diagonal().iter().map(|u| u.abs().ln()).sum();
+    Ok((lu.try_inverse().ok_or(Singular)?, log_abs_det))
+}
+
 /// Up to this dimension the `G_d` are factorised together, interleaved (see
 /// [`crate::dense::CholeskyBatch`]); above it, each through faer when its row comes, while
 /// it is in the cache: all D factors of the whole-body model would take 6.6 MB.
@@ -131,13 +158,13 @@ enum GMatrices {
 
 impl GMatrices {
     /// From the packed covariances (`D (D + 1) / 2 x K`) and the weights `n_i / diag_i[d]`
-    /// (K x D): `G_d = sum_i weights[i, d] S_i`.
+    /// (D x K): `G_d = sum_i weights[d, i] S_i`.
     fn new(packed: &DMatrix<f64>, weights: &DMatrix<f64>) -> Result<GMatrices, Singular> {
         use crate::dense::Op;
-        let dim = weights.ncols();
+        let dim = weights.nrows();
         if dim <= SMALL_DIM {
             // D x D(D+1)/2: entry e of every G_d together, as the batch wants them.
-            let by_entry = crate::dense::product(weights, Op::Transposed, packed, Op::Transposed);
+            let by_entry = crate::dense::product(weights, Op::Plain, packed, Op::Transposed);
             let batch =
                 crate::dense::CholeskyBatch::new(by_entry.data.into(), dim, dim).ok_or(Singular)?;
             return Ok(GMatrices::Batch(batch));
@@ -146,7 +173,7 @@ impl GMatrices {
             packed,
             Op::Plain,
             weights,
-            Op::Plain,
+            Op::Transposed,
         )))
     }
 
@@ -361,6 +388,28 @@ mod tests {
             let log_det = fitted.b.clone().lu().determinant().abs().ln();
             assert!((fitted.log_abs_det_b - log_det).abs() < 1e-9);
             b = fitted.b;
+        }
+    }
+
+    #[test]
+    fn a_carried_inverse_stays_exact_and_fits_what_a_fresh_one_does() {
+        // Seven updates in a row from the carried inverse, as between two refreshes in
+        // training, against the same updates each from a fresh LU inverse.
+        let mut rng = ChaCha8Rng::seed_from_u64(14);
+        let s: Vec<DMatrix<f64>> = (0..5).map(|_| random_spd(8, &mut rng)).collect();
+        let n = [10.0, 20.0, 5.0, 40.0, 7.0];
+        let mut carried = update(DMatrix::identity(8, 8) * 0.1, &scatters(&s, &n), 1).unwrap();
+        let mut fresh = carried.clone();
+        for _ in 0..7 {
+            carried = update_carried(&carried, &scatters(&s, &n), 1).unwrap();
+            fresh = update(fresh.b, &scatters(&s, &n), 1).unwrap();
+        }
+        assert!((&carried.h * &carried.b - DMatrix::identity(8, 8)).amax() < 1e-10);
+        let log_det = carried.b.clone().lu().determinant().abs().ln();
+        assert!((carried.log_abs_det_b - log_det).abs() < 1e-10);
+        assert!((&carried.b - &fresh.b).amax() < 1e-9 * fresh.b.amax());
+        for (a, b) in carried.diagonals.iter().zip(&fresh.diagonals) {
+            assert!((a - b).amax() < 1e-9 * b.amax());
         }
     }
 
