@@ -50,7 +50,8 @@ fn bench(c: &mut Criterion) {
     let dance = dance();
     for (mode, parallel) in [("sequential", false), ("parallel", true)] {
         let settings = valve_settings(parallel);
-        // The iteration is timed where training spends it: from a model a few iterations in.
+        // The iteration is timed where training spends it: from a model a few iterations in,
+        // one of the seven in eight that start from the carried inverse of B.
         let mut model = initial_model(&valve, &settings).unwrap();
         for iteration in 0..5 {
             model = em_iteration(&valve, &model, &settings, iteration)

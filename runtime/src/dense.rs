@@ -290,7 +290,7 @@ mod tests {
     }
 
     #[test]
-    fn faer_kernels_agree_with_nalgebra() {
+    fn faer_and_narrow_kernels_agree_with_nalgebra() {
         let mut rng = ChaCha8Rng::seed_from_u64(8);
         for n in [1, 3, 14, 40, 94] {
             let a = random_spd(n, &mut rng);

@@ -49,7 +49,9 @@ pub struct EmSettings {
     /// Row-by-row sweeps over B per EM iteration.
     pub sweeps: usize,
     /// Spread the E-step and the M-step over the rayon pool. The results are bit-identical
-    /// to a sequential run.
+    /// to a sequential run. It pays at the whole-body size (K = 75, D = 94: 9.5 -> 5.7 ms
+    /// per iteration on 2 cores); at the valve size (K = 7, D = 14, two frames) handing the
+    /// frames to the pool costs more than it saves (0.16 -> 0.22 ms).
     pub parallel: bool,
 }
 
