@@ -5,9 +5,8 @@
 //! which blocks them for the cache and runs them several times faster than nalgebra's
 //! generic loops; both libraries are column-major, so a matrix is a view in either.
 //! Products with few rows go through [`crate::kernels::narrow_product`] instead, which
-//! keeps to 256-bit vectors. Small
-//! solves that run once per row of B are written out here on slices, where allocating a
-//! matrix would cost more than the arithmetic.
+//! keeps to 256-bit vectors. Small solves that run once per row of B are written out here
+//! on slices, where allocating a matrix would cost more than the arithmetic.
 
 use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
 use faer::{Accum, MatMut, MatRef, Par};

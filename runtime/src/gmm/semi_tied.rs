@@ -11,7 +11,8 @@
 //! starts at `b0^D` and each row update makes it `s c_d G_d^-1 c_d^T > 0`), so column d of
 //! `B^-1` serves as `c_d`. `B^-1` is computed once per sweep and then kept current with a
 //! Sherman-Morrison rank-one update after each row: O(D^2) per row instead of a fresh
-//! O(D^3) inverse.
+//! O(D^3) inverse. EM may also start an iteration's first sweep from the inverse the last
+//! iteration ended with ([`update_carried`]), refreshing it now and then.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -97,8 +98,8 @@ fn fit(
     let mut log_abs_det_b = 0.0;
     let mut row = vec![0.0; dim];
     for _ in 0..sweeps {
-        // Otherwise a fresh inverse at the start of each sweep keeps rounding from
-        // accumulating.
+        // Only the first sweep may start from a carried inverse: a fresh one at the start
+        // of every other sweep keeps rounding from accumulating.
         (b_inverse, log_abs_det_b) = match carried.take() {
             Some(carried) => carried,
             None => inverse(&b)?,
