@@ -9,29 +9,18 @@
 #[path = "../tests/common/tracking.rs"]
 mod tracking;
 
-use tracking::random_spd;
+use tracking::{random_spd, tracking};
 
 use std::time::Instant;
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use taskc_runtime::lqt::qp::QpTracker;
-use taskc_runtime::lqt::{DoubleIntegrator, Limits, Reference, Solution, Tracking, riccati};
+use taskc_runtime::lqt::{Limits, Reference, Solution, Tracking, riccati};
 
 const COORDINATES: usize = 7;
 const HORIZON: usize = 200;
-
-fn tracking(reference: Reference, control_weight: DMatrix<f64>) -> Tracking {
-    Tracking {
-        system: DoubleIntegrator {
-            coordinates: COORDINATES,
-            dt: 0.1,
-        },
-        reference,
-        control_weight,
-    }
-}
 
 fn random(seed: u64) -> Tracking {
     let (n, targets) = (COORDINATES, 7);

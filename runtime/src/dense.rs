@@ -71,7 +71,7 @@ pub fn product(a: &DMatrix<f64>, a_op: Op, b: &DMatrix<f64>, b_op: Op) -> DMatri
         b.nrows()
     };
     let mut out = DMatrix::zeros(rows, cols);
-    if a_op == Op::Plain && rows <= NARROW_ROWS {
+    if a_op == Op::Plain && (1..=NARROW_ROWS).contains(&rows) {
         let strides = match b_op {
             Op::Plain => (1, b.nrows()),
             Op::Transposed => (b.nrows(), 1),

@@ -413,12 +413,24 @@ pub fn narrow_product_any(
 mod tests {
     use super::*;
 
+    /// `len` values in [-1.85, 1.85], repeating every 11.
+    fn values(len: usize) -> Vec<f64> {
+        (0..len)
+            .map(|v| ((v * 37 % 11) as f64 - 5.0) * 0.37)
+            .collect()
+    }
+
+    /// `len` values in [-0.63, 0.63], repeating every 7.
+    fn other_values(len: usize) -> Vec<f64> {
+        (0..len)
+            .map(|v| ((v * 13 % 7) as f64 - 3.0) * 0.21)
+            .collect()
+    }
+
     #[test]
     fn fixed_and_general_gram_kernels_agree_bit_for_bit() {
         for dim in 1..=18 {
-            let w: Vec<f64> = (0..dim * 9)
-                .map(|v| ((v * 37 % 11) as f64 - 5.0) * 0.37)
-                .collect();
+            let w: Vec<f64> = values(dim * 9);
             let mut fixed = vec![0.5; dim * dim];
             let mut general = vec![0.5; dim * dim];
             dispatch_dim!(dim, D => gram::<D>(&mut fixed, &w), _ => gram_any(&mut fixed, &w, dim));
@@ -438,9 +450,7 @@ mod tests {
     #[test]
     fn fixed_and_general_centred_rows_agree_bit_for_bit() {
         for dim in 1..=18 {
-            let points: Vec<f64> = (0..dim * 9)
-                .map(|v| ((v * 37 % 11) as f64 - 5.0) * 0.37)
-                .collect();
+            let points: Vec<f64> = values(dim * 9);
             let weights = [(1usize, 0.25), (4, 1.0), (7, 0.5)];
             let (mut mean_a, mut rows_a) = (vec![0.0; dim], vec![0.0; 3 * dim]);
             let (mut mean_b, mut rows_b) = (vec![0.0; dim], vec![0.0; 3 * dim]);
@@ -491,12 +501,8 @@ mod tests {
         for dim in 1..=18 {
             // 11 datapoints: two blocks of four and a tail.
             let n = 11;
-            let points: Vec<f64> = (0..dim * n)
-                .map(|v| ((v * 37 % 11) as f64 - 5.0) * 0.37)
-                .collect();
-            let b: Vec<f64> = (0..dim * dim)
-                .map(|v| ((v * 13 % 7) as f64 - 3.0) * 0.21)
-                .collect();
+            let points: Vec<f64> = values(dim * n);
+            let b: Vec<f64> = other_values(dim * dim);
             let mut fixed = vec![f64::NAN; dim * n];
             let mut general = vec![f64::NAN; dim * n];
             dispatch_dim!(dim, D => project::<D>(&mut fixed, &b, &points), _ => project_any(&mut fixed, &b, &points, dim));
@@ -516,12 +522,8 @@ mod tests {
     fn fixed_and_general_narrow_products_agree_bit_for_bit_and_with_the_product() {
         for rows in 1..=18 {
             let (inner, cols) = (5, 9);
-            let a: Vec<f64> = (0..rows * inner)
-                .map(|v| ((v * 37 % 11) as f64 - 5.0) * 0.37)
-                .collect();
-            let b: Vec<f64> = (0..inner * cols)
-                .map(|v| ((v * 13 % 7) as f64 - 3.0) * 0.21)
-                .collect();
+            let a: Vec<f64> = values(rows * inner);
+            let b: Vec<f64> = other_values(inner * cols);
             // B plain (inner x cols) and transposed (stored cols x inner).
             for strides in [(1, inner), (cols, 1)] {
                 let mut fixed = vec![f64::NAN; rows * cols];

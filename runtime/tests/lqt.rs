@@ -5,14 +5,12 @@ use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use taskc_runtime::gaussian::Gaussian;
-use taskc_runtime::lqt::{
-    DoubleIntegrator, LqtError, Reference, Tracking, batch, renormalise_quaternions, riccati,
-};
+use taskc_runtime::lqt::{LqtError, Reference, Tracking, batch, renormalise_quaternions, riccati};
 
 #[path = "common/tracking.rs"]
 mod tracking;
 
-use tracking::random_spd;
+use tracking::{random_spd, tracking};
 
 /// A random problem: `targets` random references visited in random order over `horizon`
 /// steps; `cross` keeps the position-velocity cross terms of the precisions, otherwise they
@@ -43,19 +41,12 @@ fn random_problem(
     let sequence = (0..horizon).map(|_| rng.random_range(0..targets)).collect();
     let r = random_spd(n, &mut rng, 0.1);
     let start = DVector::from_fn(2 * n, |_, _| rng.random_range(-1.0..1.0));
-    let problem = Tracking {
-        system: DoubleIntegrator {
-            coordinates: n,
-            dt: 0.1,
-        },
-        reference: Reference {
-            means,
-            precisions,
-            sequence,
-        },
-        control_weight: r,
+    let reference = Reference {
+        means,
+        precisions,
+        sequence,
     };
-    (problem, start)
+    (tracking(reference, r), start)
 }
 
 fn relative(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
@@ -154,14 +145,7 @@ fn a_precise_constant_reference_is_reached_and_held() {
         DMatrix::identity(6, 6) * 1e-4,
     );
     let reference = Reference::from_gaussians(&[target], vec![0; 200], 0.0, n).unwrap();
-    let problem = Tracking {
-        system: DoubleIntegrator {
-            coordinates: n,
-            dt: 0.1,
-        },
-        reference,
-        control_weight: DMatrix::identity(n, n) * 9.0,
-    };
+    let problem = tracking(reference, DMatrix::identity(n, n) * 9.0);
     let start = DVector::zeros(6);
     let (solution, _) = riccati::solve(&problem, &start).unwrap();
     for t in 100..200 {

@@ -25,15 +25,21 @@ pub fn valve_like() -> (Tracking, DVector<f64>) {
         .collect();
     let sequence = (0..200).map(|t| (t * 7 / 200).min(6)).collect();
     let reference = Reference::from_gaussians(&targets, sequence, 2e-3, n).unwrap();
-    let problem = Tracking {
+    let problem = tracking(reference, DMatrix::identity(n, n) * 9.0);
+    (problem, DVector::zeros(2 * n))
+}
+
+/// `reference` tracked by the double integrator at 10 Hz, with as many coordinates as
+/// `control_weight` has rows.
+pub fn tracking(reference: Reference, control_weight: DMatrix<f64>) -> Tracking {
+    Tracking {
         system: DoubleIntegrator {
-            coordinates: n,
+            coordinates: control_weight.nrows(),
             dt: 0.1,
         },
         reference,
-        control_weight: DMatrix::identity(n, n) * 9.0,
-    };
-    (problem, DVector::zeros(2 * n))
+        control_weight,
+    }
 }
 
 /// A random symmetric positive definite matrix, `(M M^T + 0.1 I) scale` with M uniform in
