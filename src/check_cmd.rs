@@ -1,34 +1,30 @@
-//! `taskc check FILE...`
+//! `taskc check FILE... [--format text|json]`
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use taskc_compiler::{FsLoader, check_path};
 
-use crate::DiagnosticFormat;
-use crate::output::{print_json, print_text, stdout};
+use crate::output::{Format, print_diagnostics, print_json_error, stdout};
 
-pub fn run(files: &[PathBuf], format: DiagnosticFormat) -> Result<ExitCode, String> {
+pub fn run(files: &[PathBuf], format: Format) -> Result<ExitCode, String> {
     let mut failed = false;
     for path in files {
         let compilation = match check_path(path, &FsLoader) {
             Ok(compilation) => compilation,
             Err(error) => {
-                eprintln!("error: {error}");
+                match format {
+                    Format::Text => eprintln!("error: {error}"),
+                    Format::Json => print_json_error(&error.to_string(), Some(path)),
+                }
                 failed = true;
                 continue;
             }
         };
-        for item in &compilation.diagnostics {
-            let file = compilation.file(item.file);
-            match format {
-                DiagnosticFormat::Text => print_text(&item.diagnostic, &file.path, &file.text),
-                DiagnosticFormat::Json => print_json(&item.diagnostic, &file.path, &file.text),
-            }
-        }
+        print_diagnostics(&compilation, format);
         if compilation.has_errors() {
             failed = true;
-        } else if format == DiagnosticFormat::Text {
+        } else if format == Format::Text {
             stdout(&format!("ok {}{}\n", path.display(), summary(&compilation)));
         }
     }

@@ -4,20 +4,18 @@ use std::path::Path;
 
 use serde_json::json;
 
-use crate::output::emit;
-use crate::pipeline::{Failure, lower};
+use crate::output::{Format, emit};
+use crate::pipeline::{Failure, check_outputs, lower};
 
-#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum PlanFormat {
-    Text,
-    Json,
-}
-
-pub fn run(task: &Path, format: PlanFormat, output: Option<&Path>) -> Result<(), Failure> {
-    let lowered = lower(task)?;
+pub fn run(task: &Path, format: Format, output: Option<&Path>) -> Result<(), Failure> {
+    let compiled = lower(task, format)?;
+    if let Some(output) = output {
+        check_outputs(&compiled.inputs, &[("-o", output)])?;
+    }
+    let lowered = &compiled.lowered;
     let text = match format {
-        PlanFormat::Text => format!("{}\n\n{}\n", lowered.plan, lowered.program),
-        PlanFormat::Json => {
+        Format::Text => format!("{}\n\n{}\n", lowered.plan, lowered.program),
+        Format::Json => {
             let value = json!({ "plan": lowered.plan, "program": lowered.program });
             serde_json::to_string_pretty(&value).expect("plans are plain data") + "\n"
         }

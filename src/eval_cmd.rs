@@ -1,4 +1,4 @@
-//! `taskc eval TASK [--alphas 0,0.5,1] [--trials N] [--format table|json]`: Table I of the
+//! `taskc eval TASK [--alphas 0,0.5,1] [--trials N] [--format text|json]`: Table I of the
 //! paper, and with a scene the success rates of the skill in unseen situations.
 
 use std::path::Path;
@@ -6,14 +6,8 @@ use std::path::Path;
 use serde_json::json;
 use taskc_runtime::skill::{self, EvalError, EvalRow};
 
-use crate::output::stdout;
+use crate::output::{Format, stdout, table_number};
 use crate::pipeline::{Failure, lower};
-
-#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum EvalFormat {
-    Table,
-    Json,
-}
 
 /// One row of Table I of Tanwani & Calinon (RA-L 2016): alpha, train MSE, test MSE,
 /// covariance parameters, training seconds.
@@ -39,14 +33,34 @@ fn paper_rows(task: &str) -> &'static [PaperRow] {
 /// The most trials `--trials` runs per side of the range and alpha.
 const MAX_TRIALS: usize = 100_000;
 
-pub fn run(task: &Path, alphas: &[f64], trials: usize, format: EvalFormat) -> Result<(), Failure> {
+/// `--alphas` as written: numbers separated by commas or spaces (`0,0.5,1`, `"0 1"`).
+pub fn parse_alphas(text: &str) -> Result<Vec<f64>, String> {
+    let alphas: Vec<f64> = text
+        .split(|c: char| c == ',' || c.is_whitespace())
+        .filter(|part| !part.is_empty())
+        .map(|part| {
+            part.parse::<f64>().map_err(|_| {
+                format!("--alphas: `{part}` is not a number; write tying factors such as 0,0.5,1")
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    if alphas.is_empty() {
+        return Err("--alphas names no tying factor; write for example 0,0.5,1".to_string());
+    }
+    if let Some(alpha) = alphas.iter().find(|alpha| !(0.0..=1.0).contains(*alpha)) {
+        return Err(format!(
+            "--alphas has {alpha}, but a tying factor is between 0 and 1"
+        ));
+    }
+    Ok(alphas)
+}
+
+pub fn run(task: &Path, alphas: &str, trials: usize, format: Format) -> Result<(), Failure> {
     if trials > MAX_TRIALS {
         return Err(format!("--trials is {trials}, but at most {MAX_TRIALS} are run").into());
     }
-    if let Some(alpha) = alphas.iter().find(|alpha| !(0.0..=1.0).contains(*alpha)) {
-        return Err(format!("--alphas has {alpha}, but a tying factor is between 0 and 1").into());
-    }
-    let lowered = lower(task)?;
+    let alphas = parse_alphas(alphas)?;
+    let lowered = lower(task, format)?.lowered;
     if trials > 0 && lowered.program.scene.is_none() {
         return Err(format!(
             "--trials runs the skill in the task's scene, but task `{}` has none; add one, e.g. `scene {{ valve {{ initial_angle = 90 deg }} }}`",
@@ -54,20 +68,23 @@ pub fn run(task: &Path, alphas: &[f64], trials: usize, format: EvalFormat) -> Re
         )
         .into());
     }
-    let rows = skill::evaluate(
+    let bar = crate::progress::Bar::new(alphas.len() as u64 * (1 + 2 * trials as u64));
+    let rows = skill::evaluate_with(
         &lowered.plan,
         &lowered.program,
         &lowered.demonstrations,
-        alphas,
+        &alphas,
         trials,
+        &mut |message: &str| bar.advance(message),
     );
+    bar.finish();
     let text = match format {
-        EvalFormat::Json => {
+        Format::Json => {
             let rows: Vec<serde_json::Value> = rows.iter().map(json_row).collect();
             let value = json!({ "task": lowered.plan.task, "rows": rows });
             serde_json::to_string_pretty(&value).expect("rows are plain data") + "\n"
         }
-        EvalFormat::Table => table(&lowered.plan.task, &rows),
+        Format::Text => table(&lowered.plan.task, &rows),
     };
     stdout(&text);
     let failed: Vec<String> = rows
@@ -115,10 +132,10 @@ fn table(task: &str, rows: &[(f64, Result<EvalRow, EvalError>)]) -> String {
             }
         };
         out += &format!(
-            "{:<5}   {:>9.4}   {:>8.4}   {:>11}   {:>7.3}   {:>10}",
+            "{:<5}   {}   {}   {:>11}   {:>7.3}   {:>10}",
             row.alpha,
-            row.train_mse,
-            row.test_mse,
+            table_number(row.train_mse, 9, 4),
+            table_number(row.test_mse, 8, 4),
             row.cov_params,
             row.train_seconds,
             row.iterations

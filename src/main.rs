@@ -7,6 +7,7 @@ mod eval_cmd;
 mod fmt_cmd;
 mod output;
 mod pipeline;
+mod progress;
 mod run_cmd;
 mod sim_cmd;
 mod train_cmd;
@@ -25,6 +26,10 @@ use clap::{Parser, Subcommand, ValueEnum};
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// When to colour diagnostics: on a terminal (`auto`, unless NO_COLOR is set), always
+    /// or never.
+    #[arg(long, global = true, value_enum, default_value_t = output::Color::Auto)]
+    color: output::Color,
 }
 
 #[derive(Subcommand)]
@@ -35,19 +40,22 @@ enum Command {
         #[arg(required = true)]
         files: Vec<PathBuf>,
         /// `text` for people, `json` for editors (one JSON object per diagnostic and line).
-        #[arg(long, value_enum, default_value_t = DiagnosticFormat::Text)]
-        format: DiagnosticFormat,
+        #[arg(long, value_enum, default_value_t = output::Format::Text)]
+        format: output::Format,
     },
     /// Print a task file in canonical form, in either syntax.
     Fmt {
-        file: PathBuf,
+        /// `.task` or `.toml` files; several with --check or --in-place.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
         /// The syntax to write; default the file's own.
         #[arg(long, value_enum)]
         to: Option<SyntaxArg>,
-        /// Only check that the file is formatted: exit 1 if it is not.
+        /// Only check that the files are formatted: print a unified diff of each that is not
+        /// to standard output, and exit 1 if any is not.
         #[arg(long, conflicts_with_all = ["output", "in_place"])]
         check: bool,
-        /// Write to this file (atomically) instead of standard output.
+        /// Write to this file (atomically) instead of standard output; one FILE only.
         #[arg(short, long, conflicts_with = "in_place")]
         output: Option<PathBuf>,
         /// Rewrite the file itself (atomically).
@@ -57,8 +65,9 @@ enum Command {
     /// Lower a task and its demonstrations to the training plan and reproduction program.
     Compile {
         task: PathBuf,
-        #[arg(long, value_enum, default_value_t = compile_cmd::PlanFormat::Text)]
-        format: compile_cmd::PlanFormat,
+        /// `text` for people, `json` for programs (diagnostics as JSON lines).
+        #[arg(long, value_enum, default_value_t = output::Format::Text)]
+        format: output::Format,
         /// Write to this file (atomically) instead of standard output.
         #[arg(short, long)]
         output: Option<PathBuf>,
@@ -72,18 +81,19 @@ enum Command {
         /// The model file; default `<task stem>.model.json` in the current folder.
         #[arg(short, long)]
         output: Option<PathBuf>,
-        /// The report's format.
-        #[arg(long, value_enum, default_value_t = compile_cmd::PlanFormat::Text)]
-        format: compile_cmd::PlanFormat,
+        /// The report's format (diagnostics as JSON lines with `json`).
+        #[arg(long, value_enum, default_value_t = output::Format::Text)]
+        format: output::Format,
     },
     /// Reproduce the skill in a situation and write the trajectory (CSV, standard output by default).
+    #[command(group = clap::ArgGroup::new("situation").required(true).args(["demo", "frames", "sim"]))]
     Run {
         task: PathBuf,
         /// The model file; default `<task stem>.model.json` in the current folder.
         #[arg(long)]
         model: Option<PathBuf>,
         /// Reproduce in the situation of demonstration N (its frames and first state).
-        #[arg(long, conflicts_with_all = ["frames", "sim"], required_unless_present_any = ["frames", "sim"])]
+        #[arg(long, conflicts_with_all = ["frames", "sim"])]
         demo: Option<usize>,
         /// A CSV of the frames' pose columns: one row, or one per step for varying frames.
         #[arg(long)]
@@ -97,9 +107,10 @@ enum Command {
         /// The controller to use instead of the task's.
         #[arg(long, value_enum)]
         solver: Option<run_cmd::SolverArg>,
-        /// Steps to reproduce; default the demonstration's length with --demo, else the task's horizon.
-        #[arg(long, value_name = "STEPS")]
-        horizon: Option<usize>,
+        /// Steps to reproduce (`200`, `200 steps`, `20 s`); default the demonstration's length
+        /// with --demo, else the task's horizon.
+        #[arg(long, value_name = "DURATION")]
+        horizon: Option<String>,
         /// Write the trajectory to this file (atomically) instead of standard output.
         #[arg(short, long)]
         output: Option<PathBuf>,
@@ -118,19 +129,27 @@ enum Command {
             allow_negative_numbers = true
         )]
         initial_angle: Option<f64>,
+        /// With --frames: a file with fewer rows than the horizon holds its last pose
+        /// (without it, that is an error).
+        #[arg(long, requires = "frames")]
+        hold_last: bool,
+        /// The report's format: a line on standard error, or JSON.
+        #[arg(long, value_enum, default_value_t = output::Format::Text)]
+        format: output::Format,
     },
     /// Table I: train for each tying factor and report train and test MSE.
     Eval {
         task: PathBuf,
-        /// Tying factors, comma-separated.
-        #[arg(long, value_delimiter = ',', default_values_t = [0.0, 0.5, 1.0])]
-        alphas: Vec<f64>,
+        /// Tying factors, separated by commas or spaces (`0,0.5,1` or "0 0.5 1").
+        #[arg(long, default_value = "0,0.5,1", allow_hyphen_values = true)]
+        alphas: String,
         /// For a task with a scene: run the skill in N random situations inside the
         /// demonstrated range and N beyond it, and report the success rates.
         #[arg(long, value_name = "N", default_value_t = 0)]
         trials: usize,
-        #[arg(long, value_enum, default_value_t = eval_cmd::EvalFormat::Table)]
-        format: eval_cmd::EvalFormat,
+        /// `text` (a table; `table` is accepted too) or `json`.
+        #[arg(long, value_enum, default_value_t = output::Format::Text)]
+        format: output::Format,
     },
     /// The bundled simulator: demonstrations by its teacher, whole-body motion.
     Sim {
@@ -185,38 +204,41 @@ enum SimCommand {
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum DiagnosticFormat {
-    Text,
-    Json,
-}
-
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum SyntaxArg {
     Task,
     Toml,
 }
 
-/// Diagnostics are printed where they arise; a message is returned to be printed once.
-fn pipeline_result(result: Result<(), pipeline::Failure>) -> Result<ExitCode, String> {
+/// Diagnostics are printed where they arise; a message is printed here, once: on standard
+/// error, or with `--format json` as a JSON line on standard output.
+fn pipeline_result(
+    result: Result<(), pipeline::Failure>,
+    format: output::Format,
+) -> Result<ExitCode, String> {
     match result {
         Ok(()) => Ok(ExitCode::SUCCESS),
         Err(pipeline::Failure::Reported) => Ok(ExitCode::from(1)),
+        Err(pipeline::Failure::Message(message)) if format == output::Format::Json => {
+            output::print_json_error(&message, None);
+            Ok(ExitCode::from(1))
+        }
         Err(pipeline::Failure::Message(message)) => Err(message),
     }
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    output::set_color(cli.color);
     let result = match cli.command {
         Command::Check { files, format } => check_cmd::run(&files, format),
         Command::Fmt {
-            file,
+            files,
             to,
             check,
             output,
             in_place,
         } => fmt_cmd::run(fmt_cmd::Options {
-            file,
+            files,
             to,
             check,
             output,
@@ -226,18 +248,21 @@ fn main() -> ExitCode {
             task,
             format,
             output,
-        } => pipeline_result(compile_cmd::run(&task, format, output.as_deref())),
+        } => pipeline_result(compile_cmd::run(&task, format, output.as_deref()), format),
         Command::Train {
             task,
             alpha,
             output,
             format,
-        } => pipeline_result(train_cmd::run(&train_cmd::Options {
-            task,
-            alpha,
-            output,
+        } => pipeline_result(
+            train_cmd::run(&train_cmd::Options {
+                task,
+                alpha,
+                output,
+                format,
+            }),
             format,
-        })),
+        ),
         Command::Run {
             task,
             model,
@@ -251,20 +276,27 @@ fn main() -> ExitCode {
             gains,
             sim,
             initial_angle,
-        } => pipeline_result(run_cmd::run(&run_cmd::Options {
-            task,
-            model,
-            demo,
-            frames,
-            start,
-            takeover,
-            solver,
-            horizon,
-            output,
-            gains,
-            sim,
-            initial_angle,
-        })),
+            hold_last,
+            format,
+        } => pipeline_result(
+            run_cmd::run(&run_cmd::Options {
+                task,
+                model,
+                demo,
+                frames,
+                start,
+                takeover,
+                solver,
+                horizon,
+                output,
+                gains,
+                sim,
+                initial_angle,
+                hold_last,
+                format,
+            }),
+            format,
+        ),
         Command::Sim {
             command:
                 SimCommand::Demos {
@@ -284,7 +316,7 @@ fn main() -> ExitCode {
             preset,
             steps,
             dt,
-        })),
+        }), output::Format::Text),
         Command::Sim {
             command:
                 SimCommand::Dance {
@@ -292,17 +324,20 @@ fn main() -> ExitCode {
                     seed,
                     steps,
                 },
-        } => pipeline_result(sim_cmd::dance(&sim_cmd::DanceOptions {
-            output,
-            seed,
-            steps,
-        })),
+        } => pipeline_result(
+            sim_cmd::dance(&sim_cmd::DanceOptions {
+                output,
+                seed,
+                steps,
+            }),
+            output::Format::Text,
+        ),
         Command::Eval {
             task,
             alphas,
             trials,
             format,
-        } => pipeline_result(eval_cmd::run(&task, &alphas, trials, format)),
+        } => pipeline_result(eval_cmd::run(&task, &alphas, trials, format), format),
         Command::Schema { output } => {
             let text =
                 serde_json::to_string_pretty(&taskc_lang::json_schema()).unwrap_or_default() + "\n";

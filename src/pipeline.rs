@@ -7,7 +7,7 @@ use taskc_compiler::{FsLoader, Lowered, compile_path};
 use taskc_runtime::model_file::ModelFile;
 use taskc_runtime::skill::Skill;
 
-use crate::output::print_text;
+use crate::output::{Format, print_diagnostics};
 
 /// Why a command stops: diagnostics already printed, or a message still to print.
 pub enum Failure {
@@ -21,21 +21,118 @@ impl From<String> for Failure {
     }
 }
 
+/// A compiled task and every file it was compiled from (task files and demonstrations),
+/// which the command's outputs must not overwrite.
+pub struct Compiled {
+    pub lowered: Lowered,
+    pub inputs: Vec<PathBuf>,
+}
+
 /// Compiles the task at `path` and reads its demonstrations, printing every diagnostic.
-pub fn lower(path: &Path) -> Result<Lowered, Failure> {
+pub fn lower(path: &Path, format: Format) -> Result<Compiled, Failure> {
     let compiled =
         compile_path(path, &FsLoader).map_err(|error| Failure::Message(error.to_string()))?;
     let compilation = &compiled.compilation;
-    for item in &compilation.diagnostics {
-        let file = compilation.file(item.file);
-        print_text(&item.diagnostic, &file.path, &file.text);
-    }
+    print_diagnostics(compilation, format);
     match compiled.lowered {
-        Some(lowered) => Ok(lowered),
+        Some(lowered) => {
+            let inputs = compilation
+                .files
+                .iter()
+                .map(|file| file.path.clone())
+                .chain(lowered.plan.demonstrations.iter().map(|demo| demo.path.clone()))
+                .collect();
+            Ok(Compiled { lowered, inputs })
+        }
         None if compilation.task.is_none() && !compilation.has_errors() => Err(Failure::Message(
             format!("{} is a library of constants, not a task", path.display()),
         )),
         None => Err(Failure::Reported),
+    }
+}
+
+/// An output must not be one of the command's inputs (a task file, a demonstration, the
+/// model being read), nor another of its outputs: writing it would destroy what the
+/// command reads, or one output would silently replace the other. A character device
+/// (`/dev/null`) may take several outputs.
+pub fn check_outputs(inputs: &[PathBuf], outputs: &[(&str, &Path)]) -> Result<(), Failure> {
+    for (index, (flag, output)) in outputs.iter().enumerate() {
+        let identity = FileIdentity::of(output);
+        if identity == FileIdentity::Device {
+            continue;
+        }
+        if let Some(input) = inputs.iter().find(|input| FileIdentity::of(input) == identity) {
+            return Err(format!(
+                "{flag} {} would overwrite {}, which this command reads: choose another path",
+                output.display(),
+                input.display()
+            )
+            .into());
+        }
+        if let Some((other, _)) = outputs[..index]
+            .iter()
+            .find(|(_, earlier)| FileIdentity::of(earlier) == identity)
+        {
+            return Err(format!(
+                "{other} and {flag} both name {}: give each output its own path",
+                output.display()
+            )
+            .into());
+        }
+    }
+    Ok(())
+}
+
+/// What makes two paths the same output.
+#[derive(Debug, PartialEq, Eq)]
+enum FileIdentity {
+    StandardOutput,
+    /// A character device, which any number of outputs may share.
+    Device,
+    /// An existing file (through its links), by device and inode.
+    Existing(u64, u64),
+    /// A file not yet written, by its absolute path.
+    Planned(PathBuf),
+}
+
+impl FileIdentity {
+    fn of(path: &Path) -> FileIdentity {
+        if taskc_runtime::output::is_stdout(path) {
+            return FileIdentity::StandardOutput;
+        }
+        match std::fs::metadata(path) {
+            Ok(metadata) => Self::existing(&metadata),
+            Err(_) => FileIdentity::Planned(planned_path(path)),
+        }
+    }
+
+    #[cfg(unix)]
+    fn existing(metadata: &std::fs::Metadata) -> FileIdentity {
+        use std::os::unix::fs::{FileTypeExt, MetadataExt};
+        if metadata.file_type().is_char_device() {
+            FileIdentity::Device
+        } else {
+            FileIdentity::Existing(metadata.dev(), metadata.ino())
+        }
+    }
+
+    #[cfg(not(unix))]
+    fn existing(_: &std::fs::Metadata) -> FileIdentity {
+        FileIdentity::Device
+    }
+}
+
+/// The absolute path a missing file would have: its folder made canonical, then its name.
+fn planned_path(path: &Path) -> PathBuf {
+    let target = taskc_runtime::output::final_target(path).unwrap_or_else(|_| path.to_path_buf());
+    let folder = match target.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let folder = std::fs::canonicalize(&folder).unwrap_or(folder);
+    match target.file_name() {
+        Some(name) => folder.join(name),
+        None => folder,
     }
 }
 
@@ -56,19 +153,30 @@ pub fn frame_names(lowered: &Lowered) -> Vec<String> {
         .collect()
 }
 
+/// The largest model file read: far above any model taskc writes within its caps on K and D
+/// for the bundled tasks, and a bound on what a wrong path can make it load.
+pub const MAX_MODEL_FILE_BYTES: u64 = 1 << 30;
+
 /// Reads a model file and checks it against the task.
 pub fn read_model(path: &Path, lowered: &Lowered) -> Result<Skill, Failure> {
-    let text = std::fs::read_to_string(path).map_err(|error| {
-        let reason = taskc_compiler::source::describe_io_error(&error);
+    let text = taskc_runtime::input::read_text(path, MAX_MODEL_FILE_BYTES).map_err(|error| {
         format!(
-            "cannot read the model {}: {reason} (train one with `taskc train`)",
+            "cannot read the model {}: {error} (train one with `taskc train`)",
             path.display()
         )
     })?;
-    let describe =
-        |error: taskc_runtime::model_file::ModelFileError| format!("{}: {error}", path.display());
-    let file = ModelFile::from_json(&text).map_err(describe)?;
-    file.check_against(&lowered.program.layout, &frame_names(lowered))
-        .map_err(describe)?;
-    Ok(file.to_skill().map_err(describe)?)
+    check_model_text(&text, lowered)
+        .map_err(|error| Failure::Message(format!("{}: {error}", path.display())))
+}
+
+/// The skill a model file's text describes, after every check of the file against the
+/// task: the one check that `run` and `eval` apply to what they read and `train` to what it
+/// writes.
+pub fn check_model_text(
+    text: &str,
+    lowered: &Lowered,
+) -> Result<Skill, taskc_runtime::model_file::ModelFileError> {
+    let file = ModelFile::from_json(text)?;
+    file.check_against(&lowered.plan.task, &lowered.program.layout, &frame_names(lowered))?;
+    file.to_skill()
 }

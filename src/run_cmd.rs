@@ -1,18 +1,21 @@
-//! `taskc run TASK --model MODEL (--demo N | --frames FILE) [--start FILE] [--takeover STEPS]
-//! [--solver riccati|batch|qp] [--horizon STEPS] [-o TRAJ] [--gains FILE]`, and
-//! `taskc run TASK --sim [--initial-angle DEG]`: the same in the task's simulator scene.
+//! `taskc run TASK --model MODEL (--demo N | --frames FILE [--hold-last]) [--start FILE]
+//! [--takeover STEPS] [--solver riccati|batch|qp] [--horizon DURATION] [-o TRAJ]
+//! [--gains FILE] [--format text|json]`, and `taskc run TASK --sim [--initial-angle DEG]`:
+//! the same in the task's simulator scene.
 
 use std::path::{Path, PathBuf};
 
+use serde_json::json;
 use taskc_compiler::Lowered;
 use taskc_compiler::lower::settings::{HorizonProblem, column_map, horizon_problem};
 use taskc_runtime::data::{CsvTable, frames_of, states_of};
+use taskc_runtime::frames::FramePoses;
 use taskc_runtime::plan::{Program, Solver};
 use taskc_runtime::skill::{self, Reproduction, Situation};
 use taskc_runtime::{sim, trajectory};
 
-use crate::output::emit;
-use crate::pipeline::{Failure, default_model_path, lower, read_model};
+use crate::output::{Format, emit, seconds, stdout};
+use crate::pipeline::{Failure, check_outputs, default_model_path, lower, read_model};
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum SolverArg {
@@ -29,15 +32,18 @@ pub struct Options {
     pub start: Option<PathBuf>,
     pub takeover: Option<usize>,
     pub solver: Option<SolverArg>,
-    pub horizon: Option<usize>,
+    pub horizon: Option<String>,
     pub output: Option<PathBuf>,
     pub gains: Option<PathBuf>,
     pub sim: bool,
     pub initial_angle: Option<f64>,
+    pub hold_last: bool,
+    pub format: Format,
 }
 
 pub fn run(options: &Options) -> Result<(), Failure> {
-    let lowered = lower(&options.task)?;
+    let compiled = lower(&options.task, options.format)?;
+    let lowered = &compiled.lowered;
     let mut program = lowered.program.clone();
     if let Some(solver) = options.solver {
         program.controller.solver = match solver {
@@ -53,27 +59,86 @@ pub fn run(options: &Options) -> Result<(), Failure> {
         .model
         .clone()
         .unwrap_or_else(|| default_model_path(&options.task));
-    let skill = read_model(&model_path, &lowered)?;
+    check_run_outputs(options, &compiled.inputs, &model_path)?;
+    let skill = read_model(&model_path, lowered)?;
+    let requested = match &options.horizon {
+        Some(text) => Some(
+            taskc_compiler::units::parse_steps(text, program.dt)
+                .map_err(|error| format!("--horizon: {error}"))?,
+        ),
+        None => None,
+    };
     if options.sim {
-        return run_in_scene(options, &lowered, &program, &skill.hsmm);
+        return run_in_scene(options, lowered, &program, &skill.hsmm, requested);
     }
-    let (situation, demo_length) = situation(options, &lowered, &program, &skill.hsmm)?;
-    let horizon = options
-        .horizon
+    let (situation, demo_length) = situation(options, lowered, &program, &skill.hsmm)?;
+    let horizon = requested
         .or(demo_length)
         .unwrap_or(program.controller.horizon);
-    check_horizon(horizon, &lowered, &program)?;
+    check_horizon(horizon, lowered, &program)?;
+    check_planning(&skill.hsmm, horizon)?;
+    check_frames_cover(&situation, horizon, options)?;
     let reproduction = skill::reproduce(&program, &skill.hsmm, &situation, horizon)
         .map_err(|error| format!("cannot reproduce the skill: {error}"))?;
     if let Some(path) = &options.gains {
         emit(Some(path), &trajectory::gains_json(&program, &reproduction))?;
     }
-    report(options, &lowered, &program, &reproduction);
     emit(
         options.output.as_deref(),
         &trajectory::to_csv(&program, &reproduction),
     )?;
+    report(options, lowered, &program, &reproduction);
     Ok(())
+}
+
+/// The trajectory and the gains must go to two places, neither of them a file the run
+/// reads.
+fn check_run_outputs(options: &Options, inputs: &[PathBuf], model: &Path) -> Result<(), Failure> {
+    let mut read: Vec<PathBuf> = inputs.to_vec();
+    read.push(model.to_path_buf());
+    read.extend(options.frames.clone());
+    read.extend(options.start.clone());
+    let mut outputs: Vec<(&str, &Path)> = Vec::new();
+    if let Some(path) = &options.output {
+        outputs.push(("-o", path));
+    }
+    if let Some(path) = &options.gains {
+        outputs.push(("--gains", path));
+    }
+    check_outputs(&read, &outputs)
+}
+
+/// The work of planning over `horizon` steps with this model, within taskc's bound.
+fn check_planning(hsmm: &taskc_runtime::hsmm::Hsmm, horizon: usize) -> Result<(), Failure> {
+    taskc_runtime::hsmm::check_planning_work(hsmm.states(), hsmm.d_max, horizon)
+        .map_err(|error| Failure::Message(error.to_string()))
+}
+
+/// A frames file with one row per step must cover the horizon, unless `--hold-last` says
+/// to hold its last pose.
+fn check_frames_cover(
+    situation: &Situation,
+    horizon: usize,
+    options: &Options,
+) -> Result<(), Failure> {
+    if options.hold_last || options.frames.is_none() {
+        return Ok(());
+    }
+    let shortest = situation
+        .frames
+        .iter()
+        .filter_map(|poses| match poses {
+            FramePoses::Varying(frames) => Some(frames.len()),
+            FramePoses::Constant(_) => None,
+        })
+        .min();
+    match shortest {
+        Some(rows) if rows < horizon => Err(format!(
+            "--frames has {rows} rows for the varying frames, and the horizon is {horizon} steps: give one row per step, shorten the horizon, or add --hold-last to hold the last pose"
+        )
+        .into()),
+        _ => Ok(()),
+    }
 }
 
 /// `--sim`: the skill reproduced in the task's scene, executed by the simulated arm and
@@ -83,6 +148,7 @@ fn run_in_scene(
     lowered: &Lowered,
     program: &Program,
     hsmm: &taskc_runtime::hsmm::Hsmm,
+    requested: Option<usize>,
 ) -> Result<(), Failure> {
     let Some(plan) = &program.scene else {
         return Err(format!(
@@ -103,8 +169,9 @@ fn run_in_scene(
         }
         valve.initial_angle = degrees.to_radians();
     }
-    let horizon = options.horizon.unwrap_or(program.controller.horizon);
+    let horizon = requested.unwrap_or(program.controller.horizon);
     check_horizon(horizon, lowered, program)?;
+    check_planning(hsmm, horizon)?;
     let arm = sim::Arm::baxter_right();
     let run = sim::run::run_scene(program, hsmm, &scene, &arm, horizon)
         .map_err(|error| format!("--sim: {error}"))?;
@@ -117,11 +184,14 @@ fn run_in_scene(
     if let Some(path) = &options.output {
         emit(Some(path), &trajectory::to_csv(program, &run.reproduction))?;
     }
-    println!(
-        "{}, {horizon} steps executed by the simulated arm:",
-        scene.describe()
-    );
-    println!("{}", run.report);
+    match options.format {
+        Format::Text => stdout(&format!(
+            "{}, {horizon} steps executed by the simulated arm:\n{}\n",
+            scene.describe(),
+            run.report
+        )),
+        Format::Json => stdout(&scene_json(&scene, horizon, &run.report)),
+    }
     if run.report.success() {
         Ok(())
     } else {
@@ -182,7 +252,11 @@ fn situation(
             frames_of(&read(path)?, &map.frames).map_err(|error| error.to_string())?,
             None,
         ),
-        _ => return Err("give either --demo N or --frames FILE".to_string().into()),
+        _ => {
+            return Err("give the situation: --demo N, --frames FILE, or --sim"
+                .to_string()
+                .into());
+        }
     };
     let observed = match (&options.start, demo) {
         (Some(path), _) => states_of(&read(path)?, &program.layout, &map, program.dt)
@@ -207,19 +281,72 @@ fn situation(
     ))
 }
 
-/// One line on standard error: what was reproduced, and how far it ends from the demonstration.
+/// The scene's report as JSON: the scene, the steps, and every criterion.
+fn scene_json(scene: &sim::run::Scene, horizon: usize, report: &sim::report::Report) -> String {
+    let criteria: Vec<serde_json::Value> = report
+        .criteria
+        .iter()
+        .map(|criterion| {
+            json!({
+                "name": criterion.name,
+                "passed": criterion.passed,
+                "value": criterion.value,
+                "limit": criterion.limit,
+                "at_least": criterion.at_least,
+                "unit": criterion.unit,
+            })
+        })
+        .collect();
+    let value = json!({
+        "scene": scene.describe(),
+        "steps": horizon,
+        "success": report.success(),
+        "criteria": criteria,
+    });
+    serde_json::to_string_pretty(&value).expect("a report is plain data") + "\n"
+}
+
+/// What was reproduced, and how far it is from the demonstration: one line on standard
+/// error, or with `--format json` a JSON object on standard output (unless the trajectory
+/// itself goes there).
 fn report(options: &Options, lowered: &Lowered, program: &Program, reproduction: &Reproduction) {
     let steps = reproduction.states.ncols();
-    let mut line = format!(
-        "reproduced {steps} steps ({} s) with the {} LQT",
-        steps as f64 * program.dt,
-        program.controller.solver.name()
-    );
-    if let Some(number) = options.demo
-        && let Some(demo) = lowered.demonstrations.get(number - 1)
-    {
-        let mse = skill::mse(&program.layout, demo, reproduction);
-        line += &format!("; MSE against demonstration {number}: {mse:.5}");
+    let mse = options
+        .demo
+        .and_then(|number| lowered.demonstrations.get(number.checked_sub(1)?))
+        .map(|demo| skill::mse(&program.layout, demo, reproduction));
+    match options.format {
+        Format::Text => {
+            let mut line = format!(
+                "reproduced {steps} steps ({}) with the {} LQT",
+                seconds(steps as f64 * program.dt),
+                program.controller.solver.name()
+            );
+            if let (Some(number), Some(mse)) = (options.demo, mse) {
+                line += &format!("; MSE against demonstration {number}: {mse:.5}");
+            }
+            eprintln!("{line}");
+        }
+        Format::Json => {
+            let value = json!({
+                "task": program.task,
+                "steps": steps,
+                "seconds": steps as f64 * program.dt,
+                "solver": program.controller.solver.name(),
+                "observed": reproduction.observed,
+                "demo": options.demo,
+                "mse": mse,
+                "output": options.output.as_ref().map(|path| path.display().to_string()),
+                "gains": options.gains.as_ref().map(|path| path.display().to_string()),
+            });
+            let text = serde_json::to_string_pretty(&value).expect("a report is plain data");
+            // Standard output holds the trajectory when no file is given: the report goes
+            // to standard error then, so the CSV stays readable.
+            if options.output.as_deref().is_some_and(|path| !taskc_runtime::output::is_stdout(path)) {
+                stdout(&(text + "\n"));
+            } else {
+                eprintln!("{text}");
+            }
+        }
     }
-    eprintln!("{line}");
 }

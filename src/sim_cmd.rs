@@ -85,38 +85,7 @@ pub fn demos(options: &DemosOptions) -> Result<(), Failure> {
     for file in &files {
         println!("{}", file.display());
     }
-    warn_of_stale_demos(&options.output, options.count);
     Ok(())
-}
-
-/// Files `demo_N.csv` with N beyond the ones just written are left from an earlier run: a
-/// task's pattern `demo_*.csv` would train on them too. They are the user's, so taskc names
-/// them rather than deleting them.
-fn warn_of_stale_demos(dir: &std::path::Path, count: usize) {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    let mut stale: Vec<(usize, String)> = entries
-        .filter_map(|entry| entry.ok()?.file_name().into_string().ok())
-        .filter_map(|name| {
-            let number = name
-                .strip_prefix("demo_")?
-                .strip_suffix(".csv")?
-                .parse()
-                .ok()?;
-            (number > count).then_some((number, name))
-        })
-        .collect();
-    if stale.is_empty() {
-        return;
-    }
-    stale.sort();
-    let names: Vec<String> = stale.into_iter().map(|(_, name)| name).collect();
-    eprintln!(
-        "warning: {} also holds {} from an earlier run; a task reading `demo_*.csv` there would use them too: remove them or write to an empty folder",
-        dir.display(),
-        names.join(", ")
-    );
 }
 
 pub struct DanceOptions {
@@ -129,14 +98,18 @@ pub struct DanceOptions {
 /// `subject_1.csv` and `subject_2.csv`.
 pub fn dance(options: &DanceOptions) -> Result<(), Failure> {
     use taskc_runtime::sim::dance;
-    std::fs::create_dir_all(&options.output)
-        .map_err(|error| format!("cannot create {}: {error}", options.output.display()))?;
+    let mut files = Vec::new();
     for (i, subject) in dance::subjects().iter().enumerate() {
         let data = dance::dance(subject, options.steps, options.seed)
             .map_err(|error| Failure::Message(error.to_string()))?;
-        let file = options.output.join(format!("subject_{}.csv", i + 1));
-        dance::write_csv(&file, &data).map_err(|error| Failure::Message(error.to_string()))?;
-        println!("{}", file.display());
+        let text = dance::to_csv(&data).map_err(|error| Failure::Message(error.to_string()))?;
+        files.push((format!("subject_{}.csv", i + 1), text.into_bytes()));
+    }
+    let is_subject = |name: &str| name.starts_with("subject_") && name.ends_with(".csv");
+    taskc_runtime::output::write_folder(&options.output, &files, &is_subject)
+        .map_err(|error| Failure::Message(error.to_string()))?;
+    for (name, _) in &files {
+        println!("{}", options.output.join(name).display());
     }
     Ok(())
 }

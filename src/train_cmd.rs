@@ -8,15 +8,14 @@ use serde_json::json;
 use taskc_runtime::model_file::{ModelFile, ReportFile};
 use taskc_runtime::skill;
 
-use crate::compile_cmd::PlanFormat;
-use crate::output::{emit, stdout};
-use crate::pipeline::{Failure, default_model_path, frame_names, lower};
+use crate::output::{Format, emit, stdout};
+use crate::pipeline::{Failure, check_outputs, default_model_path, frame_names, lower};
 
 pub struct Options {
     pub task: PathBuf,
     pub alpha: Option<f64>,
     pub output: Option<PathBuf>,
-    pub format: PlanFormat,
+    pub format: Format,
 }
 
 pub fn run(options: &Options) -> Result<(), Failure> {
@@ -27,7 +26,13 @@ pub fn run(options: &Options) -> Result<(), Failure> {
             format!("--alpha is {alpha}, but the tying factor must be between 0 and 1").into(),
         );
     }
-    let lowered = lower(&options.task)?;
+    let compiled = lower(&options.task, options.format)?;
+    let lowered = &compiled.lowered;
+    let path = options
+        .output
+        .clone()
+        .unwrap_or_else(|| default_model_path(&options.task));
+    check_outputs(&compiled.inputs, &[("-o", &path)])?;
     let started = Instant::now();
     let spinner = progress_spinner();
     let mut progress = |stage: &str, iterations: usize, objective: f64| {
@@ -55,14 +60,15 @@ pub fn run(options: &Options) -> Result<(), Failure> {
         &frame_names(&lowered),
         &trained,
     );
-    let path = options
-        .output
-        .clone()
-        .unwrap_or_else(|| default_model_path(&options.task));
-    emit(Some(&path), &file.to_json())?;
+    let text = file.to_json();
+    // The model is checked as `taskc run` will read it, before it is written: a model that
+    // run would refuse is never written.
+    crate::pipeline::check_model_text(&text, lowered)
+        .map_err(|error| format!("training gave a model that taskc cannot use: {error}"))?;
+    emit(Some(&path), &text)?;
     let report = match options.format {
-        PlanFormat::Text => text_report(&file, &lowered, seconds, &path),
-        PlanFormat::Json => {
+        Format::Text => text_report(&file, lowered, seconds, &path),
+        Format::Json => {
             let value = json!({
                 "task": file.task,
                 "model": path.display().to_string(),

@@ -75,3 +75,63 @@ fn every_data_code_is_documented() {
         );
     }
 }
+
+/// The message and help of each diagnostic, unwrapped.
+fn messages(dir: &Path) -> Vec<(String, String)> {
+    let compiled = compile_path(&dir.join("task.task"), &FsLoader).expect("fixture is readable");
+    compiled
+        .compilation
+        .diagnostics
+        .into_iter()
+        .map(|item| {
+            let diagnostic = item.diagnostic;
+            (diagnostic.message, diagnostic.help.unwrap_or_default())
+        })
+        .collect()
+}
+
+/// The same error in several files is one diagnostic that names them.
+#[test]
+fn an_error_shared_by_six_files_is_reported_once() {
+    let found = messages(&Path::new(FIXTURES).join("E0203_missing_in_six"));
+    assert_eq!(found.len(), 1, "{found:?}");
+    let (message, help) = &found[0];
+    assert!(
+        message.starts_with("`demo_1.csv`, `demo_2.csv` and 4 more in `"),
+        "{message}"
+    );
+    assert!(
+        help.starts_with("there is a column `goal.qw`: did you mean it?"),
+        "{help}"
+    );
+}
+
+/// A demonstration that is a dangling symbolic link is not dropped from the matches (which
+/// would leave a gap that the numbering reports anyway): it is an error naming it.
+#[cfg(unix)]
+#[test]
+fn a_dangling_link_among_the_demonstrations_is_an_error_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let from = Path::new(FIXTURES).join("E0207_split_out_of_range");
+    for name in ["demo_1.csv", "demo_2.csv", "demo_3.csv"] {
+        std::fs::copy(from.join(name), dir.path().join(name)).unwrap();
+    }
+    let task = std::fs::read_to_string(from.join("task.task"))
+        .unwrap()
+        .replace("test = [3, 9]", "test = [3]");
+    std::fs::write(dir.path().join("task.task"), task).unwrap();
+    std::os::unix::fs::symlink(dir.path().join("moved.csv"), dir.path().join("demo_4.csv"))
+        .unwrap();
+    let (rendered, codes, lowered) = compile(dir.path());
+    assert!(!lowered);
+    assert_eq!(codes, ["E0202"], "{rendered}");
+    let (message, _) = &messages(dir.path())[0];
+    assert!(
+        message.ends_with("demo_4.csv`: it is a symbolic link whose target does not exist"),
+        "{message}"
+    );
+    std::fs::remove_file(dir.path().join("demo_4.csv")).unwrap();
+    let (rendered, codes, lowered) = compile(dir.path());
+    assert!(lowered, "{rendered}");
+    assert!(codes.is_empty(), "{rendered}");
+}

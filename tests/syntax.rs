@@ -4,8 +4,9 @@
 use std::path::Path;
 
 use proptest::prelude::*;
-use taskc_compiler::{MemoryLoader, check_path};
-use taskc_lang::{Syntax, Table, format, parse};
+use taskc_compiler::{MemoryLoader, check_path, compile_path};
+use taskc_lang::dsl::lexer::{Tok, lex};
+use taskc_lang::{Syntax, Table, Value, format, parse};
 
 const BUNDLED: &[&str] = &["tasks/valve", "tasks/pick_place"];
 
@@ -193,6 +194,208 @@ fn apply(text: &str, mutation: &Mutation) -> String {
             }
             lines.join("\n")
         }
+    }
+}
+
+/// The bundled files the mutation tests start from, each with its syntax.
+const MUTATED: &[(&str, Syntax)] = &[
+    ("tasks/valve.task", Syntax::Dsl),
+    ("tasks/valve.toml", Syntax::Toml),
+    ("tasks/pick_place.task", Syntax::Dsl),
+    ("tasks/pick_place.toml", Syntax::Toml),
+    ("tasks/valve_sim.task", Syntax::Dsl),
+    ("tasks/valve_sim.toml", Syntax::Toml),
+    ("tasks/valve_joints.task", Syntax::Dsl),
+    ("tasks/valve_joints.toml", Syntax::Toml),
+];
+
+fn other(syntax: Syntax) -> Syntax {
+    match syntax {
+        Syntax::Dsl => Syntax::Toml,
+        Syntax::Toml => Syntax::Dsl,
+    }
+}
+
+fn mutated(which: usize, mutations: &[Mutation]) -> (&'static str, Syntax, String) {
+    let (path, syntax) = MUTATED[which % MUTATED.len()];
+    let mut text = read(path);
+    for mutation in mutations {
+        text = apply(&text, mutation);
+    }
+    (path, syntax, text)
+}
+
+/// Every comment of a text, found independently of the parsers' trivia: the DSL lexer's
+/// comment tokens, or a scan of the TOML text that skips strings.
+fn comments_of(text: &str, syntax: Syntax) -> Vec<String> {
+    let mut comments = match syntax {
+        Syntax::Dsl => lex(text)
+            .0
+            .into_iter()
+            .filter_map(|token| match token.tok {
+                Tok::Comment(comment) => Some(comment),
+                _ => None,
+            })
+            .collect(),
+        Syntax::Toml => toml_comments(text),
+    };
+    comments.sort();
+    comments
+}
+
+fn toml_comments(text: &str) -> Vec<String> {
+    let mut comments = Vec::new();
+    let mut chars = text.char_indices().peekable();
+    while let Some((at, c)) = chars.next() {
+        match c {
+            '#' => {
+                let end = text[at..].find('\n').map_or(text.len(), |len| at + len);
+                comments.push(text[at..end].trim_end().to_string());
+                while chars.peek().is_some_and(|&(next, _)| next < end) {
+                    chars.next();
+                }
+            }
+            '"' | '\'' => {
+                let triple = text[at..].starts_with(&c.to_string().repeat(3));
+                let close = if triple { c.to_string().repeat(3) } else { c.to_string() };
+                let mut from = at + close.len();
+                let end = loop {
+                    let Some(found) = text[from..].find(&close) else {
+                        break text.len();
+                    };
+                    let escaped = c == '"'
+                        && text[from..from + found].chars().rev().take_while(|&b| b == '\\').count() % 2 == 1;
+                    if escaped {
+                        from += found + 1;
+                    } else {
+                        break from + found + close.len();
+                    }
+                };
+                while chars.peek().is_some_and(|&(next, _)| next < end) {
+                    chars.next();
+                }
+            }
+            _ => {}
+        }
+    }
+    comments
+}
+
+/// The comments of every entry and table, by path: what "attached to the same entry" means.
+fn attachments(table: &Table, path: &str, out: &mut Vec<(String, String)>) {
+    for comment in table.trailing_comments.iter().filter(|c| !c.is_empty()) {
+        out.push((format!("{path} closing"), comment.clone()));
+    }
+    for entry in &table.entries {
+        let here = format!("{path}.{}", entry.key.node);
+        for comment in entry.trivia.comments.iter().filter(|c| !c.is_empty()) {
+            out.push((format!("{here} above"), comment.clone()));
+        }
+        if let Some(comment) = &entry.trivia.trailing {
+            out.push((format!("{here} after"), comment.clone()));
+        }
+        if let Value::Table(inner) = &entry.value.node {
+            attachments(inner, &here, out);
+        }
+    }
+}
+
+fn attached(table: &Table) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    attachments(table, "", &mut out);
+    out
+}
+
+/// The plan and program a text compiles to at `path`, as JSON, which keeps `-0.0`.
+fn plan_of(path: &str, text: &str) -> Option<(String, String)> {
+    let loader = MemoryLoader::default()
+        .with(path, text)
+        .with("tasks/robots/baxter.task", read("tasks/robots/baxter.task"));
+    let compiled = compile_path(Path::new(path), &loader).expect("in memory");
+    let lowered = compiled.lowered?;
+    Some((
+        serde_json::to_string(&lowered.plan).unwrap(),
+        serde_json::to_string(&lowered.program).unwrap(),
+    ))
+}
+
+fn twin_path(path: &str, syntax: Syntax) -> String {
+    let stem = path.rsplit_once('.').map_or(path, |(stem, _)| stem);
+    format!("{stem}.{}", syntax.extension())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    #[test]
+    fn comments_in_comments_out(
+        which in 0..MUTATED.len(),
+        mutations in proptest::collection::vec(mutation(), 1..4),
+    ) {
+        let (_, syntax, text) = mutated(which, &mutations);
+        let parsed = parse(&text, syntax);
+        if parsed.has_errors() {
+            return Ok(());
+        }
+        let written = comments_of(&text, syntax);
+        let expected = attached(&parsed.ast);
+        for target in [syntax, other(syntax)] {
+            let printed = format(&parsed.ast, target);
+            prop_assert_eq!(&comments_of(&printed, target), &written, "{}", printed);
+            let again = parse(&printed, target);
+            prop_assert!(!again.has_errors(), "{:?}\n{}", again.diagnostics, printed);
+            prop_assert_eq!(&attached(&again.ast), &expected, "{}", printed);
+        }
+    }
+
+    #[test]
+    fn fmt_is_idempotent_and_conversion_is_stable(
+        which in 0..MUTATED.len(),
+        mutations in proptest::collection::vec(mutation(), 1..4),
+    ) {
+        let (_, syntax, text) = mutated(which, &mutations);
+        let parsed = parse(&text, syntax);
+        if parsed.has_errors() {
+            return Ok(());
+        }
+        let formatted = format(&parsed.ast, syntax);
+        let reparsed = parse(&formatted, syntax);
+        prop_assert!(!reparsed.has_errors(), "{:?}\n{}", reparsed.diagnostics, formatted);
+        prop_assert_eq!(&format(&reparsed.ast, syntax), &formatted, "fmt is not idempotent");
+        let converted = format(&parsed.ast, other(syntax));
+        let from_other = parse(&converted, other(syntax));
+        prop_assert!(!from_other.has_errors(), "{:?}\n{}", from_other.diagnostics, converted);
+        prop_assert_eq!(
+            &format(&from_other.ast, syntax),
+            &formatted,
+            "converting and back differs from fmt:\n{}",
+            converted
+        );
+    }
+}
+
+proptest! {
+    // Each case reads the demonstrations three times: fewer cases.
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    #[test]
+    fn formatted_and_converted_files_compile_to_the_same_plan(
+        which in 0..MUTATED.len(),
+        mutations in proptest::collection::vec(mutation(), 1..3),
+    ) {
+        let (path, syntax, text) = mutated(which, &mutations);
+        let parsed = parse(&text, syntax);
+        if parsed.has_errors() {
+            return Ok(());
+        }
+        let original = plan_of(path, &text);
+        let formatted = plan_of(path, &format(&parsed.ast, syntax));
+        let converted = plan_of(
+            &twin_path(path, other(syntax)),
+            &format(&parsed.ast, other(syntax)),
+        );
+        prop_assert_eq!(&formatted, &original, "fmt changes the plan");
+        prop_assert_eq!(&converted, &original, "conversion changes the plan");
     }
 }
 

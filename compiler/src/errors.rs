@@ -10,7 +10,7 @@ use taskc_lang::errors::quote_list;
 /// Codes of this crate, in order.
 pub const CODES: &[&str] = &[
     "E0101", "E0102", "E0103", "E0104", "E0105", "E0106", "E0107", "E0108", "E0109", "E0110",
-    "E0111", "E0112", "E0113", "E0114", "E0115", "E0116", "E0117",
+    "E0111", "E0112", "E0113", "E0114", "E0115", "E0116", "E0117", "E0118",
 ];
 
 #[derive(Clone, Debug)]
@@ -136,6 +136,12 @@ pub enum SemanticError {
         span: Span,
         key: String,
         because: String,
+        help: String,
+    },
+    /// A 65th frame, or `use` nested 9 files deep.
+    OverLimit {
+        span: Span,
+        what: String,
         help: String,
     },
 }
@@ -350,6 +356,11 @@ impl SemanticError {
             } => Diagnostic::error("E0117", format!("`{key}` does not apply here: {because}"))
                 .with_label(span, "has no effect")
                 .with_help(help),
+            SemanticError::OverLimit { span, what, help } => {
+                Diagnostic::error("E0118", format!("this is over taskc's limit: {what}"))
+                    .with_label(span, "over the limit")
+                    .with_help(help)
+            }
         }
     }
 }
@@ -357,7 +368,7 @@ impl SemanticError {
 /// Codes of the data-dependent checks of the lowering, in order.
 pub const DATA_CODES: &[&str] = &[
     "E0201", "E0202", "E0203", "E0204", "E0205", "E0206", "E0207", "E0208", "E0209", "E0210",
-    "E0211", "E0212", "E0213",
+    "E0211", "E0212", "E0213", "E0214", "E0215", "E0216",
 ];
 
 /// What the lowering finds wrong once it reads the demonstrations. Errors inside a
@@ -371,16 +382,17 @@ pub enum DataError {
         reason: String,
         help: String,
     },
-    /// A demonstration that cannot be read.
+    /// A demonstration that cannot be read, or a match of the pattern that is not a regular
+    /// file (a dangling symbolic link, a FIFO, a device), in one or more files.
     Unreadable {
         span: Span,
-        path: String,
+        paths: Vec<String>,
         reason: String,
     },
-    /// `columns { position = [x, y, z] }` and a file without `z`.
+    /// `columns { position = [x, y, z] }` and files without `z`.
     MissingColumn {
         span: Span,
-        path: String,
+        paths: Vec<String>,
         column: String,
         needed_by: String,
         help: String,
@@ -393,13 +405,14 @@ pub enum DataError {
         expected: usize,
         found: usize,
     },
-    /// `nan`, `inf` or text where a number belongs.
+    /// `nan`, `inf` or text where a number belongs; the help says what to write instead.
     NotANumber {
         span: Span,
         path: String,
         row: usize,
         column: String,
         text: String,
+        help: String,
     },
     /// A quaternion of norm 1.2 in a demonstration.
     NotUnit {
@@ -457,6 +470,38 @@ pub enum DataError {
         what: String,
         help: String,
     },
+    /// `x = 1e200` in a column the task reads.
+    Huge {
+        span: Span,
+        path: String,
+        row: usize,
+        column: String,
+        text: String,
+    },
+    /// `dt = 0.1 s` for files whose time column steps by 0.05 s.
+    TimeStep {
+        span: Span,
+        paths: Vec<String>,
+        column: String,
+        /// The median step, as it is shown.
+        step: String,
+        dt: f64,
+        help: String,
+    },
+    /// A time column that does not increase from one row to the next.
+    TimeNotIncreasing {
+        span: Span,
+        path: String,
+        row: usize,
+        column: String,
+    },
+    /// Files that are not numbered 1 to N by their names: no number, a number twice, a gap.
+    Numbering {
+        span: Span,
+        message: String,
+        label: String,
+        help: String,
+    },
 }
 
 impl DataError {
@@ -470,20 +515,28 @@ impl DataError {
             } => Diagnostic::error("E0201", format!("no demonstration matches `{pattern}`: {reason}"))
                 .with_label(span, "matches no file")
                 .with_help(help),
-            DataError::Unreadable { span, path, reason } => {
-                Diagnostic::error("E0202", format!("I cannot read the demonstration `{path}`: {reason}"))
+            DataError::Unreadable {
+                span,
+                paths,
+                reason,
+            } => {
+                let what = if paths.len() == 1 { "demonstration" } else { "demonstrations" };
+                Diagnostic::error("E0202", format!("I cannot read the {what} {}: {reason}", name_files(&paths)))
                     .with_label(span, "matched by this pattern")
-                    .with_help("a demonstration is a CSV file saved as UTF-8 text that you may read: convert or fix it, or narrow the pattern so that it does not match it")
+                    .with_help("a demonstration is a regular file of CSV text in UTF-8 that you may read: convert, fix or replace it, or narrow the pattern so that it does not match it")
             }
             DataError::MissingColumn {
                 span,
-                path,
+                paths,
                 column,
                 needed_by,
                 help,
-            } => Diagnostic::error("E0203", format!("`{path}` has no column `{column}`"))
-                .with_label(span, format!("{needed_by} needs `{column}`"))
-                .with_help(help),
+            } => {
+                let has = if paths.len() == 1 { "has" } else { "have" };
+                Diagnostic::error("E0203", format!("{} {has} no column `{column}`", name_files(&paths)))
+                    .with_label(span, format!("{needed_by} needs `{column}`"))
+                    .with_help(help)
+            }
             DataError::Ragged {
                 span,
                 path,
@@ -502,12 +555,13 @@ impl DataError {
                 row,
                 column,
                 text,
+                help,
             } => Diagnostic::error(
                 "E0205",
                 format!("row {row} of `{path}`, column `{column}`: `{text}` is not a finite number"),
             )
             .with_label(span, "not a finite number")
-            .with_help("demonstrations must be complete: fill the gap, or cut the demonstration before it"),
+            .with_help(help),
             DataError::NotUnit {
                 span,
                 path,
@@ -533,7 +587,7 @@ impl DataError {
                 format!("`{list}` names demonstration {number}, but the pattern matches {count}"),
             )
             .with_label(span, format!("there is no demonstration {number}"))
-            .with_help(format!("demonstrations are numbered 1 to {count} in the sorted order of the files")),
+            .with_help(format!("demonstrations are numbered by the last number in their file names (`demo_3.csv` is demonstration 3), and these are 1 to {count}")),
             DataError::NoTraining { span, count } => Diagnostic::error(
                 "E0207",
                 format!("all {count} demonstrations are in `test`: none is left to train on"),
@@ -585,6 +639,86 @@ impl DataError {
                     .with_label(span, "over taskc's limit")
                     .with_help(help)
             }
+            DataError::Huge {
+                span,
+                path,
+                row,
+                column,
+                text,
+            } => {
+                let bound = taskc_runtime::data::MAX_MAGNITUDE;
+                Diagnostic::error(
+                    "E0214",
+                    format!("row {row} of `{path}`, column `{column}`: `{text}` is larger in magnitude than {bound:e}"),
+                )
+                .with_label(span, format!("beyond ±{bound:e}"))
+                .with_help(format!("the values a task reads must be within ±{bound:e}, beyond which training loses the precision it needs: check the units of the column, or fix the value"))
+            }
+            DataError::TimeStep {
+                span,
+                paths,
+                column,
+                step,
+                dt,
+                help,
+            } => {
+                let steps = if paths.len() == 1 { "steps" } else { "step" };
+                Diagnostic::error(
+                    "E0215",
+                    format!("the time column `{column}` of {} {steps} by {step} s, but `dt` is {dt} s", name_files(&paths)),
+                )
+                .with_label(span, format!("the rows are {step} s apart"))
+                .with_help(help)
+            }
+            DataError::TimeNotIncreasing {
+                span,
+                path,
+                row,
+                column,
+            } => Diagnostic::error(
+                "E0215",
+                format!("row {row} of `{path}`: the time column `{column}` does not increase"),
+            )
+            .with_label(span, "not after the row before")
+            .with_help(format!("the rows of a demonstration are consecutive steps in time: sort the rows, remove the repeated ones, or rename `{column}` if it does not hold the time")),
+            DataError::Numbering {
+                span,
+                message,
+                label,
+                help,
+            } => Diagnostic::error("E0216", message)
+                .with_label(span, label)
+                .with_help(help),
         }
+    }
+}
+
+/// Files named in a message: one as it is; up to three, or two and how many more, by their
+/// names and the folder they share, if they share one.
+pub(crate) fn name_files(paths: &[String]) -> String {
+    let parent = |path: &String| std::path::Path::new(path).parent().map(|p| p.to_path_buf());
+    let folder = parent(&paths[0]).filter(|folder| {
+        !folder.as_os_str().is_empty() && paths.iter().all(|path| parent(path).as_ref() == Some(folder))
+    });
+    if paths.len() == 1 {
+        return format!("`{}`", paths[0]);
+    }
+    let name = |path: &String| match &folder {
+        Some(_) => std::path::Path::new(path)
+            .file_name()
+            .map_or(path.clone(), |name| name.to_string_lossy().to_string()),
+        None => path.clone(),
+    };
+    let shown = if paths.len() <= 3 { paths.len() } else { 2 };
+    let names: Vec<String> = paths[..shown].iter().map(|path| format!("`{}`", name(path))).collect();
+    let listed = if shown < paths.len() {
+        format!("{} and {} more", names.join(", "), paths.len() - shown)
+    } else {
+        let (last, rest) = names.split_last().expect("two or more");
+        format!("{} and {last}", rest.join(", "))
+    };
+    match folder {
+        Some(folder) => format!("{listed} in `{}`", folder.display()),
+        None => listed,
     }
 }

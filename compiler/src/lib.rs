@@ -11,6 +11,10 @@ pub mod source;
 pub mod task;
 pub mod units;
 
+/// The most diagnostics reported for one file; past them, they are counted ("and 120 more"),
+/// since nobody reads the 51st and rendering them all would cost more than the check.
+pub const MAX_DIAGNOSTICS_PER_FILE: usize = 50;
+
 pub use check::{Compilation, LoadError, check_path};
 pub use lower::{Compiled, Lowered, compile_path};
 pub use source::{FileDiagnostic, FileId, FsLoader, Loader, MemoryLoader, SourceFile};

@@ -1,10 +1,10 @@
 //! The files of one compilation: the task file and the files it uses, read through a
 //! [`Loader`] so that tests can compile from memory.
 
-use std::io;
 use std::path::{Component, Path, PathBuf};
 
 use taskc_lang::{Diagnostic, Parsed, Syntax};
+pub use taskc_runtime::input::InputError;
 
 /// Task files larger than this are refused before they are read: no hand-written task is
 /// anywhere near it, and it keeps a wrong path (a log file, a dataset) from being loaded.
@@ -23,26 +23,16 @@ pub struct SourceFile {
 
 /// Reads task files.
 pub trait Loader {
-    fn read(&self, path: &Path) -> io::Result<String>;
+    fn read(&self, path: &Path) -> Result<String, InputError>;
 }
 
-/// Reads from the file system, refusing files over [`MAX_TASK_FILE_BYTES`].
+/// Reads from the file system through the bounded reader, refusing files over
+/// [`MAX_TASK_FILE_BYTES`] and anything that is not a regular file.
 pub struct FsLoader;
 
 impl Loader for FsLoader {
-    fn read(&self, path: &Path) -> io::Result<String> {
-        let size = std::fs::metadata(path)?.len();
-        if size > MAX_TASK_FILE_BYTES {
-            return Err(io::Error::new(
-                io::ErrorKind::InvalidData,
-                format!(
-                    "it is {size} bytes, more than the {MAX_TASK_FILE_BYTES} a task file may have"
-                ),
-            ));
-        }
-        let bytes = std::fs::read(path)?;
-        String::from_utf8(bytes)
-            .map_err(|_| io::Error::new(io::ErrorKind::InvalidData, "it is not UTF-8 text"))
+    fn read(&self, path: &Path) -> Result<String, InputError> {
+        taskc_runtime::input::read_text(path, MAX_TASK_FILE_BYTES)
     }
 }
 
@@ -60,13 +50,13 @@ impl MemoryLoader {
 }
 
 impl Loader for MemoryLoader {
-    fn read(&self, path: &Path) -> io::Result<String> {
+    fn read(&self, path: &Path) -> Result<String, InputError> {
         let path = normalize_path(path);
         self.files
             .iter()
             .find(|(candidate, _)| *candidate == path)
             .map(|(_, text)| text.clone())
-            .ok_or_else(|| io::Error::new(io::ErrorKind::NotFound, "no such file"))
+            .ok_or(InputError::NotFound)
     }
 }
 
@@ -98,22 +88,6 @@ pub fn normalize_path(path: &Path) -> PathBuf {
         }
     }
     out
-}
-
-/// An I/O error in words, without the operating system's error number.
-pub fn describe_io_error(error: &io::Error) -> String {
-    match error.kind() {
-        io::ErrorKind::NotFound => "there is no such file".to_string(),
-        io::ErrorKind::PermissionDenied => "permission denied".to_string(),
-        io::ErrorKind::IsADirectory => "it is a directory".to_string(),
-        _ => {
-            let text = error.to_string();
-            match text.find(" (os error") {
-                Some(cut) => text[..cut].to_string(),
-                None => text,
-            }
-        }
-    }
 }
 
 /// The syntax of a path, defaulting to the DSL for unknown extensions.

@@ -150,6 +150,7 @@ pub struct Model {
     pub d_max: Option<(usize, Span)>,
     /// Steps.
     pub duration_floor: Option<f64>,
+    pub duration_floor_span: Option<taskc_lang::Span>,
 }
 
 #[derive(Clone, Debug, PartialEq, Default)]

@@ -130,3 +130,58 @@ mod tests {
         );
     }
 }
+
+/// A duration written on the command line (`200`, `200 steps`, `5 s`, `500 ms`) as a whole
+/// number of steps of `dt` seconds, as a task file's durations are read.
+pub fn parse_steps(text: &str, dt: f64) -> Result<usize, String> {
+    use taskc_lang::Value;
+    let value = taskc_lang::dsl::parser::parse_value(text.trim())
+        .map_err(|_| format!("`{text}` is not a duration: write steps (`200`) or a time (`5 s`)"))?;
+    let Value::Number(number) = value.node else {
+        return Err(format!("`{text}` is not a duration: write steps (`200`) or a time (`5 s`)"));
+    };
+    let steps = match number.unit.map(|unit| unit.node) {
+        None => number.value,
+        Some(unit) => match kind(unit) {
+            Kind::Steps => number.value,
+            Kind::Time => number.value * si_factor(unit) / dt,
+            other => {
+                return Err(format!(
+                    "`{text}` is {}, not a duration: write steps or a time",
+                    other.describe()
+                ));
+            }
+        },
+    };
+    let rounded = steps.round();
+    if !(rounded >= 0.0 && (steps - rounded).abs() <= 1e-9 * steps.abs().max(1.0)) {
+        return Err(format!(
+            "`{text}` is {steps} steps of {dt} s: give a whole number of steps, or a multiple of dt"
+        ));
+    }
+    if rounded > crate::check::model::MAX_STEPS as f64 {
+        return Err(format!(
+            "`{text}` is {rounded} steps, more than the {} taskc plans over",
+            crate::check::model::MAX_STEPS
+        ));
+    }
+    Ok(rounded as usize)
+}
+
+#[cfg(test)]
+mod parse_tests {
+    use super::*;
+
+    #[test]
+    fn durations_on_the_command_line_take_steps_or_times() {
+        assert_eq!(parse_steps("200", 0.1), Ok(200));
+        assert_eq!(parse_steps("200 steps", 0.1), Ok(200));
+        assert_eq!(parse_steps("5 s", 0.1), Ok(50));
+        assert_eq!(parse_steps("500 ms", 0.1), Ok(5));
+        assert!(parse_steps("0.05 s", 0.1).unwrap_err().contains("whole number"));
+        assert!(parse_steps("5 m", 0.1).unwrap_err().contains("not a duration"));
+        assert!(parse_steps("1e9", 0.1).unwrap_err().contains("more than"));
+        assert!(parse_steps("-3", 0.1).is_err());
+        assert!(parse_steps("five", 0.1).is_err());
+    }
+}

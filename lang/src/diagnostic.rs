@@ -6,9 +6,10 @@
 
 use std::fmt;
 
-use miette::{GraphicalReportHandler, GraphicalTheme, LabeledSpan, NamedSource, SourceSpan};
+use miette::{GraphicalReportHandler, GraphicalTheme, LabeledSpan, SourceSpan};
 
-use crate::span::{Span, floor_char_boundary};
+use crate::excerpt::Excerpt;
+use crate::span::Span;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Severity {
@@ -80,6 +81,8 @@ pub enum RenderStyle {
 }
 
 /// Renders one diagnostic against the file it belongs to, in miette's graphical style.
+/// Only an excerpt of the file is shown (see [`crate::excerpt`]): the lines around the
+/// labels, each cut to a window, so that no file makes a diagnostic long.
 pub fn render(
     diagnostic: &Diagnostic,
     file_name: &str,
@@ -93,10 +96,10 @@ pub fn render(
     let handler = GraphicalReportHandler::new_themed(theme)
         .with_width(100)
         .with_links(false);
+    let spans: Vec<Span> = diagnostic.labels.iter().map(|label| label.span).collect();
     let report = Report {
         diagnostic,
-        source: NamedSource::new(file_name, source.to_string()),
-        source_len: source.len(),
+        excerpt: Excerpt::new(file_name, source, &spans),
         source_text: source,
     };
     let mut out = String::new();
@@ -110,17 +113,14 @@ pub fn render(
 /// The adapter that shows one of our diagnostics to miette.
 struct Report<'a> {
     diagnostic: &'a Diagnostic,
-    source: NamedSource<String>,
-    source_len: usize,
+    excerpt: Excerpt,
     source_text: &'a str,
 }
 
 impl Report<'_> {
-    /// Clamps a span into the file so that a stale or synthetic span never breaks rendering.
-    fn clamp(&self, span: Span) -> SourceSpan {
-        let start = floor_char_boundary(self.source_text, span.start.min(self.source_len));
-        let end = floor_char_boundary(self.source_text, span.end.min(self.source_len)).max(start);
-        SourceSpan::new(start.into(), end - start)
+    /// A label's span in the excerpt; a stale or synthetic span is clamped into the file.
+    fn place(&self, span: Span) -> SourceSpan {
+        self.excerpt.map_span(self.source_text, span)
     }
 }
 
@@ -158,7 +158,7 @@ impl miette::Diagnostic for Report<'_> {
     }
 
     fn source_code(&self) -> Option<&dyn miette::SourceCode> {
-        Some(&self.source)
+        Some(&self.excerpt)
     }
 
     fn labels(&self) -> Option<Box<dyn Iterator<Item = LabeledSpan> + '_>> {
@@ -170,9 +170,9 @@ impl miette::Diagnostic for Report<'_> {
             .map(|(index, label)| {
                 let text = (!label.message.is_empty()).then(|| label.message.clone());
                 if index == 0 {
-                    LabeledSpan::new_primary_with_span(text, self.clamp(label.span))
+                    LabeledSpan::new_primary_with_span(text, self.place(label.span))
                 } else {
-                    LabeledSpan::new_with_span(text, self.clamp(label.span))
+                    LabeledSpan::new_with_span(text, self.place(label.span))
                 }
             });
         Some(Box::new(labels))
@@ -206,5 +206,39 @@ mod tests {
             Diagnostic::error("E0005", "cut short").with_label(Span::new(50, 90), "here");
         let text = render(&diagnostic, "x.task", "abc", RenderStyle::Plain);
         assert!(text.contains("cut short"));
+    }
+
+    #[test]
+    fn a_label_far_along_a_long_line_shows_a_window_with_the_true_column() {
+        let source = format!("{}$\n", " ".repeat(65_536));
+        let diagnostic =
+            Diagnostic::error("E0001", "unexpected").with_label(Span::new(65_536, 65_537), "here");
+        let text = render(&diagnostic, "x.task", &source, RenderStyle::Plain);
+        assert!(text.contains("x.task:1:65537"), "{text}");
+        assert!(text.contains("…"), "the cut is marked: {text}");
+        assert!(text.len() < 1_000, "{} bytes", text.len());
+    }
+
+    #[test]
+    fn far_apart_labels_show_their_own_lines_only() {
+        let mut source = String::from("a = 1\n");
+        source.push_str(&"# filler\n".repeat(10_000));
+        source.push_str("a = 2\n");
+        let second = source.rfind("a = 2").unwrap();
+        let diagnostic = Diagnostic::error("E0011", "twice")
+            .with_label(Span::new(second, second + 1), "again")
+            .with_label(Span::new(0, 1), "first");
+        let text = render(&diagnostic, "x.task", &source, RenderStyle::Plain);
+        assert!(text.contains("10002"), "the true line number: {text}");
+        assert!(text.len() < 2_000, "{} bytes: {text}", text.len());
+    }
+
+    #[test]
+    fn a_label_over_many_lines_is_shown_by_its_first() {
+        let source = format!("model {{\n{}}}\n", "  k = 1\n".repeat(1_000));
+        let diagnostic =
+            Diagnostic::error("E0101", "missing").with_label(Span::new(0, source.len()), "here");
+        let text = render(&diagnostic, "x.task", &source, RenderStyle::Plain);
+        assert!(text.len() < 1_000, "{} bytes: {text}", text.len());
     }
 }

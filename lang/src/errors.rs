@@ -232,7 +232,17 @@ fn shown(c: char) -> String {
 }
 
 /// "`a`, `b` or `c`".
+/// At most [`QUOTED_AT_MOST`] items are listed, then how many more there are, so that a
+/// file with thousands of names does not make a message of thousands of words.
 pub fn quote_list(items: &[&str]) -> String {
+    if items.len() > QUOTED_AT_MOST {
+        let shown: Vec<String> = items[..QUOTED_AT_MOST - 1]
+            .iter()
+            .map(|item| format!("`{item}`"))
+            .collect();
+        let more = items.len() - shown.len();
+        return format!("{} and {more} more", shown.join(", "));
+    }
     let quoted: Vec<String> = items.iter().map(|item| format!("`{item}`")).collect();
     match quoted.split_last() {
         None => "none".to_string(),
@@ -240,6 +250,9 @@ pub fn quote_list(items: &[&str]) -> String {
         Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
     }
 }
+
+/// The most items [`quote_list`] names.
+pub const QUOTED_AT_MOST: usize = 12;
 
 /// The closest candidate to a misspelt word, if one is close enough to be worth saying.
 ///
@@ -282,6 +295,10 @@ mod tests {
     fn quote_list_reads_as_english() {
         assert_eq!(quote_list(&["a"]), "`a`");
         assert_eq!(quote_list(&["a", "b", "c"]), "`a`, `b` or `c`");
+        let many: Vec<String> = (0..100).map(|i| format!("n{i}")).collect();
+        let many: Vec<&str> = many.iter().map(String::as_str).collect();
+        let text = quote_list(&many);
+        assert!(text.ends_with("`n10` and 89 more"), "{text}");
     }
 
     #[test]

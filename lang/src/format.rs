@@ -23,10 +23,15 @@ pub fn to_dsl(root: &Table) -> String {
         let named = is_named(&entry.key.node);
         match (&entry.value.node, named) {
             (Value::Table(group), true) => {
-                for item in &group.entries {
+                for (index, item) in group.entries.iter().enumerate() {
                     let text = dsl_named_item(&entry.key.node, item);
                     let block = text.contains('\n');
-                    separate(&mut out, &item.trivia, first, previous_was_block || block);
+                    // In TOML a group starts under a header, and so does every item that is
+                    // a table: a blank line there is always written, and means nothing.
+                    let blank = index == 0
+                        || (item.trivia.blank_before
+                            && !matches!(item.value.node, Value::Table(_)));
+                    separate(&mut out, blank, first, previous_was_block || block);
                     write_comments(&mut out, &item.trivia.comments, "");
                     out.push_str(&text);
                     push_trailing(&mut out, &item.trivia);
@@ -37,12 +42,19 @@ pub fn to_dsl(root: &Table) -> String {
             }
             (value, _) => {
                 let text = match value {
-                    Value::Table(table) => format!("{} {}", entry.key.node, dsl_block(table, 0)),
+                    Value::Table(table) => {
+                        format!("{} {}", entry.key.node, dsl_block(table, 0, 1))
+                    }
                     _ if entry.key.node == "task" => format!("task {}", dsl_value(value)),
                     _ => format!("{} = {}", entry.key.node, dsl_value(value)),
                 };
                 let block = text.contains('\n');
-                separate(&mut out, &entry.trivia, first, previous_was_block || block);
+                separate(
+                    &mut out,
+                    entry.trivia.blank_before,
+                    first,
+                    previous_was_block || block,
+                );
                 write_comments(&mut out, &entry.trivia.comments, "");
                 out.push_str(&text);
                 push_trailing(&mut out, &entry.trivia);
@@ -76,7 +88,7 @@ fn dsl_named_item(kind: &str, item: &Entry) -> String {
             if fits_inline(table) && inline.len() <= WIDTH {
                 inline
             } else {
-                format!("{kind} {name} {}", dsl_block(table, 0))
+                format!("{kind} {name} {}", dsl_block(table, 0, 2))
             }
         }
         (value, _) => format!("{kind} {name} = {}", dsl_value(value)),
@@ -84,8 +96,8 @@ fn dsl_named_item(kind: &str, item: &Entry) -> String {
 }
 
 /// A blank line before an entry when its author left one, and around multi-line blocks.
-fn separate(out: &mut String, trivia: &Trivia, first: bool, around_block: bool) {
-    if !first && (trivia.blank_before || around_block) {
+fn separate(out: &mut String, blank_before: bool, first: bool, around_block: bool) {
+    if !first && (blank_before || around_block) {
         out.push('\n');
     }
 }
@@ -98,6 +110,14 @@ fn write_comments(out: &mut String, comments: &[String], indent: &str) {
         } else {
             let _ = writeln!(out, "{indent}{comment}");
         }
+    }
+}
+
+/// The comments before the `}` of a block, or after a TOML table's lines: blank lines
+/// between them are not kept, since TOML could not tell them from the end of the table.
+fn write_closing_comments(out: &mut String, comments: &[String], indent: &str) {
+    for comment in comments.iter().filter(|comment| !comment.is_empty()) {
+        let _ = writeln!(out, "{indent}{comment}");
     }
 }
 
@@ -135,12 +155,19 @@ fn dsl_entry_inline(entry: &Entry) -> String {
     }
 }
 
-/// A `{ ... }` block over several lines; `depth` is the nesting of the line it opens on.
-fn dsl_block(table: &Table, depth: usize) -> String {
+/// A `{ ... }` block over several lines; `depth` is the nesting of the line it opens on,
+/// `keys` the number of keys of the table's path in TOML (`model.em` has two).
+fn dsl_block(table: &Table, depth: usize, keys: usize) -> String {
     let indent = "  ".repeat(depth + 1);
     let mut out = String::from("{\n");
     for (index, entry) in table.entries.iter().enumerate() {
-        if index > 0 && entry.trivia.blank_before {
+        // TOML writes a blank line above every header whatever the author left there, so
+        // the blank lines above tables that get one are not kept in either syntax.
+        let header = match &entry.value.node {
+            Value::Table(inner) => is_toml_header(keys, inner),
+            _ => false,
+        };
+        if index > 0 && entry.trivia.blank_before && !header {
             out.push('\n');
         }
         write_comments(&mut out, &entry.trivia.comments, &indent);
@@ -151,7 +178,8 @@ fn dsl_block(table: &Table, depth: usize) -> String {
                 if fits_inline(inner) && indent.len() + inline.len() <= WIDTH {
                     out.push_str(&inline);
                 } else {
-                    let _ = write!(out, "{} {}", entry.key.node, dsl_block(inner, depth + 1));
+                    let block = dsl_block(inner, depth + 1, keys + 1);
+                    let _ = write!(out, "{} {block}", entry.key.node);
                 }
             }
             value => {
@@ -161,9 +189,7 @@ fn dsl_block(table: &Table, depth: usize) -> String {
         push_trailing(&mut out, &entry.trivia);
         out.push('\n');
     }
-    if !table.trailing_comments.is_empty() {
-        write_comments(&mut out, &table.trailing_comments, &indent);
-    }
+    write_closing_comments(&mut out, &table.trailing_comments, &indent);
     out.push_str(&"  ".repeat(depth));
     out.push('}');
     out
@@ -208,6 +234,10 @@ fn list_text(list: &List, item_text: fn(&Value) -> String) -> String {
 /// The shortest text that reads back as exactly `value`: whole numbers without a fraction,
 /// others in Rust's round-trip form (`0.1`, `1e-6`).
 pub fn float_text(value: f64) -> String {
+    // `-0` would read back as the integer 0 in TOML: the sign is kept with a fraction.
+    if value == 0.0 && value.is_sign_negative() {
+        return "-0.0".to_string();
+    }
     if value.fract() == 0.0 && value.abs() < 1e15 {
         return format!("{value}");
     }
@@ -258,10 +288,22 @@ pub fn to_toml(root: &Table) -> String {
     out
 }
 
-/// Writes the plain entries of `table`, then each sub-table under its own header. Tables
-/// nested deeper than two keys (such as one limit) are written inline.
+/// Whether an entry's table value is written under its own `[header]` in TOML, given the
+/// number of keys of the table the entry is in: sections and named items always are, a
+/// deeper table (such as one limit) only when it carries comments, which an inline table
+/// has no room for. The DSL printer asks the same question, so that both syntaxes keep the
+/// same layout facts.
+fn is_toml_header(depth: usize, table: &Table) -> bool {
+    depth < 2 || !fits_inline(table)
+}
+
+/// Writes the plain entries of `table`, its closing comments, then each sub-table under its
+/// own header.
 fn toml_table(out: &mut String, table: &Table, path: &[&str]) {
-    let is_header = |entry: &Entry| matches!(entry.value.node, Value::Table(_)) && path.len() < 2;
+    let is_header = |entry: &Entry| match &entry.value.node {
+        Value::Table(inner) => is_toml_header(path.len(), inner),
+        _ => false,
+    };
     for entry in table.entries.iter().filter(|entry| !is_header(entry)) {
         if entry.trivia.blank_before && !out.is_empty() && !out.ends_with("]\n") {
             out.push('\n');
@@ -276,31 +318,61 @@ fn toml_table(out: &mut String, table: &Table, path: &[&str]) {
         push_trailing(out, &entry.trivia);
         out.push('\n');
     }
+    // The comments that closed a DSL block follow the table's own lines directly, with no
+    // blank line, which is how the reader tells them from those above the next header.
+    if !path.is_empty() {
+        write_closing_comments(out, &table.trailing_comments, "");
+    }
     for entry in table.entries.iter().filter(|entry| is_header(entry)) {
         let Value::Table(inner) = &entry.value.node else {
             continue;
         };
         let mut inner_path = path.to_vec();
         inner_path.push(&entry.key.node);
-        let has_plain = inner
-            .entries
-            .iter()
-            .any(|child| !matches!(child.value.node, Value::Table(_)) || inner_path.len() >= 2);
-        let needs_header = has_plain || inner.entries.is_empty();
-        // A header has no room after it for the comment a DSL block had after its `}`.
-        let mut comments = entry.trivia.comments.clone();
-        comments.extend(entry.trivia.trailing.clone());
-        if !out.is_empty() && (needs_header || !comments.is_empty()) {
-            out.push('\n');
-        }
-        write_comments(out, &comments, "");
-        if needs_header {
-            let _ = writeln!(out, "[{}]", inner_path.join("."));
-        }
-        toml_table(out, inner, &inner_path);
-        if !inner.trailing_comments.is_empty() {
-            write_comments(out, &inner.trailing_comments, "");
-        }
+        toml_section(out, entry, inner, &inner_path);
+    }
+}
+
+/// One table under its `[header]`. A table holding only other tables needs no header of its
+/// own, unless a comment or a named group's first item has to go there.
+fn toml_section(out: &mut String, entry: &Entry, inner: &Table, path: &[&str]) {
+    let has_plain = inner.entries.iter().any(|child| match &child.value.node {
+        Value::Table(table) => !is_toml_header(path.len(), table),
+        _ => true,
+    });
+    let group = path.len() == 1 && is_named(path[0]);
+    // A named group's first item is written first under the group's header, and the
+    // comments above it go above the header: the reader gives them back to the item.
+    let lifted = if group && has_plain {
+        inner.entries.first().map(|first| first.trivia.comments.as_slice())
+    } else {
+        None
+    };
+    let needs_header = has_plain
+        || inner.entries.is_empty()
+        || !inner.trailing_comments.is_empty()
+        || !entry.trivia.comments.is_empty()
+        || entry.trivia.trailing.is_some();
+    let comments = lifted.unwrap_or(&entry.trivia.comments);
+    if !out.is_empty() && (needs_header || !comments.is_empty()) {
+        out.push('\n');
+    }
+    write_comments(out, &entry.trivia.comments, "");
+    if let Some(lifted) = lifted {
+        write_comments(out, lifted, "");
+    }
+    if needs_header {
+        let _ = write!(out, "[{}]", path.join("."));
+        push_trailing(out, &entry.trivia);
+        out.push('\n');
+    }
+    if lifted.is_some() {
+        let mut rest = inner.clone();
+        rest.entries[0].trivia.comments.clear();
+        rest.entries[0].trivia.blank_before = false;
+        toml_table(out, &rest, path);
+    } else {
+        toml_table(out, inner, path);
     }
 }
 
@@ -360,6 +432,67 @@ mod tests {
         assert_eq!(float_text(1e-4), "1e-4");
         assert_eq!(float_text(0.002), "2e-3");
         assert_eq!(float_text(0.1), "0.1");
+    }
+
+    #[test]
+    fn negative_zero_keeps_its_sign_in_both_syntaxes() {
+        assert_eq!(float_text(-0.0), "-0.0");
+        assert_eq!(float_text(0.0), "0");
+        for syntax in [crate::Syntax::Dsl, crate::Syntax::Toml] {
+            let source = match syntax {
+                crate::Syntax::Dsl => "controller { q_reg = -0.0 }\n",
+                crate::Syntax::Toml => "[controller]\nq_reg = -0.0\n",
+            };
+            let parsed = crate::parse(source, syntax);
+            assert!(!parsed.has_errors(), "{:?}", parsed.diagnostics);
+            for target in [crate::Syntax::Dsl, crate::Syntax::Toml] {
+                let printed = crate::format(&parsed.ast, target);
+                let again = crate::parse(&printed, target);
+                let q_reg = &again.ast.table("controller").unwrap().get("q_reg").unwrap();
+                let Value::Number(number) = &q_reg.value.node else {
+                    panic!("{printed}")
+                };
+                assert!(number.value.is_sign_negative(), "{printed}");
+            }
+        }
+    }
+
+    #[test]
+    fn comments_of_named_items_and_headers_stay_on_their_line() {
+        let source = "frame start { from = columns } # the start\n\nmodel {\n  k = 7\n  semi_tied { b0 = 0.1 } # B\n}\n";
+        let parsed = crate::parse(source, crate::Syntax::Dsl);
+        assert!(!parsed.has_errors(), "{:?}", parsed.diagnostics);
+        assert_eq!(crate::format(&parsed.ast, crate::Syntax::Dsl), source);
+        let toml = crate::format(&parsed.ast, crate::Syntax::Toml);
+        assert!(toml.contains("[frame.start] # the start\n"), "{toml}");
+        assert!(toml.contains("[model.semi_tied] # B\n"), "{toml}");
+        let back = crate::parse(&toml, crate::Syntax::Toml);
+        assert_eq!(crate::format(&back.ast, crate::Syntax::Dsl), source);
+    }
+
+    #[test]
+    fn closing_comments_of_a_block_stay_in_it_through_toml() {
+        let source = "model {\n  k = 7\n  # seed = 1\n}\n\n# the controller\ncontroller {\n  r = 9\n}\n";
+        let parsed = crate::parse(source, crate::Syntax::Dsl);
+        assert_eq!(crate::format(&parsed.ast, crate::Syntax::Dsl), source);
+        let toml = crate::format(&parsed.ast, crate::Syntax::Toml);
+        assert_eq!(
+            toml,
+            "[model]\nk = 7\n# seed = 1\n\n# the controller\n[controller]\nr = 9\n"
+        );
+        let back = crate::parse(&toml, crate::Syntax::Toml);
+        assert_eq!(crate::format(&back.ast, crate::Syntax::Dsl), source);
+    }
+
+    #[test]
+    fn a_deep_table_with_comments_gets_a_header() {
+        let source = "controller {\n  limits {\n    position {\n      min = 0 m # floor\n    }\n  }\n}\n";
+        let parsed = crate::parse(source, crate::Syntax::Dsl);
+        assert!(!parsed.has_errors(), "{:?}", parsed.diagnostics);
+        let toml = crate::format(&parsed.ast, crate::Syntax::Toml);
+        assert!(toml.contains("[controller.limits.position]\nmin = \"0 m\" # floor\n"), "{toml}");
+        let back = crate::parse(&toml, crate::Syntax::Toml);
+        assert_eq!(crate::format(&back.ast, crate::Syntax::Dsl), source);
     }
 
     #[test]

@@ -16,6 +16,7 @@ pub mod ast;
 pub mod diagnostic;
 pub mod dsl;
 pub mod errors;
+pub mod excerpt;
 pub mod format;
 pub mod json_schema;
 pub mod normalize;

@@ -26,6 +26,26 @@ pub fn normalize(raw: Table, source: &str, errors: &mut Vec<SyntaxError>) -> Tab
     normalizer.section(raw, ROOT, "at the top level")
 }
 
+/// The keys of a table seen so far, with where each was first written: a map, so that a
+/// table of thousands of entries (`let` constants) is checked for duplicates in linear time.
+#[derive(Default)]
+struct Seen {
+    keys: std::collections::HashMap<String, Span>,
+}
+
+impl Seen {
+    /// Where the entry's key was first seen, or `None` (and it is remembered) if it is new.
+    fn first(&mut self, entry: &Entry) -> Option<Span> {
+        match self.keys.entry(entry.key.node.clone()) {
+            std::collections::hash_map::Entry::Occupied(first) => Some(*first.get()),
+            std::collections::hash_map::Entry::Vacant(slot) => {
+                slot.insert(entry.key.span);
+                None
+            }
+        }
+    }
+}
+
 struct Normalizer<'a> {
     source: &'a str,
     errors: &'a mut Vec<SyntaxError>,
@@ -39,6 +59,7 @@ impl Normalizer<'_> {
             trailing_comments: raw.trailing_comments,
             recovered: raw.recovered || self.broken,
         };
+        let mut seen = Seen::default();
         for entry in raw.entries {
             let Some(field) = fields.iter().find(|field| field.key == entry.key.node) else {
                 let known: Vec<&'static str> = fields.iter().map(|field| field.key).collect();
@@ -52,7 +73,7 @@ impl Normalizer<'_> {
                 table.recovered = true;
                 continue;
             };
-            if self.is_duplicate(&table, &entry) {
+            if self.is_duplicate(&mut seen, &entry) {
                 table.recovered = true;
                 continue;
             }
@@ -72,6 +93,7 @@ impl Normalizer<'_> {
             trailing_comments: raw.trailing_comments,
             recovered: raw.recovered || self.broken,
         };
+        let mut seen = Seen::default();
         for entry in raw.entries {
             if !is_identifier(&entry.key.node) {
                 self.errors.push(SyntaxError::InvalidName {
@@ -81,7 +103,7 @@ impl Normalizer<'_> {
                 table.recovered = true;
                 continue;
             }
-            if self.is_duplicate(&table, &entry) {
+            if self.is_duplicate(&mut seen, &entry) {
                 table.recovered = true;
                 continue;
             }
@@ -97,12 +119,12 @@ impl Normalizer<'_> {
         table
     }
 
-    fn is_duplicate(&mut self, table: &Table, entry: &Entry) -> bool {
-        let Some(first) = table.get(&entry.key.node) else {
+    fn is_duplicate(&mut self, seen: &mut Seen, entry: &Entry) -> bool {
+        let Some(first) = seen.first(entry) else {
             return false;
         };
         self.errors.push(SyntaxError::DuplicateKey {
-            first: first.key.span,
+            first,
             second: entry.key.span,
             key: entry.key.node.clone(),
         });

@@ -17,12 +17,24 @@ pub const MAX_FILE_BYTES: u64 = 256 << 20;
 /// How far a quaternion read from a file may be from unit norm before it is an error.
 pub const QUATERNION_TOLERANCE: f64 = 1e-3;
 
+/// The largest magnitude a value the task reads (a state, rate or frame column) may have.
+///
+/// Training sums squares of the values into covariances, to each of whose variances the
+/// default regulariser adds 1e-5. A double holds a value of magnitude |x| to within
+/// |x| x 2.2e-16, so at 1e12 a deviation from the mean is known to about 2e-4, whose square
+/// (5e-8) stays well below the regulariser: rounding cannot make a covariance singular. A
+/// hundred times larger, the rounding of the squares passes the regulariser, and from about
+/// 1e154 the squares overflow to infinity. Robot data in SI units is far below the bound:
+/// 1e12 m is seven times the distance from the Earth to the Sun, and a joint turns a few
+/// radians. Columns the task does not read, such as a time stamp, are not bound.
+pub const MAX_MAGNITUDE: f64 = 1e12;
+
 #[derive(Clone, Debug, PartialEq, Error)]
 pub enum DataError {
     #[error("cannot read {}: {reason}", path.display())]
     Unreadable { path: PathBuf, reason: String },
-    #[error("{} is {size} bytes, more than the {MAX_FILE_BYTES} a demonstration may have", path.display())]
-    TooLarge { path: PathBuf, size: u64 },
+    #[error("{} holds more than the {MAX_FILE_BYTES} bytes a CSV file may have", path.display())]
+    TooLarge { path: PathBuf },
     #[error("{} has no rows of data", path.display())]
     Empty { path: PathBuf },
     #[error("{}: the column `{column}` appears twice in the header", path.display())]
@@ -48,6 +60,13 @@ pub enum DataError {
         path: PathBuf,
         row: usize,
         column: String,
+    },
+    #[error("{}, row {row}, column `{column}`: {value:e} is larger in magnitude than {MAX_MAGNITUDE:e}", path.display())]
+    Huge {
+        path: PathBuf,
+        row: usize,
+        column: String,
+        value: f64,
     },
     #[error("{}, row {row}: the quaternion in columns `{columns}` has norm {norm:.6}, not 1 (normalise it?)", path.display())]
     NotUnit {
@@ -76,25 +95,25 @@ pub struct CsvTable {
 }
 
 impl CsvTable {
+    /// Reads a CSV file through the bounded reader: a regular file of at most
+    /// [`MAX_FILE_BYTES`].
     pub fn read(path: &Path) -> Result<CsvTable, DataError> {
-        let unreadable = |reason: String| DataError::Unreadable {
-            path: path.to_path_buf(),
-            reason,
-        };
-        let size = std::fs::metadata(path)
-            .map_err(|error| unreadable(error.to_string()))?
-            .len();
-        if size > MAX_FILE_BYTES {
-            return Err(DataError::TooLarge {
+        let text = crate::input::read_text(path, MAX_FILE_BYTES).map_err(|error| match error {
+            crate::input::InputError::TooLarge { .. } => DataError::TooLarge {
                 path: path.to_path_buf(),
-                size,
-            });
-        }
-        let text = std::fs::read_to_string(path).map_err(|error| unreadable(error.to_string()))?;
+            },
+            other => DataError::Unreadable {
+                path: path.to_path_buf(),
+                reason: other.to_string(),
+            },
+        })?;
         CsvTable::parse(path, &text)
     }
 
+    /// Parses the text of a CSV file. Lines that hold nothing but spaces and tabs are
+    /// skipped, as empty lines are.
     pub fn parse(path: &Path, text: &str) -> Result<CsvTable, DataError> {
+        let text = without_blank_lines(text);
         let mut reader = csv::ReaderBuilder::new()
             .flexible(true)
             .trim(csv::Trim::All)
@@ -184,6 +203,60 @@ impl CsvTable {
     }
 }
 
+/// The text with every line of only spaces and tabs made empty, so that the CSV reader
+/// skips it as it skips empty lines. Line breaks are kept, so rows keep their numbers.
+fn without_blank_lines(text: &str) -> std::borrow::Cow<'_, str> {
+    let is_blank = |line: &str| !line.is_empty() && line.bytes().all(|b| b == b' ' || b == b'\t');
+    if !text.split(['\n', '\r']).any(is_blank) {
+        return std::borrow::Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len());
+    for piece in text.split_inclusive(['\n', '\r']) {
+        let line = piece.trim_end_matches(['\n', '\r']);
+        let kept = if is_blank(line) { &piece[line.len()..] } else { piece };
+        out.push_str(kept);
+    }
+    std::borrow::Cow::Owned(out)
+}
+
+/// The first value of the named columns larger in magnitude than [`MAX_MAGNITUDE`], looked
+/// for row by row, as an error naming its row and column. Columns the file lacks are left
+/// to the reading of the columns, which reports them.
+fn check_magnitudes<'a>(
+    table: &CsvTable,
+    names: impl IntoIterator<Item = &'a String>,
+) -> Result<(), DataError> {
+    let mut indices: Vec<usize> = names
+        .into_iter()
+        .filter_map(|name| table.column_index(name).ok())
+        .collect();
+    indices.sort_unstable();
+    indices.dedup();
+    for (t, row) in table.rows.iter().enumerate() {
+        if let Some(&i) = indices.iter().find(|&&i| row[i].abs() > MAX_MAGNITUDE) {
+            return Err(DataError::Huge {
+                path: table.path.clone(),
+                row: t + 1,
+                column: table.header[i].clone(),
+                value: row[i],
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The pose columns of the frames read from columns.
+fn frame_columns(sources: &[FrameSource]) -> Vec<String> {
+    sources
+        .iter()
+        .filter_map(|source| match source {
+            FrameSource::Columns { prefix, .. } => Some(pose_columns(prefix)),
+            _ => None,
+        })
+        .flatten()
+        .collect()
+}
+
 /// Where one frame's pose comes from.
 #[derive(Clone, Debug, PartialEq)]
 pub enum FrameSource {
@@ -214,6 +287,10 @@ pub fn demonstration(
     dt: f64,
 ) -> Result<Demonstration, DataError> {
     let rows = table.rows.len();
+    let frame_names = frame_columns(&map.frames);
+    let read = map.values.iter().flatten();
+    let rates = map.rates.iter().flatten().flatten();
+    check_magnitudes(table, read.chain(rates).chain(&frame_names))?;
     let mut trajectory = DMatrix::zeros(layout.dim(), rows);
     let value_dim = layout.value_dim();
     let segments = layout.segments();
@@ -306,6 +383,7 @@ pub fn pose_columns(prefix: &str) -> Vec<String> {
 /// The frames' poses from a file that holds them (`taskc run --frames`): one row, or one
 /// row per step for frames declared varying.
 pub fn frames_of(table: &CsvTable, sources: &[FrameSource]) -> Result<Vec<FramePoses>, DataError> {
+    check_magnitudes(table, &frame_columns(sources))?;
     sources
         .iter()
         .map(|source| frame_poses(table, source))
@@ -387,14 +465,48 @@ mod tests {
     use crate::layout::{Block, Space};
 
     #[test]
-    fn empty_lines_are_skipped_and_a_blank_line_is_a_record() {
+    fn empty_lines_and_lines_of_spaces_are_skipped() {
         let table = CsvTable::parse(Path::new("t.csv"), "\u{feff}a,b\r1,2\r\n\n3,4\n").unwrap();
         assert_eq!(table.header, ["a", "b"]);
         assert_eq!(table.rows, [[1.0, 2.0], [3.0, 4.0]]);
-        let ragged = CsvTable::parse(Path::new("t.csv"), "a,b\n1,2\n  \n").unwrap_err();
+        // Spaces and tabs alone make no row, before the header, between rows, at the end
+        // and before a CR-LF, and the rows after them keep their numbers.
+        let text = "  \na,b\n1,2\n \t \r\n3,4\n\t\n5\n";
+        let ragged = CsvTable::parse(Path::new("t.csv"), text).unwrap_err();
         assert!(
-            matches!(ragged, DataError::Ragged { row: 2, .. }),
+            matches!(ragged, DataError::Ragged { row: 3, .. }),
             "{ragged}"
+        );
+        let table = CsvTable::parse(Path::new("t.csv"), "a,b\n1,2\n  \n").unwrap();
+        assert_eq!(table.rows, [[1.0, 2.0]]);
+        // A field of spaces is still an empty value, not a skipped line.
+        assert!(CsvTable::parse(Path::new("t.csv"), "a,b\n1, \n").is_err());
+    }
+
+    #[test]
+    fn values_the_task_reads_are_bound_and_the_others_are_not() {
+        let text = format!("t,p.x,p.y,{FRAME}\n1e200,0,0,1,2,3,1,0,0,0\n2e200,0,-2e12,1,2,3,1,0,0,0\n");
+        let error = demonstration(&parse(&text).unwrap(), &layout(), &map(), 0.1).unwrap_err();
+        assert_eq!(
+            error,
+            DataError::Huge {
+                path: "d.csv".into(),
+                row: 2,
+                column: "p.y".into(),
+                value: -2e12
+            }
+        );
+        assert_eq!(
+            error.to_string(),
+            "d.csv, row 2, column `p.y`: -2e12 is larger in magnitude than 1e12"
+        );
+        let bound = format!("t,p.x,p.y,{FRAME}\n1e200,0,1e12,1,2,3,1,0,0,0\n0,0,0,1,2,3,1,0,0,0\n");
+        assert!(demonstration(&parse(&bound).unwrap(), &layout(), &map(), 0.1).is_ok());
+        let frame = format!("p.x,p.y,{FRAME}\n0,0,1e13,2,3,1,0,0,0\n");
+        let error = frames_of(&parse(&frame).unwrap(), &map().frames).unwrap_err();
+        assert!(
+            matches!(&error, DataError::Huge { column, .. } if column == "f.p.x"),
+            "{error}"
         );
     }
 

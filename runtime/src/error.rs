@@ -90,4 +90,13 @@ pub enum TrainError {
         "the log-likelihood is not finite at iteration {iteration}: the data may be degenerate; increase cov_reg"
     )]
     NonFiniteLikelihood { iteration: usize },
+    #[error(
+        "d_max = {d_max} steps is outside 1 to {limit}: no state can last longer than the longest training demonstration ({longest} steps) nor longer than {max} steps; give at most {limit}, or leave `d_max` out to take it from the durations",
+        max = crate::hsmm::MAX_D_MAX
+    )]
+    DMax {
+        d_max: usize,
+        longest: usize,
+        limit: usize,
+    },
 }

@@ -102,15 +102,31 @@ pub fn fit_durations(runs: &[Vec<usize>], self_transitions: &[f64], floor: f64) 
         .collect()
 }
 
+/// The longest duration any model may consider, in steps: a task file may not write more
+/// (E0209), training never defaults to more, and a model file with more is refused.
+pub const MAX_D_MAX: usize = 100_000;
+
+/// The largest `d_max` a model trained on demonstrations whose longest has `longest_demo`
+/// steps may have: no state can last longer than a whole demonstration, and none longer than
+/// [`MAX_D_MAX`]; at least 1. This one bound holds for a `d_max` a task file writes (the
+/// compiler's E0209) and for the default that training takes from the durations
+/// ([`default_d_max`]), so that every model training writes is one that `run` reads.
+pub fn d_max_limit(longest_demo: usize) -> usize {
+    longest_demo.clamp(1, MAX_D_MAX)
+}
+
 /// The default longest duration: twice the longest mean duration, and at least every
-/// state's mean plus three deviations, so that the duration models are not cut short.
-pub fn default_d_max(durations: &[Duration]) -> usize {
+/// state's mean plus three deviations, so that the duration models are not cut short; then
+/// at most `limit` ([`d_max_limit`] of the longest training demonstration), since a large
+/// `duration_floor` would otherwise ask for durations no demonstration shows, and at least 1.
+pub fn default_d_max(durations: &[Duration], limit: usize) -> usize {
     let longest = durations.iter().map(|d| 2.0 * d.mean).fold(1.0, f64::max);
     let tails = durations
         .iter()
         .map(|d| d.mean + 3.0 * d.std)
         .fold(1.0, f64::max);
-    longest.max(tails).ceil() as usize
+    // `as` saturates, so a huge (or infinite) tail lands on the limit too.
+    (longest.max(tails).ceil() as usize).clamp(1, limit.max(1))
 }
 
 /// The HMM's transitions without self-transitions, rows renormalised.
@@ -140,7 +156,11 @@ pub fn train(
 
 impl Hsmm {
     /// The HSMM of a trained HMM: durations from the Viterbi paths of the training
-    /// demonstrations, `d_max` as given or [`default_d_max`].
+    /// demonstrations, `d_max` as given or [`default_d_max`]. Either way `d_max` is at most
+    /// [`d_max_limit`] of the longest training demonstration: the default is clamped to it,
+    /// and a given value above it (or 0) is refused with [`TrainError::DMax`].
+    ///
+    /// [`TrainError::DMax`]: crate::error::TrainError::DMax
     pub fn from_hmm(
         hmm: Hmm,
         data: &Observations,
@@ -159,7 +179,19 @@ impl Hsmm {
         let runs = run_lengths(&labels, data.lengths(), k);
         let self_transitions: Vec<f64> = (0..k).map(|i| hmm.transitions[(i, i)]).collect();
         let durations = fit_durations(&runs, &self_transitions, duration_floor);
-        let d_max = d_max.unwrap_or_else(|| default_d_max(&durations)).max(1);
+        let longest = data.lengths().iter().copied().max().unwrap_or(0);
+        let limit = d_max_limit(longest);
+        let d_max = match d_max {
+            None => default_d_max(&durations, limit),
+            Some(d_max) if (1..=limit).contains(&d_max) => d_max,
+            Some(d_max) => {
+                return Err(crate::error::TrainError::DMax {
+                    d_max,
+                    longest,
+                    limit,
+                });
+            }
+        };
         let transitions = without_self_transitions(&hmm.transitions);
         Ok(Hsmm {
             hmm,
@@ -192,6 +224,83 @@ impl Hsmm {
                 values.iter().map(|v| v / total).collect()
             })
             .collect()
+    }
+}
+
+/// The most work a plan may take, counted as `K x d_max x horizon`: each planned step adds
+/// every state's new segments over its `d_max` remaining durations. Out of the cache one
+/// such unit costs 3 to 5 ns (measured with `plan_from_emissions` at K = 50 to 1000 and
+/// d_max = 1000 to 100,000 on the 2-core build machine), so the cap keeps planning under
+/// about a second; the bundled tasks (K = 7, d_max <= 200, horizon 200: 280,000) are 700
+/// times below it.
+pub const MAX_PLANNING_WORK: u64 = 200_000_000;
+
+/// The most values a plan may hold: the forward variable's `K x d_max` masses and duration
+/// probabilities (and the duration table it is built from), `3 K d_max` in all, plus the
+/// plan's `K x horizon` occupancies. `2^24` values are 128 MiB of `f64`, so that planning
+/// stays within a few hundred MB whatever the horizon; the bundled tasks need about 6,000.
+pub const MAX_PLANNING_VALUES: u64 = 1 << 24;
+
+/// A plan too large to compute, with its numbers.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum PlanningError {
+    #[error(
+        "planning {horizon} steps with K = {states} states and d_max = {d_max} steps takes K x d_max x horizon = {work} units of work, more than taskc's {MAX_PLANNING_WORK} (about a second): shorten the horizon, or train again with a smaller `d_max` or fewer components"
+    )]
+    Work {
+        states: usize,
+        d_max: usize,
+        horizon: usize,
+        work: u64,
+    },
+    #[error(
+        "planning {horizon} steps with K = {states} states and d_max = {d_max} steps holds 3 K d_max + K horizon = {values} values, more than taskc's {MAX_PLANNING_VALUES} (128 MiB): train again with a smaller `d_max` or fewer components, or shorten the horizon"
+    )]
+    Memory {
+        states: usize,
+        d_max: usize,
+        horizon: usize,
+        values: u64,
+    },
+}
+
+/// Whether planning `horizon` steps with an HSMM of `states` states and `d_max` stays
+/// within [`MAX_PLANNING_WORK`] and [`MAX_PLANNING_VALUES`]; `run` and `eval` ask before
+/// they plan, since a model file may hold up to 1000 states and d_max = 100,000.
+pub fn check_planning_work(
+    states: usize,
+    d_max: usize,
+    horizon: usize,
+) -> Result<(), PlanningError> {
+    let (k, d, t) = (states as u64, d_max as u64, horizon as u64);
+    let work = k.saturating_mul(d).saturating_mul(t);
+    if work > MAX_PLANNING_WORK {
+        return Err(PlanningError::Work {
+            states,
+            d_max,
+            horizon,
+            work,
+        });
+    }
+    let values = k
+        .saturating_mul(d)
+        .saturating_mul(3)
+        .saturating_add(k.saturating_mul(t));
+    if values > MAX_PLANNING_VALUES {
+        return Err(PlanningError::Memory {
+            states,
+            d_max,
+            horizon,
+            values,
+        });
+    }
+    Ok(())
+}
+
+impl Hsmm {
+    /// [`check_planning_work`] for this HSMM.
+    pub fn check_planning(&self, horizon: usize) -> Result<(), PlanningError> {
+        check_planning_work(self.states(), self.d_max, horizon)
     }
 }
 
@@ -551,7 +660,70 @@ mod tests {
                 std: 0.5
             }
         );
-        assert_eq!(default_d_max(&durations), 24);
+        assert_eq!(default_d_max(&durations, 1000), 24);
+    }
+
+    #[test]
+    fn d_max_is_bounded_by_the_longest_demonstration_and_the_maximum() {
+        assert_eq!(d_max_limit(0), 1);
+        assert_eq!(d_max_limit(40), 40);
+        assert_eq!(d_max_limit(MAX_D_MAX), MAX_D_MAX);
+        assert_eq!(d_max_limit(MAX_D_MAX + 1), MAX_D_MAX);
+        // `duration_floor = 100000 steps` made the default 300,087 (mean + 3 std).
+        let wide = [Duration {
+            mean: 87.0,
+            std: 100_000.0,
+        }];
+        assert_eq!(default_d_max(&wide, usize::MAX), 300_087);
+        assert_eq!(default_d_max(&wide, d_max_limit(200)), 200);
+        assert_eq!(default_d_max(&wide, d_max_limit(10_000_000)), MAX_D_MAX);
+        let infinite = [Duration {
+            mean: 5.0,
+            std: f64::INFINITY,
+        }];
+        assert_eq!(default_d_max(&infinite, 40), 40);
+        assert_eq!(default_d_max(&infinite, 0), 1);
+    }
+
+    #[test]
+    fn the_planning_work_is_capped_with_its_numbers() {
+        // The bundled tasks, and the largest plan under each cap.
+        check_planning_work(7, 200, 200).unwrap();
+        check_planning_work(1000, 200, 1000).unwrap();
+        check_planning_work(1, 1, 1 << 23).unwrap();
+        assert_eq!(
+            check_planning_work(1000, 100_000, 200),
+            Err(PlanningError::Work {
+                states: 1000,
+                d_max: 100_000,
+                horizon: 200,
+                work: 20_000_000_000
+            })
+        );
+        check_planning_work(1000, 1000, 200).unwrap();
+        assert!(matches!(
+            check_planning_work(1000, 1000, 201),
+            Err(PlanningError::Work { work: 201_000_000, .. })
+        ));
+        // Few steps, but too much to hold: 3 K d_max + K horizon values.
+        assert_eq!(
+            check_planning_work(1000, 10_000, 2),
+            Err(PlanningError::Memory {
+                states: 1000,
+                d_max: 10_000,
+                horizon: 2,
+                values: 30_002_000
+            })
+        );
+        assert!(check_planning_work(1, 1, (1 << 24) + 1).is_err());
+        assert!(check_planning_work(usize::MAX, usize::MAX, usize::MAX).is_err());
+        let message = check_planning_work(1000, 100_000, 200)
+            .unwrap_err()
+            .to_string();
+        assert!(message.contains("K = 1000") && message.contains("d_max = 100000"));
+        assert!(message.contains("shorten the horizon"), "{message}");
+        let hsmm = chain(&[(5.0, 1.0), (5.0, 1.0)], 20, None);
+        assert_eq!(hsmm.check_planning(200), Ok(()));
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //! executes by hand. Its errors are typed values that say what to change. Equation numbers
 //! in the documentation are those of Tanwani & Calinon, RA-L 2016.
 
-pub mod atomic_write;
+pub mod input;
 pub mod data;
 pub mod dense;
 pub mod error;
@@ -21,6 +21,7 @@ pub mod lqt;
 pub mod metrics;
 pub mod model_file;
 pub mod observations;
+pub mod output;
 pub mod plan;
 pub mod pog;
 pub mod quat;

@@ -379,16 +379,17 @@ impl fmt::Display for TrainingPlan {
             .iter()
             .zip(self.columns.values.iter().zip(&self.columns.rates))
         {
+            // Without derivatives in the state there are no rates to read or compute.
             let rates = match rates {
-                Some(rates) => rates.join(", "),
-                None => "computed by central differences".to_string(),
+                _ if self.layout.derivatives() == 0 => String::new(),
+                Some(rates) => format!("; rates {}", rates.join(", ")),
+                None => "; rates computed by central differences".to_string(),
             };
             writeln!(
                 f,
-                "    {}: columns {}; rates {}",
+                "    {}: columns {}{rates}",
                 block.name,
                 values.join(", "),
-                rates
             )?;
         }
         writeln!(f, "  frames: {}", self.frames.len())?;

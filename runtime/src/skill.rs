@@ -20,6 +20,7 @@ use crate::hsmm::{self, Hsmm, StatePlan};
 use crate::layout::Layout;
 use crate::lqt::riccati::Gains;
 use crate::lqt::{DoubleIntegrator, LqtError, Reference, Tracking};
+use crate::model_file::{ModelFile, ModelFileError};
 use crate::observations::{Demonstration, Observations};
 use crate::plan::{Program, Role, Solver, TrainingPlan};
 use crate::pog::{self, PogError};
@@ -450,10 +451,22 @@ pub fn evaluate(
     alphas: &[f64],
     trials: usize,
 ) -> Vec<(f64, Result<EvalRow, EvalError>)> {
+    evaluate_with(plan, program, demonstrations, alphas, trials, &mut |_| {})
+}
+
+/// [`evaluate`], telling `progress` of every step done: one per training, one per trial.
+pub fn evaluate_with(
+    plan: &TrainingPlan,
+    program: &Program,
+    demonstrations: &[Demonstration],
+    alphas: &[f64],
+    trials: usize,
+    progress: &mut dyn FnMut(&str),
+) -> Vec<(f64, Result<EvalRow, EvalError>)> {
     alphas
         .iter()
         .map(|&alpha| {
-            let row = evaluate_alpha(plan, program, demonstrations, alpha, trials);
+            let row = evaluate_alpha(plan, program, demonstrations, alpha, trials, progress);
             (alpha, row)
         })
         .collect()
@@ -470,10 +483,13 @@ pub fn evaluate_alpha(
     demonstrations: &[Demonstration],
     alpha: f64,
     trials: usize,
+    progress: &mut dyn FnMut(&str),
 ) -> Result<EvalRow, EvalError> {
     let started = std::time::Instant::now();
     let skill = train(plan, demonstrations, Some(alpha))?;
     let train_seconds = started.elapsed().as_secs_f64();
+    let skill = as_written(plan, &skill)?;
+    progress(&format!("alpha {alpha}: trained"));
     let mut errors = [Vec::new(), Vec::new()];
     let used = plan
         .demonstrations
@@ -481,6 +497,8 @@ pub fn evaluate_alpha(
         .zip(demonstrations)
         .filter(|(file, _)| file.role != Role::Unused);
     for (file, demo) in used {
+        let hsmm = &skill.hsmm;
+        hsmm::check_planning_work(hsmm.states(), hsmm.d_max, demo.trajectory.ncols())?;
         let reproduction = reproduce(
             program,
             &skill.hsmm,
@@ -514,6 +532,7 @@ pub fn evaluate_alpha(
                 &training,
                 trials,
                 seed,
+                &mut |done| progress(&format!("alpha {alpha}: trial {done} of {}", 2 * trials)),
             )?)
         }
         _ => None,
@@ -536,10 +555,25 @@ pub fn evaluate_alpha(
     })
 }
 
+/// The skill as `taskc run` would read it back from its model file: written, read and
+/// checked with the same checks, so that an evaluation never measures a model that `run`
+/// would refuse. The file keeps every bit, so the skill is the same.
+fn as_written(plan: &TrainingPlan, skill: &Skill) -> Result<Skill, ModelFileError> {
+    let frames: Vec<String> = plan.frames.iter().map(|frame| frame.name.clone()).collect();
+    let file = ModelFile::from_skill(&plan.task, &plan.layout, &frames, skill);
+    let read = ModelFile::from_json(&file.to_json())?;
+    read.check_against(&plan.task, &plan.layout, &frames)?;
+    read.to_skill()
+}
+
 #[derive(Clone, Debug, PartialEq, Error)]
 pub enum EvalError {
     #[error(transparent)]
     Train(#[from] TrainError),
+    #[error("training gave a model that taskc cannot use: {0}")]
+    Model(#[from] ModelFileError),
+    #[error(transparent)]
+    Planning(#[from] hsmm::PlanningError),
     #[error(transparent)]
     Run(#[from] RunError),
     #[error(transparent)]

@@ -46,8 +46,11 @@ pub(crate) fn check(checker: &mut Checker<'_>, ast: &Table, root: Place<'_>) -> 
     let (train, test) = (train?, test?);
     let mut ok = true;
     if let Some(train) = &train {
+        // A map, so that long lists are compared in linear time.
+        let in_test: std::collections::HashMap<usize, &Index> =
+            test.iter().map(|index| (index.number, index)).collect();
         for index in train {
-            if let Some(other) = test.iter().find(|other| other.number == index.number) {
+            if let Some(other) = in_test.get(&index.number) {
                 checker.report(SemanticError::ListedTwice {
                     first: index.span,
                     second: other.span,
@@ -88,6 +91,8 @@ fn indices(checker: &mut Checker<'_>, entry: &Entry, non_empty: bool) -> Option<
         "test"
     };
     let mut out: Vec<Index> = Vec::with_capacity(list.items.len());
+    let mut seen: std::collections::HashMap<usize, taskc_lang::Span> =
+        std::collections::HashMap::with_capacity(list.items.len());
     let mut ok = true;
     for item in &list.items {
         let item_entry = Entry {
@@ -103,9 +108,9 @@ fn indices(checker: &mut Checker<'_>, entry: &Entry, non_empty: bool) -> Option<
             number: number as usize,
             span: item.span,
         };
-        if let Some(first) = out.iter().find(|seen| seen.number == index.number) {
+        if let Some(&first) = seen.get(&index.number) {
             checker.report(SemanticError::ListedTwice {
-                first: first.span,
+                first,
                 second: index.span,
                 index: number,
                 first_list: list_name,
@@ -114,6 +119,7 @@ fn indices(checker: &mut Checker<'_>, entry: &Entry, non_empty: bool) -> Option<
             ok = false;
             continue;
         }
+        seen.insert(index.number, index.span);
         out.push(index);
     }
     ok.then_some(out)

@@ -8,6 +8,10 @@ use crate::errors::SemanticError;
 use crate::task::{Block, Frame, FrameSource};
 use crate::units::Kind;
 
+/// The most frames a task may have. Training and reproduction cost grows with the number
+/// of frames (a product of P Gaussians per component and step); the paper's tasks have two.
+pub const MAX_FRAMES: usize = 64;
+
 /// How far from 1 the norm of a written quaternion may be.
 pub const UNIT_TOLERANCE: f64 = 1e-6;
 
@@ -33,6 +37,17 @@ pub(crate) fn check(
             what: "at least one frame".to_string(),
             within: "the task file".to_string(),
             example: "frame world { from = identity }",
+        });
+        return None;
+    }
+    if let Some(extra) = table.entries.get(MAX_FRAMES) {
+        checker.report(SemanticError::OverLimit {
+            span: extra.key.span,
+            what: format!(
+                "the task has {} frames, and taskc takes at most {MAX_FRAMES}",
+                table.entries.len()
+            ),
+            help: "a task is seen from a few frames (objects, goals): keep the ones the motion depends on".to_string(),
         });
         return None;
     }

@@ -5,7 +5,7 @@ mod controller;
 mod demos;
 mod frames;
 mod layout;
-mod model;
+pub(crate) mod model;
 mod scene;
 pub mod scope;
 pub mod values;
@@ -33,6 +33,10 @@ pub struct Compilation {
     pub diagnostics: Vec<FileDiagnostic>,
     /// The checked task, when the file is a task (not a library) and has no errors.
     pub task: Option<Task>,
+    /// Diagnostics left out of `diagnostics`, per file: past
+    /// [`MAX_DIAGNOSTICS_PER_FILE`](crate::MAX_DIAGNOSTICS_PER_FILE) a file's diagnostics
+    /// are only counted.
+    pub omitted: Vec<(FileId, usize)>,
 }
 
 impl Compilation {
@@ -45,19 +49,48 @@ impl Compilation {
     pub fn file(&self, id: FileId) -> &SourceFile {
         &self.files[id.0]
     }
+
+    /// Keeps the first [`MAX_DIAGNOSTICS_PER_FILE`](crate::MAX_DIAGNOSTICS_PER_FILE)
+    /// diagnostics of each file (they are in file order, then source order) and counts the
+    /// rest.
+    pub fn cap_diagnostics(&mut self) {
+        let mut kept: Vec<FileDiagnostic> = Vec::with_capacity(self.diagnostics.len());
+        let mut omitted: Vec<(FileId, usize)> = Vec::new();
+        let mut in_file = 0;
+        for item in self.diagnostics.drain(..) {
+            if kept.last().is_none_or(|last| last.file != item.file) {
+                in_file = 0;
+            }
+            if in_file < crate::MAX_DIAGNOSTICS_PER_FILE {
+                in_file += 1;
+                kept.push(item);
+                continue;
+            }
+            match omitted.last_mut() {
+                Some((file, count)) if *file == item.file => *count += 1,
+                _ => omitted.push((item.file, 1)),
+            }
+        }
+        self.diagnostics = kept;
+        for (file, count) in omitted {
+            match self.omitted.iter_mut().find(|(known, _)| *known == file) {
+                Some((_, total)) => *total += count,
+                None => self.omitted.push((file, count)),
+            }
+        }
+    }
 }
 
 /// The file to check could not be read at all.
 #[derive(Debug)]
 pub struct LoadError {
     pub path: PathBuf,
-    pub error: std::io::Error,
+    pub error: crate::source::InputError,
 }
 
 impl std::fmt::Display for LoadError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let reason = crate::source::describe_io_error(&self.error);
-        write!(f, "cannot read {}: {reason}", self.path.display())
+        write!(f, "cannot read {}: {}", self.path.display(), self.error)
     }
 }
 
@@ -96,11 +129,14 @@ pub fn check_path(path: &Path, loader: &dyn Loader) -> Result<Compilation, LoadE
     diagnostics
         .sort_by_key(|diagnostic| (diagnostic.file, diagnostic.diagnostic.primary_span().start));
     let failed = diagnostics.iter().any(|item| item.diagnostic.is_error());
-    Ok(Compilation {
+    let mut compilation = Compilation {
         files: session.files,
         diagnostics,
         task: if failed { None } else { task },
-    })
+        omitted: Vec::new(),
+    };
+    compilation.cap_diagnostics();
+    Ok(compilation)
 }
 
 /// A file with nothing but `use` and `let` is a library of constants, not a task.
@@ -120,7 +156,25 @@ struct Session<'l> {
     loading: Vec<PathBuf>,
 }
 
+/// How deep `use` may nest: a task, its robot, and a few shared layers. The chain is
+/// followed by recursion, and the limit keeps a chain of thousands of files from
+/// overflowing the stack.
+pub const MAX_USE_DEPTH: usize = 8;
+/// The most task files one compilation reads, each at most a mebibyte.
+pub const MAX_FILES: usize = 64;
+
 impl Session<'_> {
+    /// Why one more used file would be too many, if it would.
+    fn over_use_limits(&self) -> Option<String> {
+        if self.loading.len() > MAX_USE_DEPTH {
+            return Some(format!("`use` nests more than {MAX_USE_DEPTH} files deep"));
+        }
+        if self.files.len() >= MAX_FILES {
+            return Some(format!("the task uses more than {MAX_FILES} files"));
+        }
+        None
+    }
+
     fn add_file(&mut self, path: PathBuf, text: String) -> FileId {
         let syntax = Some(syntax_of(&path));
         self.files.push(SourceFile { path, text, syntax });
@@ -159,7 +213,7 @@ impl Session<'_> {
                 diagnostics: &mut self.diagnostics,
             };
             let constants = resolve_constants(&mut checker, lets);
-            scope.constants = constants;
+            scope.set_constants(constants);
         }
         scope
     }
@@ -195,10 +249,23 @@ impl Session<'_> {
         if let Some(library) = self.libraries.get(&path) {
             return Some(library.clone());
         }
+        if let Some(what) = self.over_use_limits() {
+            self.report(
+                from,
+                SemanticError::OverLimit {
+                    span: entry.value.span,
+                    what,
+                    help: format!(
+                        "keep shared constants in at most {MAX_USE_DEPTH} levels of `use` and {MAX_FILES} files: move them into fewer libraries"
+                    ),
+                },
+            );
+            return None;
+        }
         let text = match self.loader.read(&path) {
             Ok(text) => text,
             Err(error) => {
-                let reason = crate::source::describe_io_error(&error);
+                let reason = error.to_string();
                 let shown = path.display().to_string();
                 self.report(
                     from,
@@ -223,6 +290,11 @@ impl Session<'_> {
 }
 
 /// Resolves the `let` constants of a file in order of dependency, reporting cycles.
+///
+/// A constant depends on at most one other (`let a = b`), so the dependencies form chains.
+/// Each chain is followed with a loop rather than by recursion, so that a file of thousands
+/// of constants naming each other cannot overflow the stack, and every constant is looked
+/// up by name in a map, so that the whole takes time linear in the number of constants.
 fn resolve_constants(checker: &mut Checker<'_>, lets: &Table) -> Vec<(String, scope::Quantity)> {
     #[derive(Clone, Copy, PartialEq)]
     enum State {
@@ -230,59 +302,56 @@ fn resolve_constants(checker: &mut Checker<'_>, lets: &Table) -> Vec<(String, sc
         Visiting,
         Done,
     }
-    fn visit(
-        index: usize,
-        lets: &Table,
-        states: &mut Vec<State>,
-        resolved: &mut Vec<Option<scope::Quantity>>,
-        checker: &mut Checker<'_>,
-    ) {
-        if states[index] != State::Pending {
-            if states[index] == State::Visiting {
-                let entry = &lets.entries[index];
-                let what = format!("the constant `{}`", entry.key.node);
-                let help = "write one of the values out instead of naming the other constant";
-                checker.report(SemanticError::Cycle {
-                    span: entry.value.span,
-                    what,
-                    help,
-                });
-            }
-            return;
-        }
-        states[index] = State::Visiting;
-        let entry = &lets.entries[index];
-        let value = match &entry.value.node {
-            Value::Name(target) if !target.contains('.') => {
-                match lets
-                    .entries
-                    .iter()
-                    .position(|candidate| candidate.key.node == *target)
-                {
-                    Some(target_index) => {
-                        visit(target_index, lets, states, resolved, checker);
-                        resolved[target_index]
-                            .clone()
-                            .map(|quantity| scope::Quantity {
-                                span: entry.value.span,
-                                unit_span: None,
-                                ..quantity
-                            })
-                    }
-                    None => checker.resolve(&entry.value),
-                }
-            }
-            _ => checker.resolve(&entry.value),
-        };
-        resolved[index] = value;
-        states[index] = State::Done;
+    let mut position: HashMap<&str, usize> = HashMap::with_capacity(lets.entries.len());
+    for (index, entry) in lets.entries.iter().enumerate() {
+        position.entry(entry.key.node.as_str()).or_insert(index);
     }
-
+    let target = |index: usize| match &lets.entries[index].value.node {
+        Value::Name(name) if !name.contains('.') => position.get(name.as_str()).copied(),
+        _ => None,
+    };
     let count = lets.entries.len();
     let mut states = vec![State::Pending; count];
     let mut resolved: Vec<Option<scope::Quantity>> = vec![None; count];
-    for index in 0..count {
-        visit(index, lets, &mut states, &mut resolved, checker);
+    let mut chain = Vec::new();
+    for first in 0..count {
+        chain.clear();
+        let mut current = first;
+        loop {
+            match states[current] {
+                State::Done => break,
+                State::Visiting => {
+                    let entry = &lets.entries[current];
+                    checker.report(SemanticError::Cycle {
+                        span: entry.value.span,
+                        what: format!("the constant `{}`", entry.key.node),
+                        help: "write one of the values out instead of naming the other constant",
+                    });
+                    break;
+                }
+                State::Pending => {
+                    states[current] = State::Visiting;
+                    chain.push(current);
+                    match target(current) {
+                        Some(next) => current = next,
+                        None => break,
+                    }
+                }
+            }
+        }
+        // The end of the chain first: each constant takes the value of the one it names.
+        for &index in chain.iter().rev() {
+            let entry = &lets.entries[index];
+            resolved[index] = match target(index) {
+                Some(next) => resolved[next].clone().map(|quantity| scope::Quantity {
+                    span: entry.value.span,
+                    unit_span: None,
+                    ..quantity
+                }),
+                None => checker.resolve(&entry.value),
+            };
+            states[index] = State::Done;
+        }
     }
     lets.entries
         .iter()
@@ -335,7 +404,10 @@ fn check_task(checker: &mut Checker<'_>, ast: &Table, path: &Path) -> Option<Tas
         .and_then(|entry| checker.name(entry).map(str::to_string));
     let dt = checker
         .required(ast, "dt", root, "dt = 0.1 s")
-        .and_then(|entry| checker.positive(entry, Dim::Of(crate::units::Kind::Time)));
+        .and_then(|entry| {
+            let (low, high) = model::DT_RANGE;
+            checker.scalar_in(entry, Dim::Of(crate::units::Kind::Time), low, high)
+        });
     let derivatives = match ast.get("derivatives") {
         Some(entry) => checker
             .count(entry, Dim::Plain, 0, 1)

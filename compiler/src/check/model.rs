@@ -14,6 +14,13 @@ pub const MAX_ITERATIONS: u64 = 100_000;
 pub const MAX_STEPS: u64 = 100_000;
 /// Seeds are kept exactly representable in the JSON of plans and models.
 pub const MAX_SEED: u64 = (1 << 53) - 1;
+/// The largest covariance regulariser: a variance of 10^6 (a metre squared in millimetres)
+/// is more than any coordinate of a demonstration spreads, so a larger one erases what the
+/// data say, and far larger ones overflow the products of Gaussians.
+pub const MAX_COV_REG: f64 = 1e6;
+/// The range of `dt`: from a microsecond to an hour. Beyond, the controller's matrices
+/// (powers of dt up to the fourth) leave the range where they can be factorised.
+pub const DT_RANGE: (f64, f64) = (1e-6, 3600.0);
 
 pub(crate) fn check(
     checker: &mut Checker<'_>,
@@ -47,7 +54,7 @@ pub(crate) fn check(
         c.count(e, Dim::Plain, 0, MAX_SEED)
     });
     let cov_reg = checker.optional(table, "cov_reg", &mut ok, |c, e| {
-        c.scalar_in(e, Dim::Plain, 0.0, f64::INFINITY)
+        c.scalar_in(e, Dim::Plain, 0.0, MAX_COV_REG)
     });
     let init = checker.optional(table, "init", &mut ok, |c, e| match c.name(e)? {
         "kbins" => Some(Init::KBins),
@@ -95,6 +102,9 @@ pub(crate) fn check(
     let duration_floor = checker.optional(hsmm, "duration_floor", &mut ok, |c, e| {
         c.scalar_in(e, Dim::Duration { dt }, 0.0, MAX_STEPS as f64)
     });
+    let duration_floor_span = hsmm
+        .and_then(|hsmm| hsmm.get("duration_floor"))
+        .map(|entry| entry.value.span);
     let (k, k_span) = k?;
     ok.then_some(Model {
         k,
@@ -111,5 +121,6 @@ pub(crate) fn check(
         topology,
         d_max,
         duration_floor,
+        duration_floor_span,
     })
 }

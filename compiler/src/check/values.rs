@@ -1,6 +1,8 @@
 //! Reading values of the AST as quantities of a physical kind, counts and names, with the
 //! diagnostics for wrong units, ranges and lengths.
 
+use std::rc::Rc;
+
 use taskc_lang::{Entry, Span, Spanned, Value};
 
 use crate::check::scope::{Lookup, Quantity, Scope};
@@ -38,6 +40,9 @@ pub struct Checker<'a> {
     pub diagnostics: &'a mut Vec<FileDiagnostic>,
 }
 
+/// Diagnostics after which an unknown name gets no did-you-mean: more than are shown.
+const SUGGESTIONS_UNTIL: usize = 2 * crate::MAX_DIAGNOSTICS_PER_FILE;
+
 impl Checker<'_> {
     pub fn report(&mut self, error: SemanticError) {
         self.diagnostics.push(FileDiagnostic {
@@ -51,7 +56,7 @@ impl Checker<'_> {
     pub fn resolve(&mut self, value: &Spanned<Value>) -> Option<Quantity> {
         match &value.node {
             Value::Number(number) => Some(Quantity {
-                values: vec![number.value],
+                values: Rc::from([number.value]),
                 is_list: false,
                 unit: number.unit.as_ref().map(|unit| unit.node),
                 span: value.span,
@@ -67,7 +72,7 @@ impl Checker<'_> {
                     }
                 }
                 Some(Quantity {
-                    values,
+                    values: values.into(),
                     is_list: true,
                     unit: list.unit.as_ref().map(|unit| unit.node),
                     span: value.span,
@@ -105,7 +110,14 @@ impl Checker<'_> {
                 });
                 None
             }
-            Lookup::NoConstant { known } => {
+            Lookup::NoConstant { namespace } => {
+                // Past the diagnostics anyone will read, looking for a suggestion among every
+                // visible name would make a file of many wrong names quadratic to check.
+                let known = if self.diagnostics.len() < SUGGESTIONS_UNTIL {
+                    self.scope.candidates(namespace)
+                } else {
+                    Vec::new()
+                };
                 let suggestion =
                     taskc_lang::errors::suggest(path, known.iter().map(String::as_str));
                 let name = path.to_string();

@@ -49,6 +49,7 @@ pub fn compile_path(path: &Path, loader: &dyn Loader) -> Result<Compiled, LoadEr
         }
         None => None,
     };
+    compilation.cap_diagnostics();
     Ok(Compiled {
         compilation,
         lowered,
@@ -71,9 +72,38 @@ impl Sink<'_> {
         });
     }
 
+    /// How many diagnostics there are: where [`Sink::task_at`] can insert later.
+    fn mark(&self) -> usize {
+        self.diagnostics.len()
+    }
+
+    /// Reports an error in the task file before the diagnostics reported since `mark`, so
+    /// that the task file's come first, as the files do.
+    fn task_at(&mut self, mark: usize, error: DataError) {
+        self.diagnostics.insert(
+            mark,
+            FileDiagnostic {
+                file: self.task_file,
+                diagnostic: error.into_diagnostic(),
+            },
+        );
+    }
+
+    /// Where the task file gives `dt`; the `demos.files` pattern when it is not found.
+    fn dt_span(&self, fallback: taskc_lang::Span) -> taskc_lang::Span {
+        let file = &self.files[self.task_file.0];
+        file.syntax
+            .and_then(|syntax| {
+                let parsed = taskc_lang::parse(&file.text, syntax);
+                parsed.ast.get("dt").map(|entry| entry.value.span)
+            })
+            .unwrap_or(fallback)
+    }
+
     /// Reports an error located in a demonstration file, read again for the purpose.
     fn in_file(&mut self, path: &Path, error: impl FnOnce(&str) -> DataError) {
-        let text = std::fs::read_to_string(path).unwrap_or_default();
+        let text = taskc_runtime::input::read_text(path, taskc_runtime::data::MAX_FILE_BYTES)
+            .unwrap_or_default();
         let diagnostic = error(&text).into_diagnostic();
         self.files.push(SourceFile {
             path: path.to_path_buf(),
@@ -89,7 +119,8 @@ impl Sink<'_> {
 
 fn lower(task: &Task, sink: &mut Sink<'_>) -> Option<Lowered> {
     let paths = files::find(&task.path, &task.demos)
-        .map_err(|error| sink.task(error))
+        .and_then(|found| files::number(&task.demos, found))
+        .map_err(|errors| errors.into_iter().for_each(|error| sink.task(error)))
         .ok()?;
     let roles = split(task, paths.len())
         .map_err(|errors| errors.into_iter().for_each(|error| sink.task(error)))
@@ -120,6 +151,7 @@ fn lower(task: &Task, sink: &mut Sink<'_>) -> Option<Lowered> {
         .zip(&roles)
         .zip(&lengths)
         .enumerate()
+        // The files are in the order of their numbers, which are 1 to N.
         .map(|(index, ((path, role), rows))| DemoFile {
             number: index + 1,
             path: portable(path),
@@ -159,9 +191,10 @@ fn portable(path: PathBuf) -> PathBuf {
     PathBuf::from(path.to_string_lossy().replace('\\', "/"))
 }
 
-/// The role of each of `count` demonstrations: those in `test` test; those in `train`
-/// train, or when `train` is left out, every one not in `test`. With `train` given, a
-/// demonstration in neither list is not used.
+/// The role of each of `count` demonstrations, numbered 1 to `count` by their file names
+/// (see [`files`]): those in `test` test; those in `train` train, or when `train` is left
+/// out, every one not in `test`. With `train` given, a demonstration in neither list is not
+/// used.
 fn split(task: &Task, count: usize) -> Result<Vec<Role>, Vec<DataError>> {
     let demos = &task.demos;
     let mut errors = Vec::new();

@@ -13,9 +13,13 @@ use taskc_runtime::plan::{
 use crate::errors::DataError;
 use crate::task::{self, ControlWeight, LimitTarget, Task};
 
-/// The most values the responsibilities of one training run may hold (K x N), and the
-/// most a datapoint matrix may hold over all frames (P x N x D): 2 GiB of `f64` each.
-pub const MAX_TRAINING_VALUES: usize = 1 << 28;
+/// The most memory training may be estimated to need (see [`training_bytes`]): 2 GiB, a
+/// quarter of a small workstation, and far above any task of the paper (the valve needs
+/// under 1 MiB, the whole-body dance about 30 MiB).
+pub const MAX_TRAINING_BYTES: u64 = 2 << 30;
+/// The longest demonstration, in rows: as long as the longest horizon and duration taskc
+/// plans over.
+pub const MAX_DEMO_ROWS: usize = 100_000;
 /// The largest dense system the batch LQT may build: (T x 2n)^2 values, 512 MiB.
 pub const MAX_BATCH_VALUES: usize = 1 << 26;
 /// The most values the time-varying Riccati gains may hold (T x 3n^2).
@@ -122,6 +126,7 @@ pub fn model_plan(task: &Task, training_lengths: &[usize]) -> Result<ModelPlan, 
         };
     }
     plan.d_max = m.d_max.map(|(steps, _)| steps);
+    check_lengths(task, training_lengths)?;
     check_components(task, &plan, training_lengths)?;
     if let Some((d_max, span)) = m.d_max {
         let longest = training_lengths.iter().copied().max().unwrap_or(0);
@@ -139,6 +144,36 @@ pub fn model_plan(task: &Task, training_lengths: &[usize]) -> Result<ModelPlan, 
         }
     }
     Ok(plan)
+}
+
+/// Demonstrations within the longest motion taskc plans over, and a duration floor within
+/// the longest of them.
+fn check_lengths(task: &Task, lengths: &[usize]) -> Result<(), DataError> {
+    let longest = lengths.iter().copied().max().unwrap_or(0);
+    if longest > MAX_DEMO_ROWS {
+        return Err(DataError::Resource {
+            span: task.demos.files_span,
+            what: format!(
+                "a training demonstration has {longest} rows, more than the {MAX_DEMO_ROWS} steps taskc plans over"
+            ),
+            help: "downsample the recordings (and raise `dt` to match), or cut them into demonstrations".to_string(),
+        });
+    }
+    if let Some(floor) = task.model.duration_floor
+        && floor > longest as f64
+    {
+        return Err(DataError::Absurd {
+            span: task.model.duration_floor_span.unwrap_or(task.model.k_span),
+            key: "duration_floor",
+            reason: format!(
+                "is {floor} steps, longer than the longest training demonstration ({longest} steps)"
+            ),
+            help: format!(
+                "the floor widens every state's duration: keep it well below a demonstration's length, at most {longest} steps"
+            ),
+        });
+    }
+    Ok(())
 }
 
 fn set<T: Copy>(slot: &mut T, value: Option<T>) {
@@ -171,22 +206,45 @@ fn check_components(task: &Task, plan: &ModelPlan, lengths: &[usize]) -> Result<
             help: format!("use at most {shortest} components, or `init = kmeans`"),
         });
     }
-    let frames = task.frames.len();
-    let dim = task.dimension();
-    if k.saturating_mul(points) > MAX_TRAINING_VALUES
-        || frames.saturating_mul(points).saturating_mul(dim) > MAX_TRAINING_VALUES
-    {
+    let bytes = training_bytes(task.frames.len(), k, points, task.dimension());
+    if bytes > MAX_TRAINING_BYTES {
         return Err(DataError::Resource {
             span,
             what: format!(
-                "training K = {k} components on {points} datapoints of dimension {dim} in {frames} frames"
+                "training K = {k} components on {points} datapoints of dimension {} in {} frames needs about {} of memory",
+                task.dimension(),
+                task.frames.len(),
+                gibibytes(bytes)
             ),
             help: format!(
-                "keep K x datapoints and frames x datapoints x D under {MAX_TRAINING_VALUES}: downsample the demonstrations or reduce K"
+                "taskc trains within {}: reduce `k`, downsample the demonstrations, or use fewer frames",
+                gibibytes(MAX_TRAINING_BYTES)
             ),
         });
     }
     Ok(())
+}
+
+/// An estimate of the memory one training run takes, in bytes: the datapoints seen from
+/// every frame (P x N x D, twice: the data and its centred copy), the responsibilities and
+/// the HMM's forward, backward and posterior variables (about six K x N), and each
+/// component's covariance with its factor, inverse and update in every frame (four
+/// P x K x D^2). Saturating, so that an absurd task gives a huge estimate, not an overflow.
+pub fn training_bytes(frames: usize, k: usize, points: usize, dim: usize) -> u64 {
+    let (p, k, n, d) = (frames as u64, k as u64, points as u64, dim as u64);
+    let data = p.saturating_mul(n).saturating_mul(d).saturating_mul(2);
+    let states = k.saturating_mul(n).saturating_mul(6);
+    let covariances = p
+        .saturating_mul(k)
+        .saturating_mul(d.saturating_mul(d))
+        .saturating_mul(4);
+    data.saturating_add(states)
+        .saturating_add(covariances)
+        .saturating_mul(8)
+}
+
+fn gibibytes(bytes: u64) -> String {
+    format!("{:.1} GiB", bytes as f64 / f64::from(1u32 << 30))
 }
 
 /// The controller plan: defaults, overridden by the file, with the horizon checked against
@@ -317,6 +375,12 @@ pub fn horizon_problem(
         return Some(HorizonProblem::Absurd {
             reason: format!("is {horizon} step, and a reproduction needs at least two"),
             help: format!("a horizon near {longest} steps reproduces the whole skill"),
+        });
+    }
+    if horizon > MAX_DEMO_ROWS {
+        return Some(HorizonProblem::Resource {
+            what: format!("a horizon of {horizon} steps, more than the {MAX_DEMO_ROWS} taskc plans over"),
+            help: "give a shorter horizon with --horizon".to_string(),
         });
     }
     if horizon > HORIZON_RATIO.saturating_mul(longest) {

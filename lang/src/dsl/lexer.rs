@@ -102,6 +102,10 @@ impl<'a> Lexer<'a> {
     }
 
     fn run(&mut self) {
+        // A byte-order mark at the very start says only how the file was saved: drop it.
+        if let Some(rest) = self.rest.strip_prefix(BOM) {
+            self.rest = rest;
+        }
         while let Some(first) = self.rest.chars().next() {
             let start = self.offset();
             match first {
@@ -146,10 +150,9 @@ impl<'a> Lexer<'a> {
     fn comment(&mut self, start: usize) {
         let line_len = self.rest.find('\n').unwrap_or(self.rest.len());
         let text = self.rest[..line_len].trim_end().to_string();
-        // Control characters cannot be shown, and TOML forbids them in comments.
         if let Some((index, found)) = text
             .char_indices()
-            .find(|&(_, c)| c.is_control() && c != '\t')
+            .find(|&(_, c)| is_forbidden_in_comment(c))
         {
             let span = Span::new(start + index, start + index + found.len_utf8());
             self.errors
@@ -269,6 +272,17 @@ fn unterminated_len(line: &str) -> usize {
     }
 }
 
+/// The byte-order mark, accepted (and dropped) at the start of a file in both syntaxes.
+pub const BOM: char = '\u{FEFF}';
+
+/// Characters a comment may not hold, in both syntaxes: control characters other than tab
+/// cannot be shown (and TOML forbids most of them), and the Unicode line and paragraph
+/// separators (U+0085, U+2028, U+2029) would make an editor show a line the parser does
+/// not see.
+pub fn is_forbidden_in_comment(c: char) -> bool {
+    (c.is_control() && c != '\t') || matches!(c, '\u{2028}' | '\u{2029}')
+}
+
 /// Whether a number starts here: a digit, or a sign or dot directly followed by one.
 fn starts_number(text: &str) -> bool {
     let mut chars = text.chars();
@@ -378,6 +392,29 @@ mod tests {
             "the bad number still stands for a value"
         );
         assert_eq!(tokens.last().map(|t| &t.tok), Some(&Tok::Eof));
+    }
+
+    #[test]
+    fn a_leading_byte_order_mark_is_dropped_and_any_other_is_an_error() {
+        assert_eq!(toks("\u{FEFF}a"), vec![Tok::Ident("a".into()), Tok::Eof]);
+        let (_, errors) = lex("a\u{FEFF}");
+        assert!(matches!(
+            errors[0],
+            SyntaxError::UnexpectedCharacter { found: BOM, .. }
+        ));
+    }
+
+    #[test]
+    fn line_separators_are_errors_even_in_comments() {
+        for separator in ['\u{85}', '\u{2028}', '\u{2029}'] {
+            for source in [format!("a = 1 # x{separator}y"), format!("a = 1 {separator}")] {
+                let (_, errors) = lex(&source);
+                assert!(
+                    matches!(errors[..], [SyntaxError::UnexpectedCharacter { found, .. }] if found == separator),
+                    "{source:?}: {errors:?}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -34,6 +34,7 @@ pub fn parse(source: &str) -> (Table, Vec<SyntaxError>) {
         tokens: &tokens,
         pos: 0,
         errors: Vec::new(),
+        value_comments: Vec::new(),
     };
     let mut table = parser.table_body(None, 0);
     // With a bracket missing, entries may sit in the wrong table: do not let later phases
@@ -58,6 +59,7 @@ pub fn parse_value(text: &str) -> Result<Spanned<Value>, Vec<SyntaxError>> {
         tokens: &tokens,
         pos: 0,
         errors: Vec::new(),
+        value_comments: Vec::new(),
     };
     let value = parser.value(0);
     if value.is_ok() && parser.peek().tok != Tok::Eof {
@@ -74,6 +76,25 @@ struct Parser<'t> {
     tokens: &'t [Token],
     pos: usize,
     errors: Vec<SyntaxError>,
+    /// Comments met inside a list of the statement being parsed. A list has no place for
+    /// them in the tree, so they go above the statement's entry instead of being lost.
+    value_comments: Vec<String>,
+}
+
+/// Where the last statement of a table went: the index of its entry, and for a
+/// `KEY NAME ...` statement the index of the item in the table `KEY`.
+type Placed = (usize, Option<usize>);
+
+/// The entry a statement was placed in, to give it the comment at the end of its line.
+fn placed_entry(table: &mut Table, placed: Placed) -> Option<&mut Entry> {
+    let entry = table.entries.get_mut(placed.0)?;
+    match placed.1 {
+        None => Some(entry),
+        Some(item) => match &mut entry.value.node {
+            Value::Table(group) => group.entries.get_mut(item),
+            _ => None,
+        },
+    }
 }
 
 /// A statement could not be parsed; the error is already recorded.
@@ -120,20 +141,21 @@ impl<'t> Parser<'t> {
         let mut table = Table::default();
         let mut pending = Trivia::default();
         let mut newlines = 0;
-        let mut line_has_entry = false;
+        // The statement on the current line, which a comment at its end belongs to.
+        let mut on_this_line: Option<Placed> = None;
         loop {
             let token = self.peek().clone();
             match token.tok {
                 Tok::Newline => {
                     self.bump();
                     newlines += 1;
-                    line_has_entry = false;
+                    on_this_line = None;
                 }
                 Tok::Comment(text) => {
                     self.bump();
-                    match table.entries.last_mut() {
-                        Some(last) if line_has_entry => last.trivia.trailing = Some(text),
-                        _ => {
+                    match on_this_line.and_then(|placed| placed_entry(&mut table, placed)) {
+                        Some(last) => last.trivia.trailing = Some(text),
+                        None => {
                             if pending.comments.is_empty() {
                                 pending.blank_before = newlines >= 2 && !table.entries.is_empty();
                             } else if newlines >= 2 {
@@ -178,15 +200,17 @@ impl<'t> Parser<'t> {
                     newlines = 0;
                     match self.statement(depth) {
                         Ok(statement) => {
-                            self.place(&mut table, statement, trivia);
+                            trivia.comments.append(&mut self.value_comments);
+                            on_this_line = self.place(&mut table, statement, trivia);
                             self.end_of_statement();
                         }
                         Err(Failed) => {
+                            self.value_comments.clear();
                             table.recovered = true;
+                            on_this_line = None;
                             self.recover();
                         }
                     }
-                    line_has_entry = true;
                 }
             }
         }
@@ -425,9 +449,14 @@ impl<'t> Parser<'t> {
         Failed
     }
 
-    /// Newlines and comments inside brackets carry no meaning.
+    /// Newlines inside brackets carry no meaning; comments there are kept for the entry.
     fn skip_layout(&mut self) {
-        while matches!(self.peek().tok, Tok::Newline | Tok::Comment(_)) {
+        loop {
+            match self.peek().tok.clone() {
+                Tok::Newline => {}
+                Tok::Comment(text) => self.value_comments.push(text),
+                _ => return,
+            }
             self.bump();
         }
     }
@@ -482,12 +511,13 @@ impl<'t> Parser<'t> {
         }
     }
 
-    /// Puts a statement into `table`; `KEY NAME ...` goes into the table `KEY`.
-    fn place(&mut self, table: &mut Table, statement: Statement, trivia: Trivia) {
+    /// Puts a statement into `table`; `KEY NAME ...` goes into the table `KEY`. Returns
+    /// where it went, or `None` when it was dropped as a duplicate.
+    fn place(&mut self, table: &mut Table, statement: Statement, trivia: Trivia) -> Option<Placed> {
         let Statement { key, name, value } = statement;
         let Some(name) = name else {
             table.entries.push(Entry { key, value, trivia });
-            return;
+            return Some((table.entries.len() - 1, None));
         };
         let inner = Entry {
             key: name,
@@ -496,39 +526,39 @@ impl<'t> Parser<'t> {
         };
         let existing = table
             .entries
-            .iter_mut()
-            .find(|entry| entry.key.node == key.node);
-        match existing {
-            Some(Entry {
-                value:
-                    Spanned {
-                        node: Value::Table(group),
-                        span,
-                    },
-                ..
-            }) => {
+            .iter()
+            .position(|entry| entry.key.node == key.node);
+        let Some(index) = existing else {
+            let span = key.span.cover(inner.value.span);
+            let group = Table {
+                entries: vec![inner],
+                ..Table::default()
+            };
+            table.entries.push(Entry {
+                key,
+                value: Spanned::new(Value::Table(group), span),
+                trivia: Trivia::default(),
+            });
+            return Some((table.entries.len() - 1, Some(0)));
+        };
+        let entry = &mut table.entries[index];
+        match &mut entry.value {
+            Spanned {
+                node: Value::Table(group),
+                span,
+            } => {
                 *span = span.cover(inner.value.span);
                 group.entries.push(inner);
+                Some((index, Some(group.entries.len() - 1)))
             }
-            Some(entry) => {
+            _ => {
                 self.errors.push(SyntaxError::DuplicateKey {
                     first: entry.key.span,
                     second: key.span,
                     key: key.node,
                 });
                 table.recovered = true;
-            }
-            None => {
-                let span = key.span.cover(inner.value.span);
-                let group = Table {
-                    entries: vec![inner],
-                    ..Table::default()
-                };
-                table.entries.push(Entry {
-                    key,
-                    value: Spanned::new(Value::Table(group), span),
-                    trivia: Trivia::default(),
-                });
+                None
             }
         }
     }
@@ -599,6 +629,23 @@ mod tests {
         assert_eq!(a.trivia.trailing.as_deref(), Some("# one"));
         assert!(table.get("b").unwrap().trivia.blank_before);
         assert_eq!(table.trailing_comments, ["# the end"]);
+    }
+
+    #[test]
+    fn a_comment_after_a_named_item_is_the_item_s() {
+        let table = parse_ok("frame a { from = columns } # the start\nlet x = 1 # one\n");
+        let frame = table.table("frame").unwrap().get("a").unwrap();
+        assert_eq!(frame.trivia.trailing.as_deref(), Some("# the start"));
+        let x = table.table("let").unwrap().get("x").unwrap();
+        assert_eq!(x.trivia.trailing.as_deref(), Some("# one"));
+    }
+
+    #[test]
+    fn comments_inside_a_list_go_above_its_entry() {
+        let table = parse_ok("# above\na = [1, # one\n  2] # after\n");
+        let a = table.get("a").unwrap();
+        assert_eq!(a.trivia.comments, ["# above", "# one"]);
+        assert_eq!(a.trivia.trailing.as_deref(), Some("# after"));
     }
 
     #[test]

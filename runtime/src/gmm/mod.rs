@@ -219,19 +219,26 @@ impl TpGmm {
     }
 }
 
-/// `Converged` once `min_iter` iterations have run and the objective per datapoint rose by
-/// less than the tolerance in the last one: the stopping rule of the mixture's EM and of
-/// Baum-Welch alike.
+/// Whether EM stops after `iterations` iterations, once `min_iter` have run: `Converged`
+/// when the objective per datapoint changed by less than the tolerance in the last one
+/// (either way), `Decreased` when it fell by the tolerance or more. Both stop training, as
+/// any change below the tolerance always has; they differ only in what the report says.
+/// This is the stopping rule of the mixture's EM and of Baum-Welch alike.
 pub(crate) fn convergence(
     objective: &[f64],
     iterations: usize,
     settings: &EmSettings,
 ) -> Option<Termination> {
     match objective {
-        [.., before, last] if iterations >= settings.min_iter && last - before < settings.tol => {
-            Some(Termination::Converged {
-                change: last - before,
-            })
+        [.., before, last] if iterations >= settings.min_iter => {
+            let change = last - before;
+            if change.abs() < settings.tol {
+                Some(Termination::Converged { change })
+            } else if change < 0.0 {
+                Some(Termination::Decreased { change })
+            } else {
+                None
+            }
         }
         _ => None,
     }
@@ -240,8 +247,17 @@ pub(crate) fn convergence(
 /// Why EM stopped.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Termination {
-    /// The objective per datapoint rose by less than the tolerance.
+    /// The objective per datapoint changed by less than the tolerance in the last
+    /// iteration. `change` is that change, and may be negative: a fall smaller than the
+    /// tolerance, from rounding, or from an M-step that only approximately maximises (the
+    /// sweeps over B).
     Converged {
+        change: f64,
+    },
+    /// The objective per datapoint fell by the tolerance or more in the last iteration
+    /// (`change` is negative): exact EM cannot do that, so the model has reached the limit
+    /// of its arithmetic; training stopped with the model last measured.
+    Decreased {
         change: f64,
     },
     MaxIterations,
@@ -408,5 +424,53 @@ fn with_regulariser(error: TrainError, settings: &EmSettings) -> TrainError {
             cov_reg: settings.cov_reg,
         },
         other => other,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn after(objective: &[f64]) -> Option<Termination> {
+        let settings = EmSettings::new(2);
+        convergence(objective, settings.min_iter, &settings)
+    }
+
+    #[test]
+    fn the_reason_to_stop_says_which_way_the_objective_went() {
+        // A rise below the tolerance (1e-4), and a fall below it: both converged, with the
+        // sign kept, as in the trace.
+        assert_eq!(
+            after(&[-2.0, -1.0, -1.0 + 5e-5]),
+            Some(Termination::Converged {
+                change: (-1.0 + 5e-5) - -1.0
+            })
+        );
+        assert_eq!(
+            after(&[-1.0, -1.0 - 1.89e-5]),
+            Some(Termination::Converged {
+                change: (-1.0 - 1.89e-5) - -1.0
+            })
+        );
+        // A fall of the tolerance or more is not convergence; EM still stops.
+        assert_eq!(
+            after(&[-1.0, -1.5]),
+            Some(Termination::Decreased { change: -0.5 })
+        );
+        assert_eq!(
+            after(&[-1.0, -1.0 - 2e-4]),
+            Some(Termination::Decreased {
+                change: (-1.0 - 2e-4) - -1.0
+            })
+        );
+        // A rise of the tolerance or more goes on; so does anything before min_iter.
+        assert_eq!(after(&[-1.0, -0.5]), None);
+        let settings = EmSettings::new(2);
+        assert_eq!(convergence(&[-1.0, -1.5], settings.min_iter - 1, &settings), None);
+        // The stopping rule is the old one: stop exactly when the change is below tol.
+        for change in [-1.0, -1e-4, -5e-5, 0.0, 5e-5, 1e-4, 1.0] {
+            let stops = after(&[0.0, change]).is_some();
+            assert_eq!(stops, change < settings.tol, "{change}");
+        }
     }
 }

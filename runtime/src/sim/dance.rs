@@ -371,20 +371,19 @@ pub fn column_names() -> Vec<String> {
     names
 }
 
-/// Writes a dance as CSV, atomically (see [`crate::atomic_write`]): the header of
+/// Writes a dance as CSV (see [`crate::output::write`]): the header of
 /// [`column_names`], then one row per step. Values are written in Rust's shortest form that
 /// reads back to the same `f64`, so reading the file gives the matrix bit for bit.
 pub fn write_csv(path: &Path, data: &DMatrix<f64>) -> Result<(), DanceError> {
     let text = to_csv(data)?;
-    crate::atomic_write::write_atomic(path, text.as_bytes()).map_err(|error| {
-        DanceError::Unwritable {
-            path: path.to_path_buf(),
-            reason: error.to_string(),
-        }
+    crate::output::write(path, text.as_bytes()).map_err(|error| DanceError::Unwritable {
+        path: path.to_path_buf(),
+        reason: error.reason,
     })
 }
 
-fn to_csv(data: &DMatrix<f64>) -> Result<String, DanceError> {
+/// A dance as the text [`write_csv`] writes.
+pub fn to_csv(data: &DMatrix<f64>) -> Result<String, DanceError> {
     if data.nrows() != ROWS {
         return Err(DanceError::Rows(data.nrows()));
     }

@@ -4,7 +4,6 @@
 //! angles and velocities (named as in Baxter's logs), for tasks learned in joint space.
 
 use std::fmt::Write as _;
-use std::path::Path;
 
 use crate::sim::arm::{JOINT_NAMES, Joints, Pose};
 use crate::sim::path;
@@ -73,17 +72,6 @@ pub fn to_csv(poses: &[Pose], joints: &[Joints], dt: f64, frames: &[FramePose]) 
         text.push('\n');
     }
     text
-}
-
-/// Writes [`to_csv`] to `path` atomically.
-pub fn write(
-    path: &Path,
-    poses: &[Pose],
-    joints: &[Joints],
-    dt: f64,
-    frames: &[FramePose],
-) -> std::io::Result<()> {
-    crate::atomic_write::write_atomic(path, to_csv(poses, joints, dt, frames).as_bytes())
 }
 
 fn values_of(pose: &Pose) -> [f64; 7] {

@@ -254,6 +254,7 @@ pub fn success_rates(
     training: &[&crate::observations::Demonstration],
     trials: usize,
     seed: u64,
+    on_trial: &mut dyn FnMut(usize),
 ) -> Result<SuccessRates, SimError> {
     use rand::{RngExt, SeedableRng};
     let scene = Scene::from_plan(plan);
@@ -282,9 +283,12 @@ pub fn success_rates(
         Scene::Valve(_) => BEYOND_ANGLE,
         Scene::PickPlace(_) => BEYOND_HEIGHT,
     };
+    let mut done = 0;
     let mut rate = |beyond: bool| {
         let mut successes = 0;
         for _ in 0..trials {
+            done += 1;
+            on_trial(done);
             let value = if beyond {
                 let past = rng.random_range(0.0..beyond_by);
                 if rng.random::<bool>() {

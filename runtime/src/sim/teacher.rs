@@ -243,29 +243,35 @@ pub fn write_valve_demos(
 }
 
 /// Demonstrations `demonstrate(0)` .. `demonstrate(count - 1)` written as `demo_1.csv` ..
-/// into `dir` (created if missing), rows `dt` seconds apart.
+/// into `dir` (created if missing), rows `dt` seconds apart. The folder's previous
+/// `demo_*.csv` files are replaced as one set (see [`crate::output::write_folder`]).
 fn write_demos(
     dir: &Path,
     dt: f64,
     count: usize,
     mut demonstrate: impl FnMut(usize) -> Result<Demonstration, SimError>,
 ) -> Result<Vec<PathBuf>, WriteError> {
-    std::fs::create_dir_all(dir).map_err(|e| WriteError::Io(dir.to_path_buf(), e.to_string()))?;
     let mut files = Vec::with_capacity(count);
     for i in 0..count {
         let demonstration = demonstrate(i)?;
-        let file = dir.join(format!("demo_{}.csv", i + 1));
-        demo::write(
-            &file,
+        let text = demo::to_csv(
             &demonstration.poses,
             &demonstration.joints,
             dt,
             &demonstration.frames,
-        )
-        .map_err(|e| WriteError::Io(file.clone(), e.to_string()))?;
-        files.push(file);
+        );
+        files.push((format!("demo_{}.csv", i + 1), text.into_bytes()));
     }
-    Ok(files)
+    crate::output::write_folder(dir, &files, &is_demo_file)
+        .map_err(|error| WriteError::Io(error.path, error.reason))?;
+    Ok(files.iter().map(|(name, _)| dir.join(name)).collect())
+}
+
+/// `demo_N.csv`: the files a set of demonstrations consists of.
+pub fn is_demo_file(name: &str) -> bool {
+    name.strip_prefix("demo_")
+        .and_then(|rest| rest.strip_suffix(".csv"))
+        .is_some_and(|number| !number.is_empty() && number.bytes().all(|b| b.is_ascii_digit()))
 }
 
 /// Why demonstrations could not be written.

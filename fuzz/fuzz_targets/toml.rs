@@ -1,0 +1,8 @@
+#![no_main]
+//! The `toml` fuzz target: `taskc_fuzz::front_end`, in fuzz/src/lib.rs.
+
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    taskc_fuzz::front_end(data, taskc_lang::Syntax::Toml);
+});
