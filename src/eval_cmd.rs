@@ -93,10 +93,12 @@ pub fn run(task: &Path, alphas: &str, trials: usize, format: Format) -> Result<(
         .map(|(alpha, _)| alpha.to_string())
         .collect();
     if failed.is_empty() {
-        Ok(())
-    } else {
-        Err(format!("evaluation failed for alpha {}", failed.join(", ")).into())
+        return Ok(());
     }
+    // The rows already say why, in the report; the summary goes to standard error so that
+    // a JSON report stays one document.
+    eprintln!("error: evaluation failed for alpha {}", failed.join(", "));
+    Err(Failure::Reported)
 }
 
 /// A row as JSON: the measurements, or the tying factor and its error.

@@ -70,11 +70,28 @@ fn format_file(path: &Path, options: &Options) -> Result<Outcome, String> {
             path.display()
         ));
     }
+    if let Some(output) = &options.output {
+        // `-o FILE` names another file: over its own input is what --in-place is for.
+        crate::pipeline::check_outputs(&[path.to_path_buf()], &[("-o", output)]).map_err(
+            |failure| match failure {
+                crate::pipeline::Failure::Message(message) => message,
+                crate::pipeline::Failure::Reported => String::new(),
+            },
+        )?;
+    }
     let source = read_source(path)?;
     let parsed = taskc_lang::parse(&source, own);
     if parsed.has_errors() {
-        for diagnostic in &parsed.diagnostics {
+        let shown = taskc_compiler::MAX_DIAGNOSTICS_PER_FILE;
+        for diagnostic in parsed.diagnostics.iter().take(shown) {
             print_text(diagnostic, path, &source);
+        }
+        if parsed.diagnostics.len() > shown {
+            eprintln!(
+                "note: and {} more diagnostics in {}, not shown",
+                parsed.diagnostics.len() - shown,
+                path.display()
+            );
         }
         eprintln!(
             "error: {} has syntax errors; it was not formatted",
@@ -113,8 +130,10 @@ fn check(path: &Path, source: &str, formatted: &str) -> Outcome {
 }
 
 /// Reads one task file. Kept apart so that the reader can be swapped for a bounded one.
+/// A task file through the bounded reader: a regular file of at most 1 MiB of UTF-8.
 fn read_source(path: &Path) -> Result<String, String> {
-    std::fs::read_to_string(path).map_err(|error| format!("cannot read {}: {error}", path.display()))
+    taskc_runtime::input::read_text(path, taskc_compiler::source::MAX_TASK_FILE_BYTES)
+        .map_err(|error| format!("cannot read {}: {error}", path.display()))
 }
 
 /// Writes the formatted text to `destination` (atomically) or to standard output.

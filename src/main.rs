@@ -75,8 +75,8 @@ enum Command {
     /// Train the task's skill on its training demonstrations and write the model file.
     Train {
         task: PathBuf,
-        /// Tying factor to use instead of the task's.
-        #[arg(long)]
+        /// Tying factor to use instead of the task's, between 0 and 1.
+        #[arg(long, allow_negative_numbers = true)]
         alpha: Option<f64>,
         /// The model file; default `<task stem>.model.json` in the current folder.
         #[arg(short, long)]
@@ -308,15 +308,18 @@ fn main() -> ExitCode {
                     steps,
                     dt,
                 },
-        } => pipeline_result(sim_cmd::demos(&sim_cmd::DemosOptions {
-            scene,
-            count,
-            output,
-            seed,
-            preset,
-            steps,
-            dt,
-        }), output::Format::Text),
+        } => pipeline_result(
+            sim_cmd::demos(&sim_cmd::DemosOptions {
+                scene,
+                count,
+                output,
+                seed,
+                preset,
+                steps,
+                dt,
+            }),
+            output::Format::Text,
+        ),
         Command::Sim {
             command:
                 SimCommand::Dance {

@@ -40,7 +40,13 @@ pub fn lower(path: &Path, format: Format) -> Result<Compiled, Failure> {
                 .files
                 .iter()
                 .map(|file| file.path.clone())
-                .chain(lowered.plan.demonstrations.iter().map(|demo| demo.path.clone()))
+                .chain(
+                    lowered
+                        .plan
+                        .demonstrations
+                        .iter()
+                        .map(|demo| demo.path.clone()),
+                )
                 .collect();
             Ok(Compiled { lowered, inputs })
         }
@@ -61,7 +67,10 @@ pub fn check_outputs(inputs: &[PathBuf], outputs: &[(&str, &Path)]) -> Result<()
         if identity == FileIdentity::Device {
             continue;
         }
-        if let Some(input) = inputs.iter().find(|input| FileIdentity::of(input) == identity) {
+        if let Some(input) = inputs
+            .iter()
+            .find(|input| FileIdentity::of(input) == identity)
+        {
             return Err(format!(
                 "{flag} {} would overwrite {}, which this command reads: choose another path",
                 output.display(),
@@ -176,7 +185,10 @@ pub fn check_model_text(
     text: &str,
     lowered: &Lowered,
 ) -> Result<Skill, taskc_runtime::model_file::ModelFileError> {
-    let file = ModelFile::from_json(text)?;
-    file.check_against(&lowered.plan.task, &lowered.program.layout, &frame_names(lowered))?;
-    file.to_skill()
+    ModelFile::read(
+        text,
+        &lowered.plan.task,
+        &lowered.program.layout,
+        &frame_names(lowered),
+    )
 }

@@ -42,6 +42,14 @@ pub struct Options {
 }
 
 pub fn run(options: &Options) -> Result<(), Failure> {
+    // clap's `requires` counts a flag's default as given, so this is checked here.
+    if options.initial_angle.is_some() && !options.sim {
+        return Err(
+            "--initial-angle sets the valve's angle in the simulator: it needs --sim"
+                .to_string()
+                .into(),
+        );
+    }
     let compiled = lower(&options.task, options.format)?;
     let lowered = &compiled.lowered;
     let mut program = lowered.program.clone();
@@ -193,14 +201,15 @@ fn run_in_scene(
         Format::Json => stdout(&scene_json(&scene, horizon, &run.report)),
     }
     if run.report.success() {
-        Ok(())
-    } else {
-        Err(format!(
-            "the skill failed the scene's check: {}",
-            run.report.failed().join(", ")
-        )
-        .into())
+        return Ok(());
     }
+    // The report already says which criteria failed; the summary goes to standard error so
+    // that a JSON report stays one document.
+    eprintln!(
+        "error: the skill failed the scene's check: {}",
+        run.report.failed().join(", ")
+    );
+    Err(Failure::Reported)
 }
 
 /// The checks of the task's horizon, for the horizon and solver of this run.
@@ -342,7 +351,11 @@ fn report(options: &Options, lowered: &Lowered, program: &Program, reproduction:
             let text = serde_json::to_string_pretty(&value).expect("a report is plain data");
             // Standard output holds the trajectory when no file is given: the report goes
             // to standard error then, so the CSV stays readable.
-            if options.output.as_deref().is_some_and(|path| !taskc_runtime::output::is_stdout(path)) {
+            if options
+                .output
+                .as_deref()
+                .is_some_and(|path| !taskc_runtime::output::is_stdout(path))
+            {
                 stdout(&(text + "\n"));
             } else {
                 eprintln!("{text}");

@@ -57,7 +57,7 @@ pub fn run(options: &Options) -> Result<(), Failure> {
     let file = ModelFile::from_skill(
         &lowered.plan.task,
         &lowered.plan.layout,
-        &frame_names(&lowered),
+        &frame_names(lowered),
         &trained,
     );
     let text = file.to_json();
@@ -99,10 +99,20 @@ fn progress_spinner() -> Option<indicatif::ProgressBar> {
 }
 
 fn stage(name: &str, report: &ReportFile) -> String {
-    let termination = match (report.change, report.component) {
-        (Some(change), _) => format!("converged (last rise {change:.2e})"),
-        (None, Some(state)) => format!("stopped before state {state} lost all its data"),
-        (None, None) => "stopped at max_iter".to_string(),
+    // The reason as the trace has it: a change below the tolerance may be a small fall.
+    let termination = match (report.termination.as_str(), report.change, report.component) {
+        ("converged", Some(change), _) if change >= 0.0 => {
+            format!("converged (last rise {change:.2e})")
+        }
+        ("converged", Some(change), _) => {
+            format!("converged (last change {change:.2e}, a fall within the tolerance)")
+        }
+        ("decreased", Some(change), _) => format!(
+            "stopped: the objective fell by {:.2e} in the last iteration",
+            -change
+        ),
+        (_, _, Some(state)) => format!("stopped before state {state} lost all its data"),
+        _ => "stopped at max_iter".to_string(),
     };
     let last = |values: &[f64]| {
         values

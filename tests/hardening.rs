@@ -79,7 +79,11 @@ fn a_long_chain_of_constants_checks_without_overflowing_the_stack() {
 #[test]
 fn a_long_line_renders_a_window_instead_of_panicking() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("spaces.task"), format!("{}$\n", " ".repeat(65_536))).unwrap();
+    std::fs::write(
+        dir.path().join("spaces.task"),
+        format!("{}$\n", " ".repeat(65_536)),
+    )
+    .unwrap();
     let output = taskc_in(dir.path(), &["check", "spaces.task"]);
     exits(&output, 1, "a `$` after 65,536 spaces");
     let stderr = text(&output.stderr);
@@ -126,7 +130,11 @@ fn devices_and_fifos_as_inputs_are_refused_at_once() {
     ] {
         let output = taskc_in(dir.path(), &args);
         exits(&output, 1, &format!("{args:?}"));
-        assert!(text(&output.stderr).contains(says), "{}", text(&output.stderr));
+        assert!(
+            text(&output.stderr).contains(says),
+            "{}",
+            text(&output.stderr)
+        );
     }
     for target in ["/dev/zero", "fifo"] {
         std::fs::write(
@@ -145,9 +153,27 @@ fn devices_and_fifos_as_inputs_are_refused_at_once() {
     let demo = repo().join("data/baxter_valve/demo_1.csv");
     let demo = demo.to_str().unwrap();
     for (flag, args) in [
-        ("--model", vec!["run", task, "--model", "/dev/zero", "--demo", "1"]),
-        ("--frames", vec!["run", task, "--model", model, "--frames", "/dev/zero"]),
-        ("--start", vec!["run", task, "--model", model, "--frames", demo, "--start", "/dev/zero"]),
+        (
+            "--model",
+            vec!["run", task, "--model", "/dev/zero", "--demo", "1"],
+        ),
+        (
+            "--frames",
+            vec!["run", task, "--model", model, "--frames", "/dev/zero"],
+        ),
+        (
+            "--start",
+            vec![
+                "run",
+                task,
+                "--model",
+                model,
+                "--frames",
+                demo,
+                "--start",
+                "/dev/zero",
+            ],
+        ),
     ] {
         let output = taskc_in(dir.path(), &args);
         exits(&output, 1, flag);
@@ -162,8 +188,9 @@ fn devices_and_fifos_as_inputs_are_refused_at_once() {
 #[test]
 fn more_than_sixty_four_frames_is_a_located_error() {
     let dir = tempfile::tempdir().unwrap();
-    let mut source =
-        String::from("task t\ndt = 0.1 s\nstate { p = R3 }\ndemos { files = \"*.csv\" }\nmodel { k = 2 }\n");
+    let mut source = String::from(
+        "task t\ndt = 0.1 s\nstate { p = R3 }\ndemos { files = \"*.csv\" }\nmodel { k = 2 }\n",
+    );
     for i in 0..20_001 {
         source.push_str(&format!("frame f{i} {{ from = identity }}\n"));
     }
@@ -185,7 +212,11 @@ fn settings_past_their_bounds_are_range_errors() {
         let task = valve_task(dir.path(), |source| source.replace(edit.0, edit.1));
         let output = taskc_in(dir.path(), &["check", task.to_str().unwrap()]);
         exits(&output, 1, edit.1);
-        assert!(text(&output.stderr).contains(code), "{}", text(&output.stderr));
+        assert!(
+            text(&output.stderr).contains(code),
+            "{}",
+            text(&output.stderr)
+        );
     }
     let task = valve_task(dir.path(), |source| {
         source.replace(
@@ -195,7 +226,11 @@ fn settings_past_their_bounds_are_range_errors() {
     });
     let output = taskc_in(dir.path(), &["compile", task.to_str().unwrap()]);
     exits(&output, 1, "a duration floor longer than any demonstration");
-    assert!(text(&output.stderr).contains("E0209"), "{}", text(&output.stderr));
+    assert!(
+        text(&output.stderr).contains("E0209"),
+        "{}",
+        text(&output.stderr)
+    );
 }
 
 #[test]
@@ -213,7 +248,11 @@ fn a_demonstration_longer_than_any_plan_is_refused_at_compile() {
     .unwrap();
     let output = taskc_in(dir.path(), &["compile", "long.task"]);
     exits(&output, 1, "100,001 rows");
-    assert!(text(&output.stderr).contains("E0213"), "{}", text(&output.stderr));
+    assert!(
+        text(&output.stderr).contains("E0213"),
+        "{}",
+        text(&output.stderr)
+    );
 }
 
 /// The bundled valve task trained once into `dir`.
@@ -222,7 +261,12 @@ fn trained_valve(dir: &Path) -> (PathBuf, PathBuf) {
     let model = dir.join("valve.model.json");
     let output = taskc_in(
         dir,
-        &["train", task.to_str().unwrap(), "-o", model.to_str().unwrap()],
+        &[
+            "train",
+            task.to_str().unwrap(),
+            "-o",
+            model.to_str().unwrap(),
+        ],
     );
     exits(&output, 0, "training the valve");
     (task, model)
@@ -237,16 +281,32 @@ fn outputs_never_overwrite_inputs_or_each_other() {
     let output = taskc_in(dir.path(), &["train", task, "-o", task]);
     exits(&output, 1, "train -o TASK");
     assert!(text(&output.stderr).contains("which this command reads"));
-    assert_eq!(std::fs::read(task).unwrap(), before, "the task file is untouched");
+    assert_eq!(
+        std::fs::read(task).unwrap(),
+        before,
+        "the task file is untouched"
+    );
     let model = model.to_str().unwrap();
-    let both = ["run", task, "--model", model, "--demo", "6", "--gains", "x.json", "-o", "x.json"];
+    let both = [
+        "run", task, "--model", model, "--demo", "6", "--gains", "x.json", "-o", "x.json",
+    ];
     let output = taskc_in(dir.path(), &both);
     exits(&output, 1, "--gains X -o X");
-    assert!(text(&output.stderr).contains("both name"), "{}", text(&output.stderr));
-    let output = taskc_in(dir.path(), &["run", task, "--model", model, "--demo", "6", "-o", model]);
+    assert!(
+        text(&output.stderr).contains("both name"),
+        "{}",
+        text(&output.stderr)
+    );
+    let output = taskc_in(
+        dir.path(),
+        &["run", task, "--model", model, "--demo", "6", "-o", model],
+    );
     exits(&output, 1, "-o MODEL");
     // `-o -` is standard output, not a file named `-`.
-    let output = taskc_in(dir.path(), &["run", task, "--model", model, "--demo", "6", "-o", "-"]);
+    let output = taskc_in(
+        dir.path(),
+        &["run", task, "--model", model, "--demo", "6", "-o", "-"],
+    );
     exits(&output, 0, "-o -");
     assert!(text(&output.stdout).starts_with("t,"));
     assert!(!dir.path().join("-").exists());
@@ -259,7 +319,12 @@ fn devices_fifos_and_links_stay_what_they_are_and_get_the_bytes() {
     let dir = tempfile::tempdir().unwrap();
     let (task, model) = trained_valve(dir.path());
     let (task, model) = (task.to_str().unwrap(), model.to_str().unwrap());
-    let run = |target: &str| taskc_in(dir.path(), &["run", task, "--model", model, "--demo", "6", "-o", target]);
+    let run = |target: &str| {
+        taskc_in(
+            dir.path(),
+            &["run", task, "--model", model, "--demo", "6", "-o", target],
+        )
+    };
     // A character device: /dev/null, or one made with mknod when running as root.
     let device = dir.path().join("null");
     let made = Command::new("mknod")
@@ -267,13 +332,26 @@ fn devices_fifos_and_links_stay_what_they_are_and_get_the_bytes() {
         .stderr(Stdio::null())
         .status()
         .is_ok_and(|status| status.success());
-    let device = if made { device } else { PathBuf::from("/dev/null") };
+    let device = if made {
+        device
+    } else {
+        PathBuf::from("/dev/null")
+    };
     exits(&run(device.to_str().unwrap()), 0, "-o DEVICE");
-    assert!(std::fs::symlink_metadata(&device).unwrap().file_type().is_char_device());
+    assert!(
+        std::fs::symlink_metadata(&device)
+            .unwrap()
+            .file_type()
+            .is_char_device()
+    );
     if Path::new("/dev/full").exists() {
         let output = run("/dev/full");
         exits(&output, 1, "-o /dev/full");
-        assert!(text(&output.stderr).contains("No space left"), "{}", text(&output.stderr));
+        assert!(
+            text(&output.stderr).contains("No space left"),
+            "{}",
+            text(&output.stderr)
+        );
     }
     // A FIFO with a reader.
     let fifo = dir.path().join("fifo");
@@ -284,16 +362,34 @@ fn devices_fifos_and_links_stay_what_they_are_and_get_the_bytes() {
     };
     exits(&run(fifo.to_str().unwrap()), 0, "-o FIFO");
     let received = text(&reader.join().unwrap());
-    assert!(received.starts_with("t,x,y,z"), "{}", &received[..received.len().min(80)]);
-    assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
+    assert!(
+        received.starts_with("t,x,y,z"),
+        "{}",
+        &received[..received.len().min(80)]
+    );
+    assert!(
+        std::fs::symlink_metadata(&fifo)
+            .unwrap()
+            .file_type()
+            .is_fifo()
+    );
     // A symbolic link: the link stays, its target gets the trajectory.
     let target = dir.path().join("target.csv");
     std::fs::write(&target, "old").unwrap();
     let link = dir.path().join("link.csv");
     std::os::unix::fs::symlink(&target, &link).unwrap();
     exits(&run(link.to_str().unwrap()), 0, "-o LINK");
-    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
-    assert!(std::fs::read_to_string(&target).unwrap().starts_with("t,x,y,z"));
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(
+        std::fs::read_to_string(&target)
+            .unwrap()
+            .starts_with("t,x,y,z")
+    );
     let stray: Vec<String> = std::fs::read_dir(dir.path())
         .unwrap()
         .map(|entry| entry.unwrap().file_name().to_string_lossy().to_string())
@@ -307,23 +403,38 @@ fn a_frames_file_shorter_than_the_horizon_needs_hold_last() {
     let dir = tempfile::tempdir().unwrap();
     let (task, model) = trained_valve(dir.path());
     // Frame columns that vary per row, in a file of 5 rows.
-    let source = std::fs::read_to_string(&task)
-        .unwrap()
-        .replace(
-            "frame valve_start { from = columns }",
-            "frame valve_start { from = columns, varying = true }",
-        );
+    let source = std::fs::read_to_string(&task).unwrap().replace(
+        "frame valve_start { from = columns }",
+        "frame valve_start { from = columns, varying = true }",
+    );
     std::fs::write(&task, source).unwrap();
     let demo = std::fs::read_to_string(repo().join("data/baxter_valve/demo_6.csv")).unwrap();
-    let short: String = demo.lines().take(6).map(|line| format!("{line}\n")).collect();
+    let short: String = demo
+        .lines()
+        .take(6)
+        .map(|line| format!("{line}\n"))
+        .collect();
     std::fs::write(dir.path().join("short.csv"), short).unwrap();
     let (task, model) = (task.to_str().unwrap(), model.to_str().unwrap());
     let train = taskc_in(dir.path(), &["train", task, "-o", model]);
     exits(&train, 0, "training with a varying frame");
-    let args = ["run", task, "--model", model, "--frames", "short.csv", "-o", "out.csv"];
+    let args = [
+        "run",
+        task,
+        "--model",
+        model,
+        "--frames",
+        "short.csv",
+        "-o",
+        "out.csv",
+    ];
     let output = taskc_in(dir.path(), &args);
     exits(&output, 1, "5 rows of frames for 200 steps");
-    assert!(text(&output.stderr).contains("--hold-last"), "{}", text(&output.stderr));
+    assert!(
+        text(&output.stderr).contains("--hold-last"),
+        "{}",
+        text(&output.stderr)
+    );
     let mut held = args.to_vec();
     held.push("--hold-last");
     exits(&taskc_in(dir.path(), &held), 0, "--hold-last");
@@ -336,14 +447,35 @@ fn command_line_values_are_read_as_users_write_them() {
     let (task, model) = (task.to_str().unwrap(), model.to_str().unwrap());
     let output = taskc_in(dir.path(), &["eval", task, "--alphas", "-1"]);
     exits(&output, 1, "--alphas -1");
-    assert!(text(&output.stderr).contains("between 0 and 1"), "{}", text(&output.stderr));
-    let output = taskc_in(dir.path(), &["eval", task, "--alphas", "0 1", "--format", "json"]);
+    assert!(
+        text(&output.stderr).contains("between 0 and 1"),
+        "{}",
+        text(&output.stderr)
+    );
+    let output = taskc_in(
+        dir.path(),
+        &["eval", task, "--alphas", "0 1", "--format", "json"],
+    );
     exits(&output, 0, "--alphas \"0 1\"");
     let value: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
     assert_eq!(value["rows"].as_array().unwrap().len(), 2);
-    let output = taskc_in(dir.path(), &["eval", task, "--alphas", "1", "--format", "table"]);
+    let output = taskc_in(
+        dir.path(),
+        &["eval", task, "--alphas", "1", "--format", "table"],
+    );
     exits(&output, 0, "--format table");
-    let args = ["run", task, "--model", model, "--demo", "6", "--horizon", "5 s", "-o", "five.csv"];
+    let args = [
+        "run",
+        task,
+        "--model",
+        model,
+        "--demo",
+        "6",
+        "--horizon",
+        "5 s",
+        "-o",
+        "five.csv",
+    ];
     exits(&taskc_in(dir.path(), &args), 0, "--horizon \"5 s\"");
     let rows = std::fs::read_to_string(dir.path().join("five.csv")).unwrap();
     assert_eq!(rows.lines().count(), 51, "a header and 50 steps");
@@ -353,6 +485,16 @@ fn command_line_values_are_read_as_users_write_them() {
     for flag in ["--demo", "--frames", "--sim"] {
         assert!(stderr.contains(flag), "{flag}: {stderr}");
     }
+    let output = taskc_in(
+        dir.path(),
+        &["run", task, "--demo", "6", "--initial-angle", "5"],
+    );
+    exits(&output, 1, "--initial-angle without --sim");
+    assert!(
+        text(&output.stderr).contains("needs --sim"),
+        "{}",
+        text(&output.stderr)
+    );
     let output = taskc_in(dir.path(), &["check", "--format", "json", "missing.task"]);
     exits(&output, 1, "check a missing file");
     let line: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
@@ -371,7 +513,10 @@ fn an_evaluation_without_a_test_split_prints_a_dash_and_null() {
     exits(&output, 0, "eval without test");
     let stdout = text(&output.stdout);
     assert!(stdout.contains('—') && !stdout.contains("NaN"), "{stdout}");
-    let output = taskc_in(dir.path(), &["eval", task, "--alphas", "1", "--format", "json"]);
+    let output = taskc_in(
+        dir.path(),
+        &["eval", task, "--alphas", "1", "--format", "json"],
+    );
     let value: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
     assert!(value["rows"][0]["test_mse"].is_null(), "{value}");
 }
@@ -383,7 +528,9 @@ fn a_killed_sim_demos_leaves_the_old_set_or_the_new() {
     let out_arg = out.to_str().unwrap().to_string();
     let write = |seed: &str| {
         Command::new(env!("CARGO_BIN_EXE_taskc"))
-            .args(["sim", "demos", "valve", "-n", "3", "--steps", "40", "--seed", seed, "-o", &out_arg])
+            .args([
+                "sim", "demos", "valve", "-n", "3", "--steps", "40", "--seed", seed, "-o", &out_arg,
+            ])
             .stdout(Stdio::null())
             .status()
             .unwrap()
@@ -394,7 +541,10 @@ fn a_killed_sim_demos_leaves_the_old_set_or_the_new() {
             .unwrap()
             .map(|entry| {
                 let entry = entry.unwrap();
-                (entry.file_name().to_string_lossy().to_string(), std::fs::read(entry.path()).unwrap())
+                (
+                    entry.file_name().to_string_lossy().to_string(),
+                    std::fs::read(entry.path()).unwrap(),
+                )
             })
             .collect();
         files.sort();
@@ -407,7 +557,9 @@ fn a_killed_sim_demos_leaves_the_old_set_or_the_new() {
     assert!(write("1").success());
     for delay_ms in [0u64, 5, 10, 20, 40, 80, 160] {
         let mut child = Command::new(env!("CARGO_BIN_EXE_taskc"))
-            .args(["sim", "demos", "valve", "-n", "3", "--steps", "40", "--seed", "2", "-o", &out_arg])
+            .args([
+                "sim", "demos", "valve", "-n", "3", "--steps", "40", "--seed", "2", "-o", &out_arg,
+            ])
             .stdout(Stdio::null())
             .spawn()
             .unwrap();
@@ -415,7 +567,10 @@ fn a_killed_sim_demos_leaves_the_old_set_or_the_new() {
         let _ = child.kill();
         let _ = child.wait();
         let now = snapshot(&out);
-        assert!(now == old || now == new, "after a kill at {delay_ms} ms: a mixed set");
+        assert!(
+            now == old || now == new,
+            "after a kill at {delay_ms} ms: a mixed set"
+        );
         if now == new {
             assert!(write("1").success());
         }

@@ -279,7 +279,9 @@ fn pick_and_place_demonstrations_are_deterministic_and_carry_both_frames() {
         "{header}"
     );
     assert_eq!(first.lines().count(), 201);
-    // Fewer demonstrations into the same folder: the one left over is named, not deleted.
+    // Fewer demonstrations into the same folder: the set is replaced whole, so none is left
+    // over from the larger one, and a file that is not a demonstration stays.
+    std::fs::write(dir.path().join("a").join("notes.txt"), "mine").unwrap();
     let again = dir.path().join("a");
     let output = taskc(&[
         "sim",
@@ -290,11 +292,11 @@ fn pick_and_place_demonstrations_are_deterministic_and_carry_both_frames() {
         "-o",
         again.to_str().unwrap(),
     ]);
-    assert_eq!(output.status.code(), Some(0));
-    let warning = text(&output.stderr);
-    assert!(
-        warning.contains("warning") && warning.contains("demo_2.csv"),
-        "{warning}"
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    assert!(again.join("demo_1.csv").exists());
+    assert!(!again.join("demo_2.csv").exists());
+    assert_eq!(
+        std::fs::read_to_string(again.join("notes.txt")).unwrap(),
+        "mine"
     );
-    assert!(again.join("demo_2.csv").exists());
 }

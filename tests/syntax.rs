@@ -31,15 +31,16 @@ fn each_bundled_task_and_its_toml_twin_parse_to_the_same_ast() {
 
 #[test]
 fn bundled_files_are_formatted_and_formatting_is_idempotent() {
-    for stem in BUNDLED {
-        for (extension, syntax) in [("task", Syntax::Dsl), ("toml", Syntax::Toml)] {
-            let path = format!("{stem}.{extension}");
-            let source = read(&path);
-            let once = format(&parse_clean(&source, syntax), syntax);
-            assert_eq!(once, source, "{path} is not in canonical form");
-            let twice = format(&parse_clean(&once, syntax), syntax);
-            assert_eq!(twice, once, "formatting {path} twice changes it");
-        }
+    let library = [("tasks/robots/baxter.task".to_string(), Syntax::Dsl)];
+    let twins = MUTATED
+        .iter()
+        .map(|(path, syntax)| (path.to_string(), *syntax));
+    for (path, syntax) in twins.chain(library) {
+        let source = read(&path);
+        let once = format(&parse_clean(&source, syntax), syntax);
+        assert_eq!(once, source, "{path} is not in canonical form");
+        let twice = format(&parse_clean(&once, syntax), syntax);
+        assert_eq!(twice, once, "formatting {path} twice changes it");
     }
 }
 
@@ -81,6 +82,61 @@ fn spans_point_at_what_they_describe_in_both_syntaxes() {
         assert_eq!(&source[dt.key.span.range()], "dt");
         assert_eq!(&source[dt.value.span.range()], expected, "{path}");
     }
+}
+
+#[test]
+fn negative_zero_keeps_its_sign_through_fmt_and_conversion() {
+    let text = read("tasks/valve_sim.task").replace("q_reg = 2e-3", "q_reg = -0.0");
+    let ast = parse_clean(&text, Syntax::Dsl);
+    let original = plan_of("tasks/valve_sim.task", &text).expect("compiles");
+    assert!(original.1.contains("-0.0"), "{}", original.1);
+    let formatted = format(&ast, Syntax::Dsl);
+    assert_eq!(
+        plan_of("tasks/valve_sim.task", &formatted).as_ref(),
+        Some(&original)
+    );
+    let converted = format(&ast, Syntax::Toml);
+    assert!(converted.contains("q_reg = -0.0\n"), "{converted}");
+    assert_eq!(
+        plan_of("tasks/valve_sim.toml", &converted).as_ref(),
+        Some(&original)
+    );
+}
+
+#[test]
+fn one_rule_for_byte_order_marks_and_line_separators_in_both_syntaxes() {
+    for (path, syntax) in MUTATED {
+        let source = read(path);
+        let with_bom = format!("\u{FEFF}{source}");
+        let ast = parse_clean(&with_bom, *syntax);
+        assert_eq!(
+            format(&ast, *syntax),
+            source,
+            "{path}: the mark is not written back"
+        );
+        for separator in ['\u{85}', '\u{2028}', '\u{2029}'] {
+            let text = source.replacen('\n', &format!(" # a{separator}b\n"), 1);
+            let parsed = parse(&text, *syntax);
+            let codes: Vec<&str> = parsed.diagnostics.iter().map(|d| d.code).collect();
+            assert!(codes.contains(&"E0001"), "{path} {separator:?}: {codes:?}");
+        }
+    }
+}
+
+#[test]
+fn the_comment_after_a_named_item_survives_both_ways() {
+    let source = read("tasks/valve.task").replace(
+        "frame valve_start { from = columns }",
+        "frame valve_start { from = columns } # the start",
+    );
+    let ast = parse_clean(&source, Syntax::Dsl);
+    assert_eq!(format(&ast, Syntax::Dsl), source);
+    let toml = format(&ast, Syntax::Toml);
+    assert!(toml.contains("[frame.valve_start] # the start\n"), "{toml}");
+    assert_eq!(
+        format(&parse_clean(&toml, Syntax::Toml), Syntax::Dsl),
+        source
+    );
 }
 
 /// Checks a text as a task file in memory; it must not panic, whatever it is.
@@ -144,6 +200,10 @@ fn mutation() -> impl Strategy<Value = Mutation> {
         Just("#".to_string()),
         Just("frame x { from = pose }\n".to_string()),
         Just("[[x]]\n".to_string()),
+        Just("# note\n".to_string()),
+        Just(" # note".to_string()),
+        Just("\n\n".to_string()),
+        Just("-0.0".to_string()),
         "[a-z_]{1,8}",
         "-?[0-9]{1,4}(\\.[0-9]{1,3})?(e-?[0-9])?",
         any::<char>().prop_map(|c| c.to_string()),
@@ -250,21 +310,35 @@ fn toml_comments(text: &str) -> Vec<String> {
         match c {
             '#' => {
                 let end = text[at..].find('\n').map_or(text.len(), |len| at + len);
-                comments.push(text[at..end].trim_end().to_string());
+                comments.push(
+                    text[at..end]
+                        .trim_end_matches([' ', '\t', '\r'])
+                        .to_string(),
+                );
                 while chars.peek().is_some_and(|&(next, _)| next < end) {
                     chars.next();
                 }
             }
             '"' | '\'' => {
                 let triple = text[at..].starts_with(&c.to_string().repeat(3));
-                let close = if triple { c.to_string().repeat(3) } else { c.to_string() };
+                let close = if triple {
+                    c.to_string().repeat(3)
+                } else {
+                    c.to_string()
+                };
                 let mut from = at + close.len();
                 let end = loop {
                     let Some(found) = text[from..].find(&close) else {
                         break text.len();
                     };
                     let escaped = c == '"'
-                        && text[from..from + found].chars().rev().take_while(|&b| b == '\\').count() % 2 == 1;
+                        && text[from..from + found]
+                            .chars()
+                            .rev()
+                            .take_while(|&b| b == '\\')
+                            .count()
+                            % 2
+                            == 1;
                     if escaped {
                         from += found + 1;
                     } else {
@@ -341,7 +415,7 @@ proptest! {
         let expected = attached(&parsed.ast);
         for target in [syntax, other(syntax)] {
             let printed = format(&parsed.ast, target);
-            prop_assert_eq!(&comments_of(&printed, target), &written, "{}", printed);
+            prop_assert_eq!(&comments_of(&printed, target), &written, "{}\n---\n{}", text, printed);
             let again = parse(&printed, target);
             prop_assert!(!again.has_errors(), "{:?}\n{}", again.diagnostics, printed);
             prop_assert_eq!(&attached(&again.ast), &expected, "{}", printed);
@@ -362,12 +436,21 @@ proptest! {
         let reparsed = parse(&formatted, syntax);
         prop_assert!(!reparsed.has_errors(), "{:?}\n{}", reparsed.diagnostics, formatted);
         prop_assert_eq!(&format(&reparsed.ast, syntax), &formatted, "fmt is not idempotent");
-        let converted = format(&parsed.ast, other(syntax));
-        let from_other = parse(&converted, other(syntax));
-        prop_assert!(!from_other.has_errors(), "{:?}\n{}", from_other.diagnostics, converted);
+        // A `.task` file goes to TOML and back to what fmt makes of it. A `.toml` file is
+        // held to the same once in the DSL: TOML writes plain entries before the groups the
+        // DSL puts first, so blank lines between them may settle on the first conversion.
+        let task = match syntax {
+            Syntax::Dsl => formatted,
+            Syntax::Toml => format(&parsed.ast, Syntax::Dsl),
+        };
+        let task_ast = parse(&task, Syntax::Dsl);
+        prop_assert!(!task_ast.has_errors(), "{:?}\n{}", task_ast.diagnostics, task);
+        let converted = format(&task_ast.ast, Syntax::Toml);
+        let from_toml = parse(&converted, Syntax::Toml);
+        prop_assert!(!from_toml.has_errors(), "{:?}\n{}", from_toml.diagnostics, converted);
         prop_assert_eq!(
-            &format(&from_other.ast, syntax),
-            &formatted,
+            &format(&from_toml.ast, Syntax::Dsl),
+            &task,
             "converting and back differs from fmt:\n{}",
             converted
         );

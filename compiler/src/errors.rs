@@ -698,7 +698,10 @@ impl DataError {
 pub(crate) fn name_files(paths: &[String]) -> String {
     let parent = |path: &String| std::path::Path::new(path).parent().map(|p| p.to_path_buf());
     let folder = parent(&paths[0]).filter(|folder| {
-        !folder.as_os_str().is_empty() && paths.iter().all(|path| parent(path).as_ref() == Some(folder))
+        !folder.as_os_str().is_empty()
+            && paths
+                .iter()
+                .all(|path| parent(path).as_ref() == Some(folder))
     });
     if paths.len() == 1 {
         return format!("`{}`", paths[0]);
@@ -710,7 +713,10 @@ pub(crate) fn name_files(paths: &[String]) -> String {
         None => path.clone(),
     };
     let shown = if paths.len() <= 3 { paths.len() } else { 2 };
-    let names: Vec<String> = paths[..shown].iter().map(|path| format!("`{}`", name(path))).collect();
+    let names: Vec<String> = paths[..shown]
+        .iter()
+        .map(|path| format!("`{}`", name(path)))
+        .collect();
     let listed = if shown < paths.len() {
         format!("{} and {} more", names.join(", "), paths.len() - shown)
     } else {

@@ -135,10 +135,13 @@ mod tests {
 /// number of steps of `dt` seconds, as a task file's durations are read.
 pub fn parse_steps(text: &str, dt: f64) -> Result<usize, String> {
     use taskc_lang::Value;
-    let value = taskc_lang::dsl::parser::parse_value(text.trim())
-        .map_err(|_| format!("`{text}` is not a duration: write steps (`200`) or a time (`5 s`)"))?;
+    let value = taskc_lang::dsl::parser::parse_value(text.trim()).map_err(|_| {
+        format!("`{text}` is not a duration: write steps (`200`) or a time (`5 s`)")
+    })?;
     let Value::Number(number) = value.node else {
-        return Err(format!("`{text}` is not a duration: write steps (`200`) or a time (`5 s`)"));
+        return Err(format!(
+            "`{text}` is not a duration: write steps (`200`) or a time (`5 s`)"
+        ));
     };
     let steps = match number.unit.map(|unit| unit.node) {
         None => number.value,
@@ -178,8 +181,16 @@ mod parse_tests {
         assert_eq!(parse_steps("200 steps", 0.1), Ok(200));
         assert_eq!(parse_steps("5 s", 0.1), Ok(50));
         assert_eq!(parse_steps("500 ms", 0.1), Ok(5));
-        assert!(parse_steps("0.05 s", 0.1).unwrap_err().contains("whole number"));
-        assert!(parse_steps("5 m", 0.1).unwrap_err().contains("not a duration"));
+        assert!(
+            parse_steps("0.05 s", 0.1)
+                .unwrap_err()
+                .contains("whole number")
+        );
+        assert!(
+            parse_steps("5 m", 0.1)
+                .unwrap_err()
+                .contains("not a duration")
+        );
         assert!(parse_steps("1e9", 0.1).unwrap_err().contains("more than"));
         assert!(parse_steps("-3", 0.1).is_err());
         assert!(parse_steps("five", 0.1).is_err());

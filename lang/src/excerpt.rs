@@ -65,10 +65,7 @@ impl Excerpt {
             .iter()
             .map(|span| {
                 let (first, last) = line_range(source, shown_span(source, *span));
-                (
-                    first.saturating_sub(CONTEXT_LINES),
-                    last + CONTEXT_LINES,
-                )
+                (first.saturating_sub(CONTEXT_LINES), last + CONTEXT_LINES)
             })
             .collect();
         ranges.sort_unstable();
@@ -192,7 +189,10 @@ impl Excerpt {
             .unwrap_or(0);
         let line = &group.lines[index];
         let original = line.original.start + offset.saturating_sub(line.at);
-        (group.first_line + index, original.saturating_sub(line.line_start))
+        (
+            group.first_line + index,
+            original.saturating_sub(line.line_start),
+        )
     }
 }
 

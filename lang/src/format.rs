@@ -18,6 +18,7 @@ pub const WIDTH: usize = 90;
 pub fn to_dsl(root: &Table) -> String {
     let mut out = String::new();
     let mut previous_was_block = false;
+    let mut previous_was_group = false;
     let mut first = true;
     for entry in &root.entries {
         let named = is_named(&entry.key.node);
@@ -37,6 +38,7 @@ pub fn to_dsl(root: &Table) -> String {
                     push_trailing(&mut out, &item.trivia);
                     out.push('\n');
                     previous_was_block = block;
+                    previous_was_group = true;
                     first = false;
                 }
             }
@@ -49,12 +51,16 @@ pub fn to_dsl(root: &Table) -> String {
                     _ => format!("{} = {}", entry.key.node, dsl_value(value)),
                 };
                 let block = text.contains('\n');
+                // TOML writes a group's items under its header after every plain entry, so
+                // nothing there can say whether a blank line followed the group: one always
+                // does.
                 separate(
                     &mut out,
-                    entry.trivia.blank_before,
+                    entry.trivia.blank_before || previous_was_group,
                     first,
                     previous_was_block || block,
                 );
+                previous_was_group = false;
                 write_comments(&mut out, &entry.trivia.comments, "");
                 out.push_str(&text);
                 push_trailing(&mut out, &entry.trivia);
@@ -127,12 +133,14 @@ fn push_trailing(out: &mut String, trivia: &Trivia) {
     }
 }
 
-/// Whether a table may be written on one line: only plain values, no comments.
+/// Whether a table may be written on one line: no comments and no blank lines between its
+/// entries, which a line could not keep.
 fn fits_inline(table: &Table) -> bool {
     table.trailing_comments.is_empty()
-        && table.entries.iter().all(|entry| {
+        && table.entries.iter().enumerate().all(|(index, entry)| {
             entry.trivia.comments.is_empty()
                 && entry.trivia.trailing.is_none()
+                && (index == 0 || !entry.trivia.blank_before)
                 && match &entry.value.node {
                     Value::Table(inner) => fits_inline(inner),
                     _ => true,
@@ -304,8 +312,14 @@ fn toml_table(out: &mut String, table: &Table, path: &[&str]) {
         Value::Table(inner) => is_toml_header(path.len(), inner),
         _ => false,
     };
-    for entry in table.entries.iter().filter(|entry| !is_header(entry)) {
-        if entry.trivia.blank_before && !out.is_empty() && !out.ends_with("]\n") {
+    // The first plain entry opens the file or follows its table's header directly.
+    for (index, entry) in table
+        .entries
+        .iter()
+        .filter(|entry| !is_header(entry))
+        .enumerate()
+    {
+        if entry.trivia.blank_before && index > 0 {
             out.push('\n');
         }
         write_comments(out, &entry.trivia.comments, "");
@@ -327,6 +341,11 @@ fn toml_table(out: &mut String, table: &Table, path: &[&str]) {
         let Value::Table(inner) = &entry.value.node else {
             continue;
         };
+        // The DSL has no way to write a named group without items, such as a `[use]` alone,
+        // which means nothing: neither syntax writes it.
+        if path.is_empty() && is_named(&entry.key.node) && inner.entries.is_empty() {
+            continue;
+        }
         let mut inner_path = path.to_vec();
         inner_path.push(&entry.key.node);
         toml_section(out, entry, inner, &inner_path);
@@ -344,7 +363,10 @@ fn toml_section(out: &mut String, entry: &Entry, inner: &Table, path: &[&str]) {
     // A named group's first item is written first under the group's header, and the
     // comments above it go above the header: the reader gives them back to the item.
     let lifted = if group && has_plain {
-        inner.entries.first().map(|first| first.trivia.comments.as_slice())
+        inner
+            .entries
+            .first()
+            .map(|first| first.trivia.comments.as_slice())
     } else {
         None
     };
@@ -472,7 +494,8 @@ mod tests {
 
     #[test]
     fn closing_comments_of_a_block_stay_in_it_through_toml() {
-        let source = "model {\n  k = 7\n  # seed = 1\n}\n\n# the controller\ncontroller {\n  r = 9\n}\n";
+        let source =
+            "model {\n  k = 7\n  # seed = 1\n}\n\n# the controller\ncontroller {\n  r = 9\n}\n";
         let parsed = crate::parse(source, crate::Syntax::Dsl);
         assert_eq!(crate::format(&parsed.ast, crate::Syntax::Dsl), source);
         let toml = crate::format(&parsed.ast, crate::Syntax::Toml);
@@ -486,11 +509,15 @@ mod tests {
 
     #[test]
     fn a_deep_table_with_comments_gets_a_header() {
-        let source = "controller {\n  limits {\n    position {\n      min = 0 m # floor\n    }\n  }\n}\n";
+        let source =
+            "controller {\n  limits {\n    position {\n      min = 0 m # floor\n    }\n  }\n}\n";
         let parsed = crate::parse(source, crate::Syntax::Dsl);
         assert!(!parsed.has_errors(), "{:?}", parsed.diagnostics);
         let toml = crate::format(&parsed.ast, crate::Syntax::Toml);
-        assert!(toml.contains("[controller.limits.position]\nmin = \"0 m\" # floor\n"), "{toml}");
+        assert!(
+            toml.contains("[controller.limits.position]\nmin = \"0 m\" # floor\n"),
+            "{toml}"
+        );
         let back = crate::parse(&toml, crate::Syntax::Toml);
         assert_eq!(crate::format(&back.ast, crate::Syntax::Dsl), source);
     }

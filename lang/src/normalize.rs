@@ -46,6 +46,12 @@ impl Seen {
     }
 }
 
+/// Whether a value is an empty table of named items (`frame`, `let`, `use`).
+fn is_empty_group(shape: &Shape, value: &Value) -> bool {
+    matches!(shape, Shape::Map { named: true, .. })
+        && matches!(value, Value::Table(table) if table.entries.is_empty() && !table.recovered)
+}
+
 struct Normalizer<'a> {
     source: &'a str,
     errors: &'a mut Vec<SyntaxError>,
@@ -78,6 +84,12 @@ impl Normalizer<'_> {
                 continue;
             }
             let value = self.value(entry.value, &field.shape, &entry.key.node);
+            // An empty group of named items (`[let]`, `use = {}` in TOML) says nothing, and
+            // the DSL has no way to write one: it is dropped, so both syntaxes agree.
+            if is_empty_group(&field.shape, &value.node) {
+                table.trailing_comments.extend(entry.trivia.comments);
+                continue;
+            }
             table.entries.push(Entry { value, ..entry });
         }
         // The canonical order is the schema's; the sort is stable, so nothing else moves.

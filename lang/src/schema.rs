@@ -88,7 +88,7 @@ pub const ROOT: &[Field] = &[
     field(
         "dt",
         Shape::Quantity,
-        "Time step of the demonstrations and of the reproduction, e.g. `0.1 s`.",
+        "Time step of the demonstrations and of the reproduction, e.g. `0.1 s`; from 1 us to 1 h.",
     ),
     field(
         "derivatives",
@@ -111,7 +111,7 @@ pub const ROOT: &[Field] = &[
             what: "frame",
             named: true,
         },
-        "Task frames (Sec. III): each is a pose read from demonstration columns, a constant pose, or the identity.",
+        "Task frames (Sec. III): each is a pose read from demonstration columns, a constant pose, or the identity; at most 64.",
     ),
     field(
         "demos",
@@ -172,7 +172,7 @@ const DEMOS: &[Field] = &[
     field(
         "files",
         Shape::Str,
-        "Glob pattern of the demonstration CSV files, relative to the task file. Files are numbered from 1 in natural order (`demo_2` before `demo_10`).",
+        "Glob pattern of the demonstration CSV files, relative to the task file. Every match must be a regular file. Demonstrations are numbered by the last run of digits in the file name without its extension (`demo_3.csv` and `demo_03.csv` are demonstration 3); N files must be numbered 1 to N, without a gap or a number used twice. A pattern without wildcards names one file, demonstration 1.",
     ),
     field(
         "train",
@@ -224,7 +224,7 @@ const MODEL: &[Field] = &[
     field(
         "cov_reg",
         Shape::Quantity,
-        "Covariance regulariser: added to the diagonal of every component's sample covariance, with the matching penalty in the E-step so that EM stays monotone. Default 1e-5.",
+        "Covariance regulariser: added to the diagonal of every component's sample covariance, with the matching penalty in the E-step so that EM stays monotone. Default 1e-5, at most 1e6.",
     ),
     field(
         "em",
@@ -280,7 +280,7 @@ const HSMM: &[Field] = &[
     field(
         "duration_floor",
         Shape::Quantity,
-        "Floor added to every duration's standard deviation, in `steps` or a time unit.",
+        "Floor added to every duration's standard deviation, in `steps` or a time unit; at most the longest training demonstration.",
     ),
 ];
 

@@ -19,7 +19,7 @@ use toml::Spanned as TomlSpanned;
 use toml::de::{DeTable, DeValue};
 
 use crate::ast::{Entry, List, Number, Table, Trivia, Value};
-use crate::dsl::lexer::{BOM, is_forbidden_in_comment};
+use crate::dsl::lexer::{BOM, is_blank, is_forbidden_in_comment};
 use crate::errors::SyntaxError;
 use crate::schema::{ROOT, Shape};
 use crate::span::{Span, Spanned};
@@ -83,15 +83,26 @@ impl Comment {
 fn scan_comments(source: &str) -> BTreeMap<usize, Comment> {
     let bytes = source.as_bytes();
     let mut comments = BTreeMap::new();
-    let mut at = if source.starts_with(BOM) { BOM.len_utf8() } else { 0 };
+    let mut at = if source.starts_with(BOM) {
+        BOM.len_utf8()
+    } else {
+        0
+    };
     let mut line_blank = true;
     while at < bytes.len() {
         match bytes[at] {
             b'#' => {
                 let end = source[at..].find('\n').map_or(source.len(), |len| at + len);
-                let text = source[at..end].trim_end().to_string();
+                let text = source[at..end].trim_end_matches(is_blank).to_string();
                 let own_line = line_blank;
-                comments.insert(at, Comment { offset: at, text, own_line });
+                comments.insert(
+                    at,
+                    Comment {
+                        offset: at,
+                        text,
+                        own_line,
+                    },
+                );
                 at = end;
             }
             b'\n' => {
@@ -156,7 +167,10 @@ struct Reader<'a> {
     errors: &'a mut Vec<SyntaxError>,
 }
 
-type Item<'i> = (TomlSpanned<toml::de::DeString<'i>>, TomlSpanned<DeValue<'i>>);
+type Item<'i> = (
+    TomlSpanned<toml::de::DeString<'i>>,
+    TomlSpanned<DeValue<'i>>,
+);
 
 impl Reader<'_> {
     /// The entries of a table; `header` is the span of its `[header]` when it has one.
@@ -167,29 +181,17 @@ impl Reader<'_> {
         // header further down must not take them.
         let late: Vec<bool> = items
             .iter()
-            .map(|item| item.as_ref().is_some_and(|(_, value)| self.holds_header(value)))
+            .map(|item| {
+                item.as_ref()
+                    .is_some_and(|(_, value)| self.holds_header(value))
+            })
             .collect();
-        for index in (0..items.len()).filter(|&index| !late[index]) {
-            if let Some((key, value)) = items[index].take() {
-                entries[index] = Some(self.entry(key, value));
-            }
-        }
-        let mut trailing_comments = Vec::new();
-        if let Some(header) = header {
-            let last_line = entries
-                .iter()
-                .flatten()
-                .map(|entry| self.line_of(entry.value.span.end.saturating_sub(1)))
-                .chain(std::iter::once(self.line_of(header.start)))
-                .max()
-                .unwrap_or(0);
-            trailing_comments = self.comment_lines_after(last_line);
-        }
-        for index in (0..items.len()).filter(|&index| late[index]) {
-            if let Some((key, value)) = items[index].take() {
-                entries[index] = Some(self.entry(key, value));
-            }
-        }
+        self.read_items(&mut items, &mut entries, |index| !late[index]);
+        let trailing_comments = match header {
+            Some(header) => self.closing_comments(&entries, header),
+            None => Vec::new(),
+        };
+        self.read_items(&mut items, &mut entries, |index| late[index]);
         Table {
             entries: entries.into_iter().flatten().collect(),
             trailing_comments,
@@ -197,7 +199,37 @@ impl Reader<'_> {
         }
     }
 
-    fn entry(&mut self, key: TomlSpanned<toml::de::DeString<'_>>, value: TomlSpanned<DeValue<'_>>) -> Entry {
+    /// Reads the items that `chosen` picks, each into its place in `entries`.
+    fn read_items(
+        &mut self,
+        items: &mut [Option<Item<'_>>],
+        entries: &mut [Option<Entry>],
+        chosen: impl Fn(usize) -> bool,
+    ) {
+        for index in (0..items.len()).filter(|&index| chosen(index)) {
+            if let Some((key, value)) = items[index].take() {
+                entries[index] = Some(self.entry(key, value));
+            }
+        }
+    }
+
+    /// The comment lines right after a header table's last line of its own.
+    fn closing_comments(&mut self, entries: &[Option<Entry>], header: Span) -> Vec<String> {
+        let last_line = entries
+            .iter()
+            .flatten()
+            .map(|entry| self.line_of(entry.value.span.end.saturating_sub(1)))
+            .chain(std::iter::once(self.line_of(header.start)))
+            .max()
+            .unwrap_or(0);
+        self.comment_lines_after(last_line)
+    }
+
+    fn entry(
+        &mut self,
+        key: TomlSpanned<toml::de::DeString<'_>>,
+        value: TomlSpanned<DeValue<'_>>,
+    ) -> Entry {
         let key_span = Span::from(key.span());
         let key = Spanned::new(key.into_inner().into_owned(), key_span);
         let value_span = Span::from(value.span());
@@ -374,7 +406,8 @@ impl Reader<'_> {
         let rest = &rest[skipped..];
         let comma = usize::from(rest.starts_with(','));
         let rest = &rest[comma..];
-        let at = offset + skipped + comma + (rest.len() - rest.trim_start_matches([' ', '\t']).len());
+        let at =
+            offset + skipped + comma + (rest.len() - rest.trim_start_matches([' ', '\t']).len());
         self.comments.remove(&at).map(|comment| comment.text)
     }
 
@@ -395,7 +428,12 @@ impl Reader<'_> {
     }
 
     /// Comments inside a multi-line array or inline table that no entry took.
-    fn comments_within(&mut self, span: Span, value: &Spanned<Value>, form: TableForm) -> Vec<String> {
+    fn comments_within(
+        &mut self,
+        span: Span,
+        value: &Spanned<Value>,
+        form: TableForm,
+    ) -> Vec<String> {
         let nested = match value.node {
             Value::List(_) => true,
             Value::Table(_) => form == TableForm::Inline,
@@ -404,7 +442,11 @@ impl Reader<'_> {
         if !nested || span.is_empty() {
             return Vec::new();
         }
-        let offsets: Vec<usize> = self.comments.range(span.start..span.end).map(|(&at, _)| at).collect();
+        let offsets: Vec<usize> = self
+            .comments
+            .range(span.start..span.end)
+            .map(|(&at, _)| at)
+            .collect();
         offsets
             .into_iter()
             .filter_map(|at| self.comments.remove(&at))
@@ -414,16 +456,15 @@ impl Reader<'_> {
 }
 
 /// A named group such as `frame` or `let` has no line of its own in the DSL: the comments
-/// written at its `[frame]` or `[let]` header go above its first item.
+/// written at its `[frame]` or `[let]` header go above its first item, or to the end of the
+/// file when it has none.
 fn hoist_group_comments(root: &mut Table) {
+    let mut orphans = Vec::new();
     for entry in &mut root.entries {
         let named = ROOT.iter().any(|field| {
             field.key == entry.key.node && matches!(field.shape, Shape::Map { named: true, .. })
         });
         let Value::Table(group) = &mut entry.value.node else {
-            continue;
-        };
-        let Some(first) = group.entries.first_mut() else {
             continue;
         };
         if !named {
@@ -432,10 +473,17 @@ fn hoist_group_comments(root: &mut Table) {
         let mut comments = std::mem::take(&mut entry.trivia.comments);
         comments.extend(entry.trivia.trailing.take());
         comments.append(&mut group.trailing_comments);
-        comments.append(&mut first.trivia.comments);
-        first.trivia.comments = comments;
-        first.trivia.blank_before |= std::mem::take(&mut entry.trivia.blank_before);
+        match group.entries.first_mut() {
+            Some(first) => {
+                comments.append(&mut first.trivia.comments);
+                first.trivia.comments = comments;
+                first.trivia.blank_before |= std::mem::take(&mut entry.trivia.blank_before);
+            }
+            None => orphans.extend(comments.into_iter().filter(|c| !c.is_empty())),
+        }
     }
+    orphans.append(&mut root.trailing_comments);
+    root.trailing_comments = orphans;
 }
 
 fn line_starts(source: &str) -> Vec<usize> {
@@ -486,12 +534,18 @@ mod tests {
         let model = table.get("model").unwrap();
         assert_eq!(model.trivia.trailing.as_deref(), Some("# the model"));
         let inner = table.table("model").unwrap();
-        assert_eq!(inner.get("train").unwrap().trivia.comments, ["# first", "# more"]);
+        assert_eq!(
+            inner.get("train").unwrap().trivia.comments,
+            ["# first", "# more"]
+        );
         assert_eq!(inner.trailing_comments, ["# seed = 1"]);
         let controller = table.get("controller").unwrap();
         assert_eq!(controller.trivia.comments, ["# next"]);
         let r = table.table("controller").unwrap().table("r").unwrap();
-        assert_eq!(r.get("a").unwrap().trivia.trailing.as_deref(), Some("# the a"));
+        assert_eq!(
+            r.get("a").unwrap().trivia.trailing.as_deref(),
+            Some("# the a")
+        );
         assert_eq!(table.trailing_comments, ["# end"]);
     }
 
@@ -499,7 +553,10 @@ mod tests {
     fn a_hash_in_a_string_is_not_a_comment() {
         let (table, errors) = parse("a = \"x # y\" # z\nb = \"\"\"\n# not\n\"\"\"\n");
         assert!(errors.is_empty(), "{errors:?}");
-        assert_eq!(table.get("a").unwrap().trivia.trailing.as_deref(), Some("# z"));
+        assert_eq!(
+            table.get("a").unwrap().trivia.trailing.as_deref(),
+            Some("# z")
+        );
         assert!(table.get("b").unwrap().trivia.comments.is_empty());
         assert!(table.trailing_comments.is_empty());
     }
@@ -537,4 +594,3 @@ mod tests {
         assert!(table.get("k").is_some());
     }
 }
-

@@ -213,7 +213,11 @@ fn without_blank_lines(text: &str) -> std::borrow::Cow<'_, str> {
     let mut out = String::with_capacity(text.len());
     for piece in text.split_inclusive(['\n', '\r']) {
         let line = piece.trim_end_matches(['\n', '\r']);
-        let kept = if is_blank(line) { &piece[line.len()..] } else { piece };
+        let kept = if is_blank(line) {
+            &piece[line.len()..]
+        } else {
+            piece
+        };
         out.push_str(kept);
     }
     std::borrow::Cow::Owned(out)
@@ -485,7 +489,8 @@ mod tests {
 
     #[test]
     fn values_the_task_reads_are_bound_and_the_others_are_not() {
-        let text = format!("t,p.x,p.y,{FRAME}\n1e200,0,0,1,2,3,1,0,0,0\n2e200,0,-2e12,1,2,3,1,0,0,0\n");
+        let text =
+            format!("t,p.x,p.y,{FRAME}\n1e200,0,0,1,2,3,1,0,0,0\n2e200,0,-2e12,1,2,3,1,0,0,0\n");
         let error = demonstration(&parse(&text).unwrap(), &layout(), &map(), 0.1).unwrap_err();
         assert_eq!(
             error,

@@ -446,6 +446,17 @@ pub fn train_from(
     settings: &EmSettings,
     start: Hmm,
 ) -> Result<(Hmm, HmmReport), TrainError> {
+    train_from_reporting(data, settings, start, &mut |_, _| {})
+}
+
+/// [`train_from`], telling `on_iteration` the iteration and the objective per datapoint
+/// after each E-step, for a progress bar.
+pub fn train_from_reporting(
+    data: &Observations,
+    settings: &EmSettings,
+    start: Hmm,
+    on_iteration: &mut dyn FnMut(usize, f64),
+) -> Result<(Hmm, HmmReport), TrainError> {
     let started = Instant::now();
     let mut model = start;
     let mut log_likelihood = Vec::new();
@@ -456,6 +467,7 @@ pub fn train_from(
         let (posteriors, measured, penalised) = expectation(data, &model, settings, iterations)?;
         log_likelihood.push(measured);
         objective.push(penalised);
+        on_iteration(iterations, penalised);
         if let Some(converged) = convergence(&objective, iterations, settings) {
             termination = converged;
             break;

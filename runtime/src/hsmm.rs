@@ -703,7 +703,10 @@ mod tests {
         check_planning_work(1000, 1000, 200).unwrap();
         assert!(matches!(
             check_planning_work(1000, 1000, 201),
-            Err(PlanningError::Work { work: 201_000_000, .. })
+            Err(PlanningError::Work {
+                work: 201_000_000,
+                ..
+            })
         ));
         // Few steps, but too much to hold: 3 K d_max + K horizon values.
         assert_eq!(

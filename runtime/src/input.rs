@@ -19,9 +19,13 @@ pub enum InputError {
     PermissionDenied,
     IsDirectory,
     /// A FIFO, a device or a socket: `kind` names it.
-    NotRegular { kind: &'static str },
+    NotRegular {
+        kind: &'static str,
+    },
     /// More than `cap` bytes.
-    TooLarge { cap: u64 },
+    TooLarge {
+        cap: u64,
+    },
     NotUtf8,
     Other(String),
 }
@@ -167,11 +171,18 @@ mod tests {
         );
         let dir = tempfile::tempdir().unwrap();
         let fifo = dir.path().join("fifo");
-        rustix::fs::mkfifoat(rustix::fs::CWD, &fifo, rustix::fs::Mode::from_raw_mode(0o600))
-            .unwrap();
+        rustix::fs::mkfifoat(
+            rustix::fs::CWD,
+            &fifo,
+            rustix::fs::Mode::from_raw_mode(0o600),
+        )
+        .unwrap();
         // Nobody writes to the FIFO: a reader that opened it would wait forever.
         let error = read_text(&fifo, 1 << 20).unwrap_err();
-        assert_eq!(error.to_string(), "it is a FIFO (named pipe), not a regular file");
+        assert_eq!(
+            error.to_string(),
+            "it is a FIFO (named pipe), not a regular file"
+        );
     }
 
     #[cfg(unix)]

@@ -4,7 +4,6 @@
 //! executes by hand. Its errors are typed values that say what to change. Equation numbers
 //! in the documentation are those of Tanwani & Calinon, RA-L 2016.
 
-pub mod input;
 pub mod data;
 pub mod dense;
 pub mod error;
@@ -14,6 +13,7 @@ pub mod gmm;
 pub mod gmr;
 pub mod hmm;
 pub mod hsmm;
+pub mod input;
 pub mod kernels;
 pub mod kmeans;
 pub mod layout;

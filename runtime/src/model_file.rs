@@ -584,7 +584,7 @@ fn check_symmetric(matrix: &DMatrix<f64>, i: usize, frame: &str) -> Result<(), M
         for r in c + 1..n {
             let (lower, upper) = (matrix[(r, c)], matrix[(c, r)]);
             let scale = (matrix[(r, r)] * matrix[(c, c)]).abs().sqrt();
-            if !((lower - upper).abs() <= SYMMETRY_TOLERANCE * scale) {
+            if !within((lower - upper).abs(), SYMMETRY_TOLERANCE * scale) {
                 return Err(ModelFileError::Shape(format!(
                     "the covariance of component {} in frame `{frame}` is not symmetric: entry ({}, {}) is {lower} but ({}, {}) is {upper}",
                     i + 1,
@@ -602,17 +602,17 @@ fn check_symmetric(matrix: &DMatrix<f64>, i: usize, frame: &str) -> Result<(), M
 /// How far `H B` and `B H` may be from the identity, entry by entry, relative to the same
 /// product of absolute values, `(|H| |B|)_rc`: a scale-free measure, since with coordinates
 /// in different units the entries of `H` and `B` differ by orders of magnitude. Training
-/// keeps `H = B^-1` through rank-one updates from a fresh LU inverse, and the models of the
-/// bundled tasks and tests come out within about 1e-13 of this measure (rounding of order
-/// `D eps` times the conditioning); 1e-7 leaves a million times that for ill-conditioned
-/// bases, while `H` and `B` from two different models, or an edited entry, are off by far
-/// more than that.
+/// keeps `H = B^-1` through rank-one updates from a fresh LU inverse, and the valve models
+/// (alpha 0.5 and 1, both frames, B conditioned about 50) come out within 2e-15 of this
+/// measure: rounding of order `D eps` times the conditioning. 1e-7 leaves room for bases a
+/// hundred million times worse conditioned, while `H` and `B` from two different models, or
+/// an entry edited by a hundred-thousandth, are off by far more.
 pub const INVERSE_TOLERANCE: f64 = 1e-7;
 
 /// How far `log_abs_det_b` may be from `ln |det B|` computed afresh by LU. Training keeps it
-/// through the matrix determinant lemma, exact to rounding (about `D eps` per row update,
-/// 1e-12 and less on the bundled tasks); 1e-6 is a relative error of a millionth in the
-/// determinant, which shifts every log-density by as much.
+/// through the matrix determinant lemma, exact to rounding (within 1e-14 on the valve
+/// models); 1e-6 is a relative error of a millionth in the determinant, which shifts every
+/// log-density by as much.
 pub const LOG_DET_TOLERANCE: f64 = 1e-6;
 
 /// The semi-tied factors as training leaves them: finite, positive diagonal factors,
@@ -651,13 +651,22 @@ fn check_semi_tied(tied: &SemiTied, frame: &str) -> Result<(), ModelFileError> {
         }
     }
     let log_det = log_abs_det(&tied.b);
-    if !((tied.log_abs_det_b - log_det).abs() <= LOG_DET_TOLERANCE) {
+    if !within((tied.log_abs_det_b - log_det).abs(), LOG_DET_TOLERANCE) {
         return Err(ModelFileError::Shape(format!(
             "`log_abs_det_b` of frame `{frame}` is {}, but ln |det B| is {log_det}",
             tied.log_abs_det_b
         )));
     }
     Ok(())
+}
+
+/// Whether `distance` is at most `bound`; false when either is NaN, so that a value that is
+/// not a number fails the check it is in.
+fn within(distance: f64, bound: f64) -> bool {
+    matches!(
+        distance.partial_cmp(&bound),
+        Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+    )
 }
 
 /// The first entry of `left right` that is further from the identity than
@@ -670,7 +679,10 @@ fn off_identity(left: &DMatrix<f64>, right: &DMatrix<f64>) -> Option<(usize, usi
         .flat_map(|c| (0..n).map(move |r| (r, c)))
         .find(|&(r, c)| {
             let identity = if r == c { 1.0 } else { 0.0 };
-            !((product[(r, c)] - identity).abs() <= INVERSE_TOLERANCE * scale[(r, c)])
+            !within(
+                (product[(r, c)] - identity).abs(),
+                INVERSE_TOLERANCE * scale[(r, c)],
+            )
         })
         .map(|(r, c)| (r, c, product[(r, c)]))
 }
@@ -749,7 +761,10 @@ struct Node<'p>(Place<'p>);
 impl<'de> serde::de::DeserializeSeed<'de> for Node<'_> {
     type Value = serde_json::Value;
 
-    fn deserialize<D: serde::Deserializer<'de>>(self, deserializer: D) -> Result<Self::Value, D::Error> {
+    fn deserialize<D: serde::Deserializer<'de>>(
+        self,
+        deserializer: D,
+    ) -> Result<Self::Value, D::Error> {
         deserializer.deserialize_any(self)
     }
 }
@@ -790,7 +805,10 @@ impl<'de> serde::de::Visitor<'de> for Node<'_> {
         Ok(serde_json::Value::Null)
     }
 
-    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut access: A) -> Result<Self::Value, A::Error> {
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(
+        self,
+        mut access: A,
+    ) -> Result<Self::Value, A::Error> {
         let mut values = Vec::new();
         loop {
             let place = Place {
@@ -804,7 +822,10 @@ impl<'de> serde::de::Visitor<'de> for Node<'_> {
         }
     }
 
-    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut access: A) -> Result<Self::Value, A::Error> {
+    fn visit_map<A: serde::de::MapAccess<'de>>(
+        self,
+        mut access: A,
+    ) -> Result<Self::Value, A::Error> {
         let mut map = serde_json::Map::new();
         while let Some(key) = access.next_key::<String>()? {
             if map.contains_key(&key) {
@@ -924,7 +945,12 @@ mod tests {
     fn a_repeated_key_is_refused_with_its_place() {
         let good = trained(1.0);
         let cases = [
-            ("\"alpha\"", 0, "\"alpha\": 0.25, ", "`alpha` appears twice in the top level"),
+            (
+                "\"alpha\"",
+                0,
+                "\"alpha\": 0.25, ",
+                "`alpha` appears twice in the top level",
+            ),
             (
                 "\"log_abs_det_b\"",
                 1,
@@ -1151,7 +1177,11 @@ mod tests {
         longest.d_max = MAX_D_MAX;
         longest.validate(TASK, &layout(), &frames()).unwrap();
         for d_max in [0, MAX_D_MAX + 1] {
-            refused_with(&good, |file| file.d_max = d_max, &["`d_max` must be 1 to 100000"]);
+            refused_with(
+                &good,
+                |file| file.d_max = d_max,
+                &["`d_max` must be 1 to 100000"],
+            );
         }
     }
 
@@ -1165,7 +1195,10 @@ mod tests {
             skill.hmm_report.termination,
             Termination::Decreased { change: -2e-3 }
         );
-        assert_eq!(ReportFile::from_report(&skill.hmm_report), good.training.hsmm);
+        assert_eq!(
+            ReportFile::from_report(&skill.hmm_report),
+            good.training.hsmm
+        );
         // A rise is no decrease; a fall within the tolerance stays `converged`, as before.
         refused_with(
             &good,

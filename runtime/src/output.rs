@@ -65,7 +65,8 @@ pub fn is_stdout(path: &Path) -> bool {
 /// Writes `bytes` to `path` as the module documentation says.
 pub fn write(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
     if is_stdout(path) {
-        return write_stdout(bytes).map_err(|error| io_failed(Path::new("standard output"), &error));
+        return write_stdout(bytes)
+            .map_err(|error| io_failed(Path::new("standard output"), &error));
     }
     let target = final_target(path)?;
     match std::fs::metadata(&target) {
@@ -140,14 +141,21 @@ fn parent_of(path: &Path) -> &Path {
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
     let dir = parent_of(path);
-    let Some(name) = path.file_name().map(|name| name.to_string_lossy().to_string()) else {
+    let Some(name) = path
+        .file_name()
+        .map(|name| name.to_string_lossy().to_string())
+    else {
         return Err(failed(path, "it names no file"));
     };
     remove_stale(dir, &temporary_prefix(&name));
     let io = |error: io::Error| io_failed(path, &error);
     // The temporary file deletes itself when dropped, which covers every error path below.
     let mut file = tempfile::Builder::new()
-        .prefix(&format!("{}{}-", temporary_prefix(&name), std::process::id()))
+        .prefix(&format!(
+            "{}{}-",
+            temporary_prefix(&name),
+            std::process::id()
+        ))
         .suffix(".tmp")
         .tempfile_in(dir)
         .map_err(io)?;
@@ -206,7 +214,10 @@ fn process_runs(pid: u32) -> bool {
     if pid == std::process::id() {
         return true;
     }
-    let Some(pid) = i32::try_from(pid).ok().and_then(rustix::process::Pid::from_raw) else {
+    let Some(pid) = i32::try_from(pid)
+        .ok()
+        .and_then(rustix::process::Pid::from_raw)
+    else {
         return false;
     };
     // Permission denied means the process exists but belongs to someone else.
@@ -243,20 +254,28 @@ pub fn write_folder(
         Err(error) => return Err(io_failed(&dir, &error)),
     };
     let parent = parent_of(&dir);
-    let Some(name) = dir.file_name().map(|name| name.to_string_lossy().to_string()) else {
+    let Some(name) = dir
+        .file_name()
+        .map(|name| name.to_string_lossy().to_string())
+    else {
         return Err(failed(&dir, "it names no folder"));
     };
     std::fs::create_dir_all(parent).map_err(|error| io_failed(&dir, &error))?;
     remove_stale(parent, &temporary_prefix(&name));
     let fresh = tempfile::Builder::new()
-        .prefix(&format!("{}{}-", temporary_prefix(&name), std::process::id()))
+        .prefix(&format!(
+            "{}{}-",
+            temporary_prefix(&name),
+            std::process::id()
+        ))
         .tempdir_in(parent)
         .map_err(|error| io_failed(&dir, &error))?;
     if existing {
         carry_over(&dir, fresh.path(), ours)?;
     }
     for (file, bytes) in files {
-        write_new(&fresh.path().join(file), bytes).map_err(|error| io_failed(&dir.join(file), &error))?;
+        write_new(&fresh.path().join(file), bytes)
+            .map_err(|error| io_failed(&dir.join(file), &error))?;
     }
     let fresh = fresh.keep();
     let swapped = if existing {
@@ -281,11 +300,15 @@ fn carry_over(old: &Path, new: &Path, ours: &dyn Fn(&str) -> bool) -> Result<(),
         let entry = entry.map_err(|error| io_failed(old, &error))?;
         let name = entry.file_name().to_string_lossy().to_string();
         let path = entry.path();
-        let kind = entry.file_type().map_err(|error| io_failed(&path, &error))?;
+        let kind = entry
+            .file_type()
+            .map_err(|error| io_failed(&path, &error))?;
         if kind.is_dir() {
             return Err(failed(
                 old,
-                format!("it holds the folder `{name}`, which taskc would have to move; write into a folder of its own"),
+                format!(
+                    "it holds the folder `{name}`, which taskc would have to move; write into a folder of its own"
+                ),
             ));
         }
         if ours(&name) && kind.is_file() {
@@ -317,7 +340,8 @@ fn swap(fresh: &Path, dir: &Path) -> io::Result<()> {
         match renameat_with(CWD, fresh, CWD, dir, RenameFlags::EXCHANGE) {
             Ok(()) => return Ok(()),
             // Some file systems do not support the exchange: fall back to two renames.
-            Err(error) if error == rustix::io::Errno::INVAL || error == rustix::io::Errno::NOSYS => {}
+            Err(error)
+                if error == rustix::io::Errno::INVAL || error == rustix::io::Errno::NOSYS => {}
             Err(error) => return Err(error.into()),
         }
     }
@@ -394,13 +418,21 @@ mod tests {
         let link = dir.path().join("link.json");
         std::os::unix::fs::symlink("real.json", &link).unwrap();
         write(&link, b"new").unwrap();
-        assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+        assert!(
+            std::fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
         assert_eq!(std::fs::read(&target).unwrap(), b"new");
         // A link to a file not yet written creates the file.
         let dangling = dir.path().join("later.json");
         std::os::unix::fs::symlink("created.json", &dangling).unwrap();
         write(&dangling, b"made").unwrap();
-        assert_eq!(std::fs::read(dir.path().join("created.json")).unwrap(), b"made");
+        assert_eq!(
+            std::fs::read(dir.path().join("created.json")).unwrap(),
+            b"made"
+        );
     }
 
     #[cfg(unix)]
@@ -422,15 +454,24 @@ mod tests {
         use std::os::unix::fs::FileTypeExt;
         let dir = tempfile::tempdir().unwrap();
         let fifo = dir.path().join("fifo");
-        rustix::fs::mkfifoat(rustix::fs::CWD, &fifo, rustix::fs::Mode::from_raw_mode(0o600))
-            .unwrap();
+        rustix::fs::mkfifoat(
+            rustix::fs::CWD,
+            &fifo,
+            rustix::fs::Mode::from_raw_mode(0o600),
+        )
+        .unwrap();
         let reader = {
             let fifo = fifo.clone();
             std::thread::spawn(move || std::fs::read(fifo).unwrap())
         };
         write(&fifo, b"through the pipe").unwrap();
         assert_eq!(reader.join().unwrap(), b"through the pipe");
-        assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
+        assert!(
+            std::fs::symlink_metadata(&fifo)
+                .unwrap()
+                .file_type()
+                .is_fifo()
+        );
     }
 
     #[test]
@@ -447,13 +488,22 @@ mod tests {
         std::fs::write(dir.join("README.md"), "notes").unwrap();
         write_folder(&dir, &set(2, "new"), &ours).unwrap();
         assert_eq!(names(&dir), ["README.md", "demo_1.csv", "demo_2.csv"]);
-        assert_eq!(std::fs::read_to_string(dir.join("demo_2.csv")).unwrap(), "new");
-        assert_eq!(std::fs::read_to_string(dir.join("README.md")).unwrap(), "notes");
+        assert_eq!(
+            std::fs::read_to_string(dir.join("demo_2.csv")).unwrap(),
+            "new"
+        );
+        assert_eq!(
+            std::fs::read_to_string(dir.join("README.md")).unwrap(),
+            "notes"
+        );
         assert_eq!(names(root.path()), ["demos"], "no temporary folder is left");
         std::fs::create_dir(dir.join("nested")).unwrap();
         let error = write_folder(&dir, &set(1, "x"), &ours).unwrap_err();
         assert!(error.reason.contains("nested"), "{error}");
-        assert_eq!(std::fs::read_to_string(dir.join("demo_2.csv")).unwrap(), "new");
+        assert_eq!(
+            std::fs::read_to_string(dir.join("demo_2.csv")).unwrap(),
+            "new"
+        );
         assert_eq!(names(root.path()), ["demos"]);
     }
 }

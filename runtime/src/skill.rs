@@ -76,19 +76,15 @@ pub fn train_with(
     if let Some(alpha) = alpha {
         settings.alpha = alpha;
     }
-    let (mixture, mixture_report) = gmm::train(&data, &settings)?;
-    progress(
-        "mixture",
-        mixture_report.iterations,
-        mixture_report.objective.last().copied().unwrap_or(f64::NAN),
-    );
+    let (mixture, mixture_report) =
+        gmm::train_reporting(&data, &settings, &mut |iteration, objective| {
+            progress("mixture", iteration, objective)
+        })?;
     let start = hmm::hmm_from(&data, mixture, plan.model.topology())?;
-    let (trained, hmm_report) = hmm::train_from(&data, &settings, start)?;
-    progress(
-        "hsmm",
-        hmm_report.iterations,
-        hmm_report.objective.last().copied().unwrap_or(f64::NAN),
-    );
+    let (trained, hmm_report) =
+        hmm::train_from_reporting(&data, &settings, start, &mut |iteration, objective| {
+            progress("hsmm", iteration, objective)
+        })?;
     let hsmm = Hsmm::from_hmm(trained, &data, plan.model.duration_floor, plan.model.d_max)?;
     Ok(Skill {
         hsmm,
@@ -561,9 +557,7 @@ pub fn evaluate_alpha(
 fn as_written(plan: &TrainingPlan, skill: &Skill) -> Result<Skill, ModelFileError> {
     let frames: Vec<String> = plan.frames.iter().map(|frame| frame.name.clone()).collect();
     let file = ModelFile::from_skill(&plan.task, &plan.layout, &frames, skill);
-    let read = ModelFile::from_json(&file.to_json())?;
-    read.check_against(&plan.task, &plan.layout, &frames)?;
-    read.to_skill()
+    ModelFile::read(&file.to_json(), &plan.task, &plan.layout, &frames)
 }
 
 #[derive(Clone, Debug, PartialEq, Error)]

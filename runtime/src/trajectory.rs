@@ -194,10 +194,15 @@ mod tests {
 
     #[test]
     fn a_header_without_clashes_is_as_before() {
-        let header = header(&program([&["x", "y"], &["u", "v"]], [None, Some(&["du", "dv"])]));
+        let header = header(&program(
+            [&["x", "y"], &["u", "v"]],
+            [None, Some(&["du", "dv"])],
+        ));
         assert_eq!(
             header,
-            names(&["t", "x", "y", "u", "v", "x.rate", "y.rate", "du", "dv", "state"])
+            names(&[
+                "t", "x", "y", "u", "v", "x.rate", "y.rate", "du", "dv", "state"
+            ])
         );
     }
 
@@ -206,20 +211,61 @@ mod tests {
         let cases: [(Program, &[&str]); 4] = [
             (
                 program([&["t", "y"], &["u", "v"]], [None, None]),
-                &["taskc.t", "t", "y", "u", "v", "t.rate", "y.rate", "u.rate", "v.rate", "state"],
+                &[
+                    "taskc.t", "t", "y", "u", "v", "t.rate", "y.rate", "u.rate", "v.rate", "state",
+                ],
             ),
             (
                 program([&["state", "t"], &["u", "v"]], [None, Some(&["du", "dv"])]),
-                &["taskc.t", "state", "t", "u", "v", "state.rate", "t.rate", "du", "dv", "taskc.state"],
+                &[
+                    "taskc.t",
+                    "state",
+                    "t",
+                    "u",
+                    "v",
+                    "state.rate",
+                    "t.rate",
+                    "du",
+                    "dv",
+                    "taskc.state",
+                ],
             ),
             // A generated rate named like a real column, and a prefixed name that is taken.
             (
-                program([&["x", "y"], &["x.rate", "taskc.t"]], [None, Some(&["t", "dv"])]),
-                &["taskc.taskc.t", "x", "y", "x.rate", "taskc.t", "taskc.x.rate", "y.rate", "t", "dv", "state"],
+                program(
+                    [&["x", "y"], &["x.rate", "taskc.t"]],
+                    [None, Some(&["t", "dv"])],
+                ),
+                &[
+                    "taskc.taskc.t",
+                    "x",
+                    "y",
+                    "x.rate",
+                    "taskc.t",
+                    "taskc.x.rate",
+                    "y.rate",
+                    "t",
+                    "dv",
+                    "state",
+                ],
             ),
             (
-                program([&["x", "y"], &["u", "v"]], [None, Some(&["x.rate", "state"])]),
-                &["t", "x", "y", "u", "v", "taskc.x.rate", "y.rate", "x.rate", "state", "taskc.state"],
+                program(
+                    [&["x", "y"], &["u", "v"]],
+                    [None, Some(&["x.rate", "state"])],
+                ),
+                &[
+                    "t",
+                    "x",
+                    "y",
+                    "u",
+                    "v",
+                    "taskc.x.rate",
+                    "y.rate",
+                    "x.rate",
+                    "state",
+                    "taskc.state",
+                ],
             ),
         ];
         for (program, expected) in cases {

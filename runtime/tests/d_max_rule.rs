@@ -53,7 +53,11 @@ fn a_huge_duration_floor_gives_a_d_max_of_the_longest_demonstration_that_reads_b
     assert_eq!(hsmm.d_max, 45, "clamped to the longest demonstration");
     assert_eq!(hsmm.d_max, d_max_limit(45));
     // Without the clamp it would be mean + 3 x 100,000.
-    assert!(hsmm.durations.iter().all(|d| d.mean + 3.0 * d.std > 300_000.0));
+    assert!(
+        hsmm.durations
+            .iter()
+            .all(|d| d.mean + 3.0 * d.std > 300_000.0)
+    );
     let layout = Layout::new(
         vec![Block {
             name: "p".into(),

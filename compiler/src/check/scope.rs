@@ -40,7 +40,9 @@ pub enum Lookup<'a> {
         namespace: &'a str,
     },
     /// A name that no constant of the scope (or of the namespace it names) has.
-    NoConstant { namespace: Option<&'a str> },
+    NoConstant {
+        namespace: Option<&'a str>,
+    },
 }
 
 impl Scope {

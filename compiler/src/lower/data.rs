@@ -258,7 +258,9 @@ fn report(
             let rename = need.map_or("name the columns in the task", |need| need.rename.as_str());
             let help = match suggest(&column, unused(header, needs)) {
                 Some(close) => {
-                    format!("there is a column `{close}`: did you mean it? To use other names, {rename}")
+                    format!(
+                        "there is a column `{close}`: did you mean it? To use other names, {rename}"
+                    )
                 }
                 None => format!("the columns are {}; {rename}", quote_some(header)),
             };
@@ -268,8 +270,7 @@ fn report(
                     span: need.map_or(files_span, |need| need.span),
                     paths: vec![shown(&path)],
                     column,
-                    needed_by: need
-                        .map_or("the task".to_string(), |need| need.needed_by.clone()),
+                    needed_by: need.map_or("the task".to_string(), |need| need.needed_by.clone()),
                     help,
                 },
             );
@@ -397,7 +398,10 @@ fn looks_like(value: &str) -> (String, String) {
     }
     let lower = value.to_ascii_lowercase();
     if lower == "true" || lower == "false" {
-        return ("1 or 0".to_string(), "this looks like a boolean".to_string());
+        return (
+            "1 or 0".to_string(),
+            "this looks like a boolean".to_string(),
+        );
     }
     if let Some((whole, fraction)) = value.split_once(',')
         && [whole.trim_start_matches('-'), fraction]
@@ -411,15 +415,17 @@ fn looks_like(value: &str) -> (String, String) {
     }
     let number_end = value
         .char_indices()
+        .rev()
         .map(|(at, c)| at + c.len_utf8())
-        .filter(|&end| value[..end].parse::<f64>().is_ok())
-        .last();
+        .find(|&end| value[..end].parse::<f64>().is_ok());
     if let Some(end) = number_end {
         let unit = value[end..].trim();
         if !unit.is_empty() && unit.chars().all(|c| c.is_alphabetic() || c == '/') {
             return (
                 format!("`{}`", &value[..end]),
-                format!("this looks like a number with the unit `{unit}`, and the columns hold numbers alone, in SI units"),
+                format!(
+                    "this looks like a number with the unit `{unit}`, and the columns hold numbers alone, in SI units"
+                ),
             );
         }
     }
@@ -696,11 +702,17 @@ mod tests {
         }
         assert!(number_help("").starts_with("the value is missing: fill the gap"));
         let huge = number_help("1e999");
-        assert!(huge.contains("beyond the range of a 64-bit float") && huge.contains("1e12"), "{huge}");
+        assert!(
+            huge.contains("beyond the range of a 64-bit float") && huge.contains("1e12"),
+            "{huge}"
+        );
         assert!(number_help("[0.25]").contains("such as `0.25`"));
         assert!(number_help("True").contains("such as 1 or 0 (this looks like a boolean)"));
         assert!(number_help("0,5").contains("such as `0.5` (this looks like a decimal comma"));
-        assert!(number_help("0.3m").contains("such as `0.3` (this looks like a number with the unit `m`"));
+        assert!(
+            number_help("0.3m")
+                .contains("such as `0.3` (this looks like a number with the unit `m`")
+        );
         assert!(number_help("12:03:04.5").contains("date or a time"));
         assert!(number_help("reach").contains("such as 1.0 (this is text)"));
     }
@@ -740,7 +752,10 @@ mod tests {
         assert_eq!(time_problem(0.1, &["t", "x"], &of("t", at(0.05))), None);
         assert_eq!(time_problem(0.1, &["x"], &of("stamp", at(0.05))), None);
         // One row has no step to compare.
-        assert_eq!(time_problem(0.1, &["x"], &table(&["t", "x"], &[&[0.0, 1.0]])), None);
+        assert_eq!(
+            time_problem(0.1, &["x"], &table(&["t", "x"], &[&[0.0, 1.0]])),
+            None
+        );
         let repeated = table(&["t", "x"], &[&[0.0, 1.0], &[0.1, 1.0], &[0.1, 1.0]]);
         assert_eq!(
             time_problem(0.1, &["x"], &repeated),
@@ -753,7 +768,7 @@ mod tests {
         let mut paused = at(0.1);
         paused[4][0] = 30.0;
         assert_eq!(time_problem(0.1, &["x"], &of("t", paused)), None);
-        assert_eq!(significant(0.049999999999999822), "0.05");
+        assert_eq!(significant(0.35 - 0.3), "0.05");
         assert_eq!(significant(1.0 / 30.0), "0.033333");
     }
 
@@ -787,8 +802,14 @@ mod tests {
             .iter()
             .map(|name| name.to_string())
             .collect();
-        assert_eq!(suggest("goal.q.w", unused(&header, &needs)).as_deref(), Some("goal.qw"));
-        let header: Vec<String> = ["x", "goal.q.x", "goal.q.y"].iter().map(|n| n.to_string()).collect();
+        assert_eq!(
+            suggest("goal.q.w", unused(&header, &needs)).as_deref(),
+            Some("goal.qw")
+        );
+        let header: Vec<String> = ["x", "goal.q.x", "goal.q.y"]
+            .iter()
+            .map(|n| n.to_string())
+            .collect();
         assert_eq!(suggest("goal.q.w", unused(&header, &needs)), None);
     }
 

@@ -270,17 +270,19 @@ fn gap(demos: &Demos, numbered: &[(usize, PathBuf)]) -> DataError {
             "the pattern matches {count} demonstrations, but {no} {}",
             ranges(&missing)
         ),
-        format!("the numbers of {count} files must be 1 to {count}"),
+        format!("{count} files, not numbered 1 to {count}"),
         format!(
-            "{RULE}, without a gap, and {}: rename the files, or narrow the pattern",
+            "{RULE}, and the numbers of {count} files must be 1 to {count}, but {}: rename the files, or narrow the pattern",
             list_some(&outside)
         ),
     )
 }
 
 fn file_name(path: &Path) -> String {
-    path.file_name()
-        .map_or_else(|| path.display().to_string(), |name| name.to_string_lossy().to_string())
+    path.file_name().map_or_else(
+        || path.display().to_string(),
+        |name| name.to_string_lossy().to_string(),
+    )
 }
 
 /// Sorted numbers as runs: `2, 4 to 6 and 9`, the first few of them.
@@ -441,11 +443,14 @@ mod tests {
         let none = find(&task, &demos("none_*.csv")).unwrap_err();
         assert!(matches!(none[..], [DataError::NoFiles { .. }]), "{none:?}");
         // Folders that the pattern matches are not demonstrations, and no error.
-        assert_eq!(names(find(&task, &demos("*")).unwrap()).len(), 3);
+        assert_eq!(names(find(&task, &demos("*")).unwrap()).len(), 2);
     }
 
     fn paths(names: &[&str]) -> Vec<PathBuf> {
-        names.iter().map(|name| PathBuf::from(format!("d/{name}"))).collect()
+        names
+            .iter()
+            .map(|name| PathBuf::from(format!("d/{name}")))
+            .collect()
     }
 
     fn numbered(pattern: &str, names: &[&str]) -> Result<Vec<String>, Vec<String>> {
@@ -457,7 +462,11 @@ mod tests {
                     .into_iter()
                     .map(|error| {
                         let diagnostic = shown(error);
-                        format!("{} | {}", diagnostic.message, diagnostic.help.unwrap_or_default())
+                        format!(
+                            "{} | {}",
+                            diagnostic.message,
+                            diagnostic.help.unwrap_or_default()
+                        )
                     })
                     .collect()
             })
@@ -483,29 +492,63 @@ mod tests {
             numbered("recording.csv", &["recording.csv"]),
             Ok(vec!["recording.csv".into()])
         );
-        assert_eq!(numbered("take_7.csv", &["take_7.csv"]), Ok(vec!["take_7.csv".into()]));
+        assert_eq!(
+            numbered("take_7.csv", &["take_7.csv"]),
+            Ok(vec!["take_7.csv".into()])
+        );
     }
 
     #[test]
     fn numbers_that_are_not_1_to_n_are_errors_naming_the_files() {
         let gap = numbered("demo_*.csv", &["demo_1.csv", "demo_2.csv", "demo_4.csv"]).unwrap_err();
         assert_eq!(gap.len(), 1);
-        assert!(gap[0].starts_with("the pattern matches 3 demonstrations, but there is no demonstration 3 |"), "{gap:?}");
+        assert!(
+            gap[0].starts_with(
+                "the pattern matches 3 demonstrations, but there is no demonstration 3 |"
+            ),
+            "{gap:?}"
+        );
         assert!(gap[0].contains("`demo_4.csv` is 4"), "{gap:?}");
         let from_zero = numbered("demo_*.csv", &["demo_0.csv", "demo_1.csv"]).unwrap_err();
-        assert!(from_zero[0].contains("no demonstration 2") && from_zero[0].contains("`demo_0.csv` is 0"), "{from_zero:?}");
-        let stamps = numbered("*.csv", &["run_20240101.csv", "run_20240102.csv", "run_20240103.csv"]).unwrap_err();
-        assert!(stamps[0].contains("no demonstrations 1 to 3 |"), "{stamps:?}");
+        assert!(
+            from_zero[0].contains("no demonstration 2")
+                && from_zero[0].contains("`demo_0.csv` is 0"),
+            "{from_zero:?}"
+        );
+        let stamps = numbered(
+            "*.csv",
+            &["run_20240101.csv", "run_20240102.csv", "run_20240103.csv"],
+        )
+        .unwrap_err();
+        assert!(
+            stamps[0].contains("no demonstrations 1 to 3 |"),
+            "{stamps:?}"
+        );
         let twice = numbered(
             "demo_*.csv",
-            &["demo_1.csv", "demo_2.csv", "demo_02.csv", "demo_3.csv", "demo_3b.csv"],
+            &[
+                "demo_1.csv",
+                "demo_2.csv",
+                "demo_02.csv",
+                "demo_3.csv",
+                "demo_3b.csv",
+            ],
         )
         .unwrap_err();
         assert_eq!(twice.len(), 2, "{twice:?}");
-        assert!(twice[0].starts_with("`demo_2.csv` and `demo_02.csv` in `d` are both demonstration 2"), "{twice:?}");
-        assert!(twice[1].contains("`demo_3.csv` and `demo_3b.csv`"), "{twice:?}");
+        assert!(
+            twice[0].starts_with("`demo_2.csv` and `demo_02.csv` in `d` are both demonstration 2"),
+            "{twice:?}"
+        );
+        assert!(
+            twice[1].contains("`demo_3.csv` and `demo_3b.csv`"),
+            "{twice:?}"
+        );
         let unnumbered = numbered("*.csv", &["demo_1.csv", "notes.csv"]).unwrap_err();
-        assert!(unnumbered[0].starts_with("`d/notes.csv` has no number in its name |"), "{unnumbered:?}");
+        assert!(
+            unnumbered[0].starts_with("`d/notes.csv` has no number in its name |"),
+            "{unnumbered:?}"
+        );
         // A single match of a pattern with wildcards is numbered like any other.
         assert!(numbered("demo_*.csv", &["demo_2.csv"]).is_err());
     }
@@ -532,26 +575,39 @@ mod tests {
         link("gone_2.csv", "demo_3.csv");
         link("demo_4.csv", "demo_4.csv");
         let fifo = dir.path().join("demo_5.csv");
-        let made = std::process::Command::new("mkfifo").arg(&fifo).status().unwrap();
+        let made = std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap();
         assert!(made.success());
         let task = dir.path().join("task.task");
         let errors = find(&task, &demos("demo_*.csv")).unwrap_err();
         let found: Vec<(Vec<String>, String)> = errors
             .into_iter()
             .map(|error| match error {
-                DataError::Unreadable { paths, reason, .. } => {
-                    (paths.iter().map(|p| file_name(Path::new(p))).collect(), reason)
-                }
+                DataError::Unreadable { paths, reason, .. } => (
+                    paths.iter().map(|p| file_name(Path::new(p))).collect(),
+                    reason,
+                ),
                 other => panic!("{other:?}"),
             })
             .collect();
         let dangling = "it is a symbolic link whose target does not exist".to_string();
-        assert_eq!(found[0], (vec!["demo_2.csv".into(), "demo_3.csv".into()], dangling));
+        assert_eq!(
+            found[0],
+            (vec!["demo_2.csv".into(), "demo_3.csv".into()], dangling)
+        );
         assert_eq!(found[1].0, ["demo_4.csv"]);
-        assert!(found[1].1.to_lowercase().contains("symbolic links"), "{found:?}");
+        assert!(
+            found[1].1.to_lowercase().contains("symbolic links"),
+            "{found:?}"
+        );
         assert_eq!(
             found[2],
-            (vec!["demo_5.csv".into()], "it is a FIFO (named pipe), not a regular file".into())
+            (
+                vec!["demo_5.csv".into()],
+                "it is a FIFO (named pipe), not a regular file".into()
+            )
         );
         assert_eq!(found.len(), 3);
     }

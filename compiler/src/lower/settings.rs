@@ -129,8 +129,11 @@ pub fn model_plan(task: &Task, training_lengths: &[usize]) -> Result<ModelPlan, 
     check_lengths(task, training_lengths)?;
     check_components(task, &plan, training_lengths)?;
     if let Some((d_max, span)) = m.d_max {
+        // The one bound of every d_max, written or defaulted (training clamps its default
+        // to the same), so that every model training writes is one `run` reads.
         let longest = training_lengths.iter().copied().max().unwrap_or(0);
-        if d_max > longest {
+        let limit = taskc_runtime::hsmm::d_max_limit(longest);
+        if d_max > limit {
             return Err(DataError::Absurd {
                 span,
                 key: "d_max",
@@ -138,7 +141,7 @@ pub fn model_plan(task: &Task, training_lengths: &[usize]) -> Result<ModelPlan, 
                     "is {d_max} steps, longer than the longest training demonstration ({longest} steps)"
                 ),
                 help: format!(
-                    "no state can last longer than a whole demonstration: give at most {longest} steps, or leave `d_max` out to take it from the durations"
+                    "no state can last longer than a whole demonstration: give at most {limit} steps, or leave `d_max` out to take it from the durations"
                 ),
             });
         }
@@ -379,7 +382,9 @@ pub fn horizon_problem(
     }
     if horizon > MAX_DEMO_ROWS {
         return Some(HorizonProblem::Resource {
-            what: format!("a horizon of {horizon} steps, more than the {MAX_DEMO_ROWS} taskc plans over"),
+            what: format!(
+                "a horizon of {horizon} steps, more than the {MAX_DEMO_ROWS} taskc plans over"
+            ),
             help: "give a shorter horizon with --horizon".to_string(),
         });
     }

@@ -149,7 +149,7 @@ impl<'a> Lexer<'a> {
 
     fn comment(&mut self, start: usize) {
         let line_len = self.rest.find('\n').unwrap_or(self.rest.len());
-        let text = self.rest[..line_len].trim_end().to_string();
+        let text = self.rest[..line_len].trim_end_matches(is_blank).to_string();
         if let Some((index, found)) = text
             .char_indices()
             .find(|&(_, c)| is_forbidden_in_comment(c))
@@ -270,6 +270,12 @@ fn unterminated_len(line: &str) -> usize {
     } else {
         line.len()
     }
+}
+
+/// The blanks a comment's end is trimmed of, in both syntaxes. Unicode spaces are kept:
+/// the line separators among them must still be reported.
+pub fn is_blank(c: char) -> bool {
+    matches!(c, ' ' | '\t' | '\r')
 }
 
 /// The byte-order mark, accepted (and dropped) at the start of a file in both syntaxes.
@@ -407,7 +413,10 @@ mod tests {
     #[test]
     fn line_separators_are_errors_even_in_comments() {
         for separator in ['\u{85}', '\u{2028}', '\u{2029}'] {
-            for source in [format!("a = 1 # x{separator}y"), format!("a = 1 {separator}")] {
+            for source in [
+                format!("a = 1 # x{separator}y"),
+                format!("a = 1 {separator}"),
+            ] {
                 let (_, errors) = lex(&source);
                 assert!(
                     matches!(errors[..], [SyntaxError::UnexpectedCharacter { found, .. }] if found == separator),

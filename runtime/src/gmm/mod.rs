@@ -362,6 +362,16 @@ pub fn train(
     data: &Observations,
     settings: &EmSettings,
 ) -> Result<(TpGmm, TrainingReport), TrainError> {
+    train_reporting(data, settings, &mut |_, _| {})
+}
+
+/// [`train`], telling `on_iteration` the iteration and the objective per datapoint after
+/// each E-step, for a progress bar.
+pub fn train_reporting(
+    data: &Observations,
+    settings: &EmSettings,
+    on_iteration: &mut dyn FnMut(usize, f64),
+) -> Result<(TpGmm, TrainingReport), TrainError> {
     let started = Instant::now();
     let mut model = initial_model(data, settings)?;
     let mut log_likelihood = Vec::new();
@@ -372,6 +382,7 @@ pub fn train(
         let measured = expectation(data, &model, settings, iterations)?;
         log_likelihood.push(measured.log_likelihood);
         objective.push(measured.objective);
+        on_iteration(iterations, measured.objective);
         if let Some(converged) = convergence(&objective, iterations, settings) {
             termination = converged;
             break;
@@ -466,7 +477,10 @@ mod tests {
         // A rise of the tolerance or more goes on; so does anything before min_iter.
         assert_eq!(after(&[-1.0, -0.5]), None);
         let settings = EmSettings::new(2);
-        assert_eq!(convergence(&[-1.0, -1.5], settings.min_iter - 1, &settings), None);
+        assert_eq!(
+            convergence(&[-1.0, -1.5], settings.min_iter - 1, &settings),
+            None
+        );
         // The stopping rule is the old one: stop exactly when the change is below tol.
         for change in [-1.0, -1e-4, -5e-5, 0.0, 5e-5, 1e-4, 1.0] {
             let stops = after(&[0.0, change]).is_some();
