@@ -187,6 +187,9 @@ enum SimCommand {
         /// Seconds between rows.
         #[arg(long, default_value_t = 0.1)]
         dt: f64,
+        /// `text` (one path a line) or `json` (`{"files": [...]}`).
+        #[arg(long, value_enum, default_value_t = output::Format::Text)]
+        format: output::Format,
     },
     /// Write the whole-body motion of two subjects dancing (time + 31 joints x 3, D = 94)
     /// into DIR as subject_1.csv and subject_2.csv.
@@ -200,6 +203,9 @@ enum SimCommand {
         /// Rows per subject.
         #[arg(long, default_value_t = 500)]
         steps: usize,
+        /// `text` (one path a line) or `json` (`{"files": [...]}`).
+        #[arg(long, value_enum, default_value_t = output::Format::Text)]
+        format: output::Format,
     },
 }
 
@@ -307,6 +313,7 @@ fn main() -> ExitCode {
                     preset,
                     steps,
                     dt,
+                    format,
                 },
         } => pipeline_result(
             sim_cmd::demos(&sim_cmd::DemosOptions {
@@ -317,8 +324,9 @@ fn main() -> ExitCode {
                 preset,
                 steps,
                 dt,
+                format,
             }),
-            output::Format::Text,
+            format,
         ),
         Command::Sim {
             command:
@@ -326,14 +334,16 @@ fn main() -> ExitCode {
                     output,
                     seed,
                     steps,
+                    format,
                 },
         } => pipeline_result(
             sim_cmd::dance(&sim_cmd::DanceOptions {
                 output,
                 seed,
                 steps,
+                format,
             }),
-            output::Format::Text,
+            format,
         ),
         Command::Eval {
             task,

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use clap::ValueEnum;
 use taskc_runtime::sim::teacher::{write_pick_place_demos, write_valve_demos};
 
+use crate::output::{Format, stdout};
 use crate::pipeline::Failure;
 
 /// The bundled scenes the teacher can demonstrate.
@@ -34,6 +35,7 @@ pub struct DemosOptions {
     pub preset: Option<PresetArg>,
     pub steps: usize,
     pub dt: f64,
+    pub format: Format,
 }
 
 /// The most demonstrations one call writes, and rows per demonstration.
@@ -82,16 +84,32 @@ pub fn demos(options: &DemosOptions) -> Result<(), Failure> {
         ),
     }
     .map_err(|error| Failure::Message(error.to_string()))?;
-    for file in &files {
-        println!("{}", file.display());
-    }
+    print_files(&files, options.format);
     Ok(())
+}
+
+/// The files written: one path a line, or `{"files": [...]}`.
+fn print_files(files: &[PathBuf], format: Format) {
+    let paths: Vec<String> = files
+        .iter()
+        .map(|file| file.display().to_string())
+        .collect();
+    match format {
+        Format::Text => stdout(
+            &paths
+                .iter()
+                .map(|path| format!("{path}\n"))
+                .collect::<String>(),
+        ),
+        Format::Json => stdout(&format!("{}\n", serde_json::json!({ "files": paths }))),
+    }
 }
 
 pub struct DanceOptions {
     pub output: PathBuf,
     pub seed: u64,
     pub steps: usize,
+    pub format: Format,
 }
 
 /// `taskc sim dance -o DIR [--seed S] [--steps ROWS]`: one whole-body recording per subject,
@@ -108,8 +126,10 @@ pub fn dance(options: &DanceOptions) -> Result<(), Failure> {
     let is_subject = |name: &str| name.starts_with("subject_") && name.ends_with(".csv");
     taskc_runtime::output::write_folder(&options.output, &files, &is_subject)
         .map_err(|error| Failure::Message(error.to_string()))?;
-    for (name, _) in &files {
-        println!("{}", options.output.join(name).display());
-    }
+    let written: Vec<PathBuf> = files
+        .iter()
+        .map(|(name, _)| options.output.join(name))
+        .collect();
+    print_files(&written, options.format);
     Ok(())
 }

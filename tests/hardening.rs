@@ -576,3 +576,21 @@ fn a_killed_sim_demos_leaves_the_old_set_or_the_new() {
         }
     }
 }
+
+#[test]
+fn the_simulator_reports_its_files_as_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let output = taskc_in(
+        dir.path(),
+        &[
+            "sim", "dance", "-o", "dance", "--steps", "20", "--format", "json",
+        ],
+    );
+    exits(&output, 0, "sim dance --format json");
+    let value: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let files = value["files"].as_array().unwrap();
+    assert_eq!(files.len(), 2, "{value}");
+    for file in files {
+        assert!(dir.path().join(file.as_str().unwrap()).is_file(), "{file}");
+    }
+}
