@@ -1,4 +1,4 @@
-//! `taskc fmt FILE... [--to task|toml] [--check] [-o OUT | --in-place]`
+//! `taskc fmt FILE... [--to task|toml] [--check] [-o OUT | --in-place] [--format text|json]`
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -7,7 +7,7 @@ use similar::TextDiff;
 use taskc_lang::Syntax;
 
 use crate::SyntaxArg;
-use crate::output::{emit, print_text, stdout};
+use crate::output::{Format, emit, print_json, print_json_error, print_text, stdout};
 
 pub struct Options {
     pub files: Vec<PathBuf>,
@@ -15,6 +15,8 @@ pub struct Options {
     pub check: bool,
     pub output: Option<PathBuf>,
     pub in_place: bool,
+    /// How diagnostics, errors and `--check`'s findings are reported.
+    pub format: Format,
 }
 
 /// What became of one file.
@@ -43,7 +45,10 @@ pub fn run(options: Options) -> Result<ExitCode, String> {
             Ok(Outcome::Done) => {}
             Ok(Outcome::Failed) => failed = true,
             Err(message) => {
-                eprintln!("error: {message}");
+                match options.format {
+                    Format::Text => eprintln!("error: {message}"),
+                    Format::Json => print_json_error(&message, Some(path)),
+                }
                 failed = true;
             }
         }
@@ -84,7 +89,10 @@ fn format_file(path: &Path, options: &Options) -> Result<Outcome, String> {
     if parsed.has_errors() {
         let shown = taskc_compiler::MAX_DIAGNOSTICS_PER_FILE;
         for diagnostic in parsed.diagnostics.iter().take(shown) {
-            print_text(diagnostic, path, &source);
+            match options.format {
+                Format::Text => print_text(diagnostic, path, &source),
+                Format::Json => print_json(diagnostic, path, &source),
+            }
         }
         if parsed.diagnostics.len() > shown {
             eprintln!(
@@ -101,7 +109,7 @@ fn format_file(path: &Path, options: &Options) -> Result<Outcome, String> {
     }
     let formatted = taskc_lang::format(&parsed.ast, target);
     if options.check {
-        return Ok(check(path, &source, &formatted));
+        return Ok(check(path, &source, &formatted, options.format));
     }
     let destination = if options.in_place {
         Some(path)
@@ -113,23 +121,37 @@ fn format_file(path: &Path, options: &Options) -> Result<Outcome, String> {
 }
 
 /// `--check`: a file that is not canonical gets a unified diff to standard output, from
-/// the file as it is to the file as `fmt` would write it.
-fn check(path: &Path, source: &str, formatted: &str) -> Outcome {
-    if formatted == source {
-        return Outcome::Done;
-    }
+/// the file as it is to the file as `fmt` would write it. With `--format json`, every file
+/// gets a line `{"file", "formatted", "diff"}` (`diff` null when it is formatted).
+fn check(path: &Path, source: &str, formatted: &str, format: Format) -> Outcome {
     let name = path.display().to_string();
-    let diff = TextDiff::from_lines(source, formatted)
-        .unified_diff()
-        .context_radius(3)
-        .header(&name, &format!("{name} (formatted)"))
-        .to_string();
-    stdout(&diff);
-    eprintln!("{name} is not formatted; run `taskc fmt --in-place {name}`");
-    Outcome::Failed
+    let canonical = formatted == source;
+    let diff = (!canonical).then(|| {
+        TextDiff::from_lines(source, formatted)
+            .unified_diff()
+            .context_radius(3)
+            .header(&name, &format!("{name} (formatted)"))
+            .to_string()
+    });
+    match format {
+        Format::Json => stdout(&format!(
+            "{}\n",
+            serde_json::json!({ "file": name, "formatted": canonical, "diff": diff })
+        )),
+        Format::Text => {
+            if let Some(diff) = &diff {
+                stdout(diff);
+                eprintln!("{name} is not formatted; run `taskc fmt --in-place {name}`");
+            }
+        }
+    }
+    if canonical {
+        Outcome::Done
+    } else {
+        Outcome::Failed
+    }
 }
 
-/// Reads one task file. Kept apart so that the reader can be swapped for a bounded one.
 /// A task file through the bounded reader: a regular file of at most 1 MiB of UTF-8.
 fn read_source(path: &Path) -> Result<String, String> {
     taskc_runtime::input::read_text(path, taskc_compiler::source::MAX_TASK_FILE_BYTES)

@@ -61,6 +61,10 @@ enum Command {
         /// Rewrite the file itself (atomically).
         #[arg(short, long)]
         in_place: bool,
+        /// How diagnostics and `--check`'s findings are reported: `text`, or `json` (a line
+        /// `{"file", "formatted", "diff"}` per file with `--check`).
+        #[arg(long, value_enum, default_value_t = output::Format::Text)]
+        format: output::Format,
     },
     /// Lower a task and its demonstrations to the training plan and reproduction program.
     Compile {
@@ -243,12 +247,14 @@ fn main() -> ExitCode {
             check,
             output,
             in_place,
+            format,
         } => fmt_cmd::run(fmt_cmd::Options {
             files,
             to,
             check,
             output,
             in_place,
+            format,
         }),
         Command::Compile {
             task,

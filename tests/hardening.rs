@@ -594,3 +594,24 @@ fn the_simulator_reports_its_files_as_json() {
         assert!(dir.path().join(file.as_str().unwrap()).is_file(), "{file}");
     }
 }
+
+#[test]
+fn fmt_check_reports_each_file_as_json() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("a.task"), "task a\n").unwrap();
+    std::fs::write(dir.path().join("b.task"), "task   b\n").unwrap();
+    let output = taskc_in(
+        dir.path(),
+        &["fmt", "--check", "--format", "json", "a.task", "b.task"],
+    );
+    exits(&output, 1, "one file is not formatted");
+    let lines: Vec<serde_json::Value> = text(&output.stdout)
+        .lines()
+        .map(|line| serde_json::from_str(line).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 2);
+    assert_eq!(lines[0]["formatted"], true);
+    assert!(lines[0]["diff"].is_null());
+    assert_eq!(lines[1]["formatted"], false);
+    assert!(lines[1]["diff"].as_str().unwrap().contains("+task b"));
+}
