@@ -90,57 +90,7 @@ enum Command {
         format: output::Format,
     },
     /// Reproduce the skill in a situation and write the trajectory (CSV, standard output by default).
-    #[command(group = clap::ArgGroup::new("situation").required(true).args(["demo", "frames", "sim"]))]
-    Run {
-        task: PathBuf,
-        /// The model file; default `<task stem>.model.json` in the current folder.
-        #[arg(long)]
-        model: Option<PathBuf>,
-        /// Reproduce in the situation of demonstration N (its frames and first state).
-        #[arg(long, conflicts_with_all = ["frames", "sim"])]
-        demo: Option<usize>,
-        /// A CSV of the frames' pose columns: one row, or one per step for varying frames.
-        #[arg(long)]
-        frames: Option<PathBuf>,
-        /// A CSV of state columns: the motion so far, one row per step (one row: the start state).
-        #[arg(long)]
-        start: Option<PathBuf>,
-        /// Feed the first STEPS rows of --demo N as the operator's motion and plan the rest.
-        #[arg(long, value_name = "STEPS")]
-        takeover: Option<usize>,
-        /// The controller to use instead of the task's.
-        #[arg(long, value_enum)]
-        solver: Option<run_cmd::SolverArg>,
-        /// Steps to reproduce (`200`, `200 steps`, `20 s`); default the demonstration's length
-        /// with --demo, else the task's horizon.
-        #[arg(long, value_name = "DURATION")]
-        horizon: Option<String>,
-        /// Write the trajectory to this file (atomically) instead of standard output.
-        #[arg(short, long)]
-        output: Option<PathBuf>,
-        /// Also write the controller's time-varying gains (JSON; Riccati solver).
-        #[arg(long, value_name = "FILE")]
-        gains: Option<PathBuf>,
-        /// Run in the task's simulator scene: its frames, the arm at home; execute the motion
-        /// with the simulated arm and print the scene's success report (exit 1 on failure).
-        #[arg(long, conflicts_with_all = ["frames", "start", "takeover"])]
-        sim: bool,
-        /// With --sim: the valve's initial angle instead of the scene's (degrees).
-        #[arg(
-            long,
-            value_name = "DEG",
-            requires = "sim",
-            allow_negative_numbers = true
-        )]
-        initial_angle: Option<f64>,
-        /// With --frames: a file with fewer rows than the horizon holds its last pose
-        /// (without it, that is an error).
-        #[arg(long, requires = "frames")]
-        hold_last: bool,
-        /// The report's format: a line on standard error, or JSON.
-        #[arg(long, value_enum, default_value_t = output::Format::Text)]
-        format: output::Format,
-    },
+    Run(run_cmd::Options),
     /// Table I: train for each tying factor and report train and test MSE.
     Eval {
         task: PathBuf,
@@ -275,40 +225,7 @@ fn main() -> ExitCode {
             }),
             format,
         ),
-        Command::Run {
-            task,
-            model,
-            demo,
-            frames,
-            start,
-            takeover,
-            solver,
-            horizon,
-            output,
-            gains,
-            sim,
-            initial_angle,
-            hold_last,
-            format,
-        } => pipeline_result(
-            run_cmd::run(&run_cmd::Options {
-                task,
-                model,
-                demo,
-                frames,
-                start,
-                takeover,
-                solver,
-                horizon,
-                output,
-                gains,
-                sim,
-                initial_angle,
-                hold_last,
-                format,
-            }),
-            format,
-        ),
+        Command::Run(options) => pipeline_result(run_cmd::run(&options), options.format),
         Command::Sim {
             command:
                 SimCommand::Demos {

@@ -24,25 +24,58 @@ pub enum SolverArg {
     Qp,
 }
 
+/// The arguments of `taskc run`.
+#[derive(clap::Args)]
+#[command(group = clap::ArgGroup::new("situation").required(true).args(["demo", "frames", "sim"]))]
 pub struct Options {
     pub task: PathBuf,
+    /// The model file; default `<task stem>.model.json` in the current folder.
+    #[arg(long)]
     pub model: Option<PathBuf>,
+    /// Reproduce in the situation of demonstration N (its frames and first state).
+    #[arg(long, conflicts_with_all = ["frames", "sim"])]
     pub demo: Option<usize>,
+    /// A CSV of the frames' pose columns: one row, or one per step for varying frames.
+    #[arg(long)]
     pub frames: Option<PathBuf>,
+    /// A CSV of state columns: the motion so far, one row per step (one row: the start state).
+    #[arg(long)]
     pub start: Option<PathBuf>,
+    /// Feed the first STEPS rows of --demo N as the operator's motion and plan the rest.
+    #[arg(long, value_name = "STEPS")]
     pub takeover: Option<usize>,
+    /// The controller to use instead of the task's.
+    #[arg(long, value_enum)]
     pub solver: Option<SolverArg>,
+    /// Steps to reproduce (`200`, `200 steps`, `20 s`); default the demonstration's length
+    /// with --demo, else the task's horizon.
+    #[arg(long, value_name = "DURATION")]
     pub horizon: Option<String>,
+    /// Write the trajectory to this file (atomically) instead of standard output.
+    #[arg(short, long)]
     pub output: Option<PathBuf>,
+    /// Also write the controller's time-varying gains (JSON; Riccati solver).
+    #[arg(long, value_name = "FILE")]
     pub gains: Option<PathBuf>,
+    /// Run in the task's simulator scene: its frames, the arm at home; execute the motion
+    /// with the simulated arm and print the scene's success report (exit 1 on failure).
+    #[arg(long, conflicts_with_all = ["frames", "start", "takeover"])]
     pub sim: bool,
+    /// With --sim: the valve's initial angle instead of the scene's (degrees).
+    // `requires = "sim"` would not hold: clap counts the flag's default as given, so
+    // `run` checks it.
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub initial_angle: Option<f64>,
+    /// With --frames: a file with fewer rows than the horizon holds its last pose
+    /// (without it, that is an error).
+    #[arg(long, requires = "frames")]
     pub hold_last: bool,
+    /// The report's format: a line on standard error, or JSON.
+    #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
 }
 
 pub fn run(options: &Options) -> Result<(), Failure> {
-    // clap's `requires` counts a flag's default as given, so this is checked here.
     if options.initial_angle.is_some() && !options.sim {
         return Err(
             "--initial-angle sets the valve's angle in the simulator: it needs --sim"

@@ -18,8 +18,8 @@ use crate::task::{self, ControlWeight, LimitTarget, Task};
 /// under 1 MiB, the whole-body dance about 30 MiB).
 pub const MAX_TRAINING_BYTES: u64 = 2 << 30;
 /// The longest demonstration, in rows: as long as the longest horizon and duration taskc
-/// plans over.
-pub const MAX_DEMO_ROWS: usize = 100_000;
+/// plans over, the one bound on steps a task file's durations are checked against.
+pub const MAX_DEMO_ROWS: usize = crate::check::model::MAX_STEPS as usize;
 /// The largest dense system the batch LQT may build: (T x 2n)^2 values, 512 MiB.
 pub const MAX_BATCH_VALUES: usize = 1 << 26;
 /// The most values the time-varying Riccati gains may hold (T x 3n^2).
