@@ -17,7 +17,7 @@ fn eval_valve(c: &mut Criterion) {
             let compiled = compile_path(black_box(Path::new("tasks/valve.task")), &FsLoader)
                 .expect("bundled task");
             let lowered = compiled.lowered.expect("the valve task lowers");
-            skill::evaluate(
+            taskc_eval::evaluate(
                 &lowered.plan,
                 &lowered.program,
                 &lowered.demonstrations,

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use serde_json::json;
-use taskc_runtime::skill::{self, EvalError, EvalRow};
+use taskc_eval::{EvalError, EvalRow};
 
 use crate::output::{Format, stdout, table_number};
 use crate::pipeline::{Failure, lower};
@@ -64,12 +64,12 @@ pub fn run(task: &Path, alphas: &str, trials: usize, format: Format) -> Result<(
     if trials > 0 && lowered.program.scene.is_none() {
         return Err(format!(
             "--trials runs the skill in the task's scene, but task `{}` has none; add one, e.g. `scene {{ valve {{ initial_angle = 90 deg }} }}`",
-            lowered.plan.task
+            lowered.plan.spec.task
         )
         .into());
     }
     let bar = crate::progress::Bar::new(alphas.len() as u64 * (1 + 2 * trials as u64));
-    let rows = skill::evaluate_with(
+    let rows = taskc_eval::evaluate_with(
         &lowered.plan,
         &lowered.program,
         &lowered.demonstrations,
@@ -81,10 +81,10 @@ pub fn run(task: &Path, alphas: &str, trials: usize, format: Format) -> Result<(
     let text = match format {
         Format::Json => {
             let rows: Vec<serde_json::Value> = rows.iter().map(json_row).collect();
-            let value = json!({ "task": lowered.plan.task, "rows": rows });
+            let value = json!({ "task": lowered.plan.spec.task, "rows": rows });
             serde_json::to_string_pretty(&value).expect("rows are plain data") + "\n"
         }
-        Format::Text => table(&lowered.plan.task, &rows),
+        Format::Text => table(&lowered.plan.spec.task, &rows),
     };
     stdout(&text);
     let failed: Vec<String> = rows

@@ -154,7 +154,7 @@ fn check(path: &Path, source: &str, formatted: &str, format: Format) -> Outcome 
 
 /// A task file through the bounded reader: a regular file of at most 1 MiB of UTF-8.
 fn read_source(path: &Path) -> Result<String, String> {
-    taskc_runtime::input::read_text(path, taskc_compiler::source::MAX_TASK_FILE_BYTES)
+    taskc_runtime::input::read_text(path, taskc_runtime::caps::MAX_TASK_FILE_BYTES)
         .map_err(|error| format!("cannot read {}: {error}", path.display()))
 }
 

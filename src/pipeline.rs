@@ -154,21 +154,13 @@ pub fn default_model_path(task: &Path) -> PathBuf {
 }
 
 pub fn frame_names(lowered: &Lowered) -> Vec<String> {
-    lowered
-        .plan
-        .frames
-        .iter()
-        .map(|frame| frame.name.clone())
-        .collect()
+    lowered.plan.spec.frame_names()
 }
 
-/// The largest model file read: far above any model taskc writes within its caps on K and D
-/// for the bundled tasks, and a bound on what a wrong path can make it load.
-pub const MAX_MODEL_FILE_BYTES: u64 = 1 << 30;
 
 /// Reads a model file and checks it against the task.
 pub fn read_model(path: &Path, lowered: &Lowered) -> Result<Skill, Failure> {
-    let text = taskc_runtime::input::read_text(path, MAX_MODEL_FILE_BYTES).map_err(|error| {
+    let text = taskc_runtime::input::read_text(path, taskc_runtime::caps::MAX_MODEL_FILE_BYTES).map_err(|error| {
         format!(
             "cannot read the model {}: {error} (train one with `taskc train`)",
             path.display()
@@ -187,8 +179,8 @@ pub fn check_model_text(
 ) -> Result<Skill, taskc_runtime::model_file::ModelFileError> {
     ModelFile::read(
         text,
-        &lowered.plan.task,
-        &lowered.program.layout,
+        &lowered.plan.spec.task,
+        &lowered.program.spec.layout,
         &frame_names(lowered),
     )
 }

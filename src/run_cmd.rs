@@ -7,12 +7,13 @@ use std::path::{Path, PathBuf};
 
 use serde_json::json;
 use taskc_compiler::Lowered;
-use taskc_compiler::lower::settings::{HorizonProblem, column_map, horizon_problem};
+use taskc_compiler::lower::settings::{HorizonProblem, horizon_problem};
 use taskc_runtime::data::{CsvTable, frames_of, states_of};
 use taskc_runtime::frames::FramePoses;
 use taskc_runtime::plan::{Program, Solver};
 use taskc_runtime::skill::{self, Reproduction, Situation};
-use taskc_runtime::{sim, trajectory};
+use taskc_runtime::trajectory;
+use taskc_sim::scene::Scene;
 
 use crate::output::{Format, emit, seconds, stdout};
 use crate::pipeline::{Failure, check_outputs, default_model_path, lower, read_model};
@@ -104,7 +105,7 @@ pub fn run(options: &Options) -> Result<(), Failure> {
     let skill = read_model(&model_path, lowered)?;
     let requested = match &options.horizon {
         Some(text) => Some(
-            taskc_compiler::units::parse_steps(text, program.dt)
+            taskc_compiler::units::parse_steps(text, program.spec.dt)
                 .map_err(|error| format!("--horizon: {error}"))?,
         ),
         None => None,
@@ -194,13 +195,13 @@ fn run_in_scene(
     let Some(plan) = &program.scene else {
         return Err(format!(
             "--sim: task `{}` has no scene; add one, e.g. `scene {{ valve {{ initial_angle = 90 deg }} }}`",
-            program.task
+            program.spec.task
         )
         .into());
     };
-    let mut scene = sim::run::Scene::from_plan(plan);
+    let mut scene = Scene::from_plan(plan);
     if let Some(degrees) = options.initial_angle {
-        let sim::run::Scene::Valve(valve) = &mut scene else {
+        let Scene::Valve(valve) = &mut scene else {
             return Err("--initial-angle sets the valve's angle, but this task's scene is the pick-and-place".to_string().into());
         };
         if !degrees.is_finite() {
@@ -213,8 +214,8 @@ fn run_in_scene(
     let horizon = requested.unwrap_or(program.controller.horizon);
     check_horizon(horizon, lowered, program)?;
     check_planning(hsmm, horizon)?;
-    let arm = sim::Arm::baxter_right();
-    let run = sim::run::run_scene(program, hsmm, &scene, &arm, horizon)
+    let arm = taskc_sim::Arm::baxter_right();
+    let run = taskc_eval::run_scene(program, hsmm, &scene, &arm, horizon)
         .map_err(|error| format!("--sim: {error}"))?;
     if let Some(path) = &options.gains {
         emit(
@@ -249,12 +250,12 @@ fn run_in_scene(
 fn check_horizon(horizon: usize, lowered: &Lowered, program: &Program) -> Result<(), Failure> {
     let longest = lowered
         .demonstrations
-        .iter()
+        .values()
         .map(|demo| demo.trajectory.ncols())
         .max()
         .unwrap_or(0);
-    let n = program.layout.value_dim();
-    match horizon_problem(horizon, program.controller.solver, n, longest, program.dt) {
+    let n = program.spec.layout.value_dim();
+    match horizon_problem(horizon, program.controller.solver, n, longest, program.spec.dt) {
         None => Ok(()),
         Some(HorizonProblem::Absurd { reason, help }) => {
             Err(format!("the horizon {reason}: {help}").into())
@@ -276,22 +277,19 @@ fn situation(
     if options.takeover.is_some() && (options.demo.is_none() || options.start.is_some()) {
         return Err("--takeover STEPS takes the first steps of --demo N; with --start, the start file's rows are the motion so far".to_string().into());
     }
-    let map = column_map(&program.columns, &program.frames);
     let read =
         |path: &Path| CsvTable::read(path).map_err(|error| Failure::Message(error.to_string()));
     let (frames, demo) = match (options.demo, &options.frames) {
         (Some(number), None) => {
             let count = lowered.demonstrations.len();
-            let demo = number
-                .checked_sub(1)
-                .and_then(|index| lowered.demonstrations.get(index))
+            let demo = lowered.demonstrations.get(&number)
                 .ok_or_else(|| {
                     format!("--demo {number}: the task has demonstrations 1 to {count}")
                 })?;
             (demo.frames.clone(), Some(demo))
         }
         (None, Some(path)) => (
-            frames_of(&read(path)?, &map.frames).map_err(|error| error.to_string())?,
+            frames_of(&read(path)?, &program.spec.frames).map_err(|error| error.to_string())?,
             None,
         ),
         _ => {
@@ -301,7 +299,7 @@ fn situation(
         }
     };
     let observed = match (&options.start, demo) {
-        (Some(path), _) => states_of(&read(path)?, &program.layout, &map, program.dt)
+        (Some(path), _) => states_of(&read(path)?, &program.spec)
             .map_err(|error| error.to_string())?,
         (None, Some(demo)) => {
             let steps = options.takeover.unwrap_or(1);
@@ -324,7 +322,7 @@ fn situation(
 }
 
 /// The scene's report as JSON: the scene, the steps, and every criterion.
-fn scene_json(scene: &sim::run::Scene, horizon: usize, report: &sim::report::Report) -> String {
+fn scene_json(scene: &Scene, horizon: usize, report: &taskc_sim::report::Report) -> String {
     let criteria: Vec<serde_json::Value> = report
         .criteria
         .iter()
@@ -355,13 +353,13 @@ fn report(options: &Options, lowered: &Lowered, program: &Program, reproduction:
     let steps = reproduction.states.ncols();
     let mse = options
         .demo
-        .and_then(|number| lowered.demonstrations.get(number.checked_sub(1)?))
-        .map(|demo| skill::mse(&program.layout, demo, reproduction));
+        .and_then(|number| lowered.demonstrations.get(&number))
+        .map(|demo| taskc_eval::table::mse(&program.spec.layout, demo, reproduction));
     match options.format {
         Format::Text => {
             let mut line = format!(
                 "reproduced {steps} steps ({}) with the {} LQT",
-                seconds(steps as f64 * program.dt),
+                seconds(steps as f64 * program.spec.dt),
                 program.controller.solver.name()
             );
             if let (Some(number), Some(mse)) = (options.demo, mse) {
@@ -371,9 +369,9 @@ fn report(options: &Options, lowered: &Lowered, program: &Program, reproduction:
         }
         Format::Json => {
             let value = json!({
-                "task": program.task,
+                "task": program.spec.task,
                 "steps": steps,
-                "seconds": steps as f64 * program.dt,
+                "seconds": steps as f64 * program.spec.dt,
                 "solver": program.controller.solver.name(),
                 "observed": reproduction.observed,
                 "demo": options.demo,

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use clap::ValueEnum;
-use taskc_runtime::sim::teacher::{write_pick_place_demos, write_valve_demos};
+use taskc_sim::teacher::{write_pick_place_demos, write_valve_demos};
 
 use crate::output::{Format, stdout};
 use crate::pipeline::Failure;
@@ -40,7 +40,7 @@ pub struct DemosOptions {
 
 /// The most demonstrations one call writes, and rows per demonstration.
 const MAX_DEMOS: usize = 10_000;
-const MAX_STEPS: usize = 100_000;
+use taskc_runtime::caps::MAX_STEPS;
 
 pub fn demos(options: &DemosOptions) -> Result<(), Failure> {
     if !(1..=MAX_DEMOS).contains(&options.count) {
@@ -115,7 +115,7 @@ pub struct DanceOptions {
 /// `taskc sim dance -o DIR [--seed S] [--steps ROWS]`: one whole-body recording per subject,
 /// `subject_1.csv` and `subject_2.csv`.
 pub fn dance(options: &DanceOptions) -> Result<(), Failure> {
-    use taskc_runtime::sim::dance;
+    use taskc_sim::dance;
     let mut files = Vec::new();
     for (i, subject) in dance::subjects().iter().enumerate() {
         let data = dance::dance(subject, options.steps, options.seed)

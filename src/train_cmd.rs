@@ -55,8 +55,8 @@ pub fn run(options: &Options) -> Result<(), Failure> {
     let trained = trained.map_err(|error| format!("training failed: {error}"))?;
     let seconds = started.elapsed().as_secs_f64();
     let file = ModelFile::from_skill(
-        &lowered.plan.task,
-        &lowered.plan.layout,
+        &lowered.plan.spec.task,
+        &lowered.plan.spec.layout,
         &frame_names(lowered),
         &trained,
     );

@@ -575,7 +575,7 @@ impl DataError {
             .with_label(span, format!("norm {norm:.6}"))
             .with_help(format!(
                 "normalise it? Divide the four values by {norm:.6}; quaternion columns must be unit to within {}",
-                taskc_runtime::data::QUATERNION_TOLERANCE
+                taskc_runtime::quat::UNIT_TOLERANCE
             )),
             DataError::SplitOutOfRange {
                 span,

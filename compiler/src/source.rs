@@ -6,9 +6,6 @@ use std::path::{Component, Path, PathBuf};
 use taskc_lang::{Diagnostic, Parsed, Syntax};
 pub use taskc_runtime::input::InputError;
 
-/// Task files larger than this are refused before they are read: no hand-written task is
-/// anywhere near it, and it keeps a wrong path (a log file, a dataset) from being loaded.
-pub const MAX_TASK_FILE_BYTES: u64 = 1 << 20;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct FileId(pub usize);
@@ -32,7 +29,7 @@ pub struct FsLoader;
 
 impl Loader for FsLoader {
     fn read(&self, path: &Path) -> Result<String, InputError> {
-        taskc_runtime::input::read_text(path, MAX_TASK_FILE_BYTES)
+        taskc_runtime::input::read_text(path, taskc_runtime::caps::MAX_TASK_FILE_BYTES)
     }
 }
 

@@ -1,12 +1,16 @@
 //! A checked task: what a task file means, in SI units, with every name resolved.
 //!
-//! Settings the file leaves out stay `None`; the lowering to a runtime plan fills them from
-//! the runtime's defaults, so that defaults live in one place. Spans are kept where a later,
+//! The concepts it shares with the runtime (spaces, frame sources, initialisation, topology,
+//! solver) are the runtime's types. Settings the file leaves out stay `None`; the lowering
+//! to a runtime plan fills them from the runtime's defaults, so that defaults live in one
+//! place. Spans are kept where a later,
 //! data-dependent check may need to point back into the file.
 
 use std::path::PathBuf;
 
 use taskc_lang::Span;
+pub use taskc_runtime::layout::Space;
+pub use taskc_runtime::plan::{FrameSource, Init, Solver, Topology};
 
 use crate::source::FileId;
 
@@ -40,23 +44,6 @@ impl Task {
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Space {
-    /// `Rn`.
-    Euclidean(usize),
-    /// `quat`: a unit quaternion (w, x, y, z).
-    Quaternion,
-}
-
-impl Space {
-    pub fn dim(self) -> usize {
-        match self {
-            Space::Euclidean(n) => n,
-            Space::Quaternion => 4,
-        }
-    }
-}
-
 #[derive(Clone, Debug, PartialEq)]
 pub struct Block {
     pub name: String,
@@ -83,21 +70,6 @@ pub struct Frame {
 }
 
 #[derive(Clone, Debug, PartialEq)]
-pub enum FrameSource {
-    /// Read from `PREFIX.p.x` .. `PREFIX.p.z` and `PREFIX.q.w` .. `PREFIX.q.z`.
-    Columns {
-        prefix: String,
-        varying: bool,
-    },
-    /// A constant pose: position in metres, unit quaternion (w, x, y, z).
-    Pose {
-        position: [f64; 3],
-        quat: [f64; 4],
-    },
-    Identity,
-}
-
-#[derive(Clone, Debug, PartialEq)]
 pub struct Demos {
     pub files: String,
     pub files_span: Span,
@@ -111,25 +83,6 @@ pub struct Demos {
 pub struct Index {
     pub number: usize,
     pub span: Span,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Init {
-    KMeans,
-    KBins,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Topology {
-    LeftRight,
-    Ergodic,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Solver {
-    Riccati,
-    Batch,
-    Qp,
 }
 
 #[derive(Clone, Debug, PartialEq)]

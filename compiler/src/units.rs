@@ -162,10 +162,10 @@ pub fn parse_steps(text: &str, dt: f64) -> Result<usize, String> {
             "`{text}` is {steps} steps of {dt} s: give a whole number of steps, or a multiple of dt"
         ));
     }
-    if rounded > crate::check::model::MAX_STEPS as f64 {
+    if rounded > taskc_runtime::caps::MAX_STEPS as f64 {
         return Err(format!(
             "`{text}` is {rounded} steps, more than the {} taskc plans over",
-            crate::check::model::MAX_STEPS
+            taskc_runtime::caps::MAX_STEPS
         ));
     }
     Ok(rounded as usize)

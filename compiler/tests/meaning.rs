@@ -151,9 +151,10 @@ fn constant_poses_and_rpy() {
         "frame table { from = pose, position = [60, -20, 0] cm, rpy = [0, 0, 90] deg }\nframe world { from = identity }",
     );
     let task = task(&source, "");
-    let FrameSource::Pose { position, quat } = task.frames[0].source else {
+    let FrameSource::Pose { pose } = task.frames[0].source else {
         panic!("a pose")
     };
+    let (position, quat) = (pose.position(), pose.quat());
     assert_eq!(position, [0.6, -0.2, 0.0]);
     let half = std::f64::consts::FRAC_1_SQRT_2;
     assert!((quat[0] - half).abs() < 1e-15 && (quat[3] - half).abs() < 1e-15);

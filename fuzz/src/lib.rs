@@ -8,7 +8,8 @@ use std::path::Path;
 
 use taskc_compiler::{MemoryLoader, check_path};
 use taskc_lang::{RenderStyle, Syntax, format, parse, render};
-use taskc_runtime::data::{ColumnMap, CsvTable, FrameSource, demonstration, frames_of, states_of};
+use taskc_runtime::data::{CsvTable, demonstration, frames_of, states_of};
+use taskc_runtime::plan::{Columns, FORMAT_VERSION, FramePlan, FrameSource, TaskSpec};
 use taskc_runtime::layout::{Block, Layout, Space};
 use taskc_runtime::model_file::ModelFile;
 
@@ -79,10 +80,10 @@ pub fn front_end(data: &[u8], syntax: Syntax) {
     }
 }
 
-/// The layout of the `csv` target: position R3 and orientation quat with first derivatives,
+/// The task of the `csv` target: position R3 and orientation quat with first derivatives,
 /// read from the columns the data fixtures use, and one constant frame `goal` read from
 /// `goal.p.x` .. `goal.q.z`.
-fn csv_layout() -> (Layout, ColumnMap) {
+fn csv_spec() -> TaskSpec {
     let layout = Layout::new(
         vec![
             Block {
@@ -103,16 +104,23 @@ fn csv_layout() -> (Layout, ColumnMap) {
             .map(|name| name.to_string())
             .collect::<Vec<_>>()
     };
-    let map = ColumnMap {
-        values: vec![names(&["x", "y", "z"]), names(&["qw", "qx", "qy", "qz"])],
-        rates: vec![None, None],
-        frames: vec![FrameSource::Columns {
+    TaskSpec {
+        version: FORMAT_VERSION,
+        task: "csv".into(),
+        dt: 0.1,
+        layout,
+        frames: vec![FramePlan {
             name: "goal".into(),
-            prefix: "goal".into(),
-            varying: false,
+            source: FrameSource::Columns {
+                prefix: "goal".into(),
+                varying: false,
+            },
         }],
-    };
-    (layout, map)
+        columns: Columns {
+            values: vec![names(&["x", "y", "z"]), names(&["qw", "qx", "qy", "qz"])],
+            rates: vec![None, None],
+        },
+    }
 }
 
 /// The `csv` target: the bytes as UTF-8 text read as a demonstration file; errors are
@@ -124,10 +132,10 @@ pub fn csv(data: &[u8]) {
     let Ok(table) = CsvTable::parse(Path::new("demo.csv"), text) else {
         return;
     };
-    let (layout, map) = csv_layout();
-    let _ = demonstration(&table, &layout, &map, 0.1);
-    let _ = frames_of(&table, &map.frames);
-    let _ = states_of(&table, &layout, &map, 0.1);
+    let spec = csv_spec();
+    let _ = demonstration(&table, &spec);
+    let _ = frames_of(&table, &spec.frames);
+    let _ = states_of(&table, &spec);
 }
 
 /// The `model` target: the bytes as a model file, turned into a skill; a file that reads

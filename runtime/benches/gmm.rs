@@ -18,7 +18,8 @@ mod common;
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use taskc_runtime::gmm::{EmSettings, Init, em_iteration, initial_model, train};
+use taskc_runtime::gmm::{em_iteration, initial_model, train};
+use taskc_runtime::plan::{EmSettings, Init};
 use taskc_runtime::observations::Observations;
 
 fn valve_settings(parallel: bool) -> EmSettings {

@@ -12,8 +12,9 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::DMatrix;
-use taskc_runtime::gmm::{EmSettings, Init, TpGmm};
-use taskc_runtime::hmm::{self, Hmm, Topology};
+use taskc_runtime::gmm::TpGmm;
+use taskc_runtime::hmm::{self, Hmm};
+use taskc_runtime::plan::{EmSettings, Init, Topology};
 use taskc_runtime::hsmm::{Duration, Hsmm, plan_from_emissions};
 
 fn valve_like_hsmm() -> Hsmm {

@@ -23,13 +23,13 @@ fn bench(c: &mut Criterion) {
     });
     #[cfg(feature = "qp")]
     {
-        use taskc_runtime::lqt::Limits;
+        use taskc_runtime::lqt::{Bound, Limits};
         use taskc_runtime::lqt::qp::{QpTracker, solve};
         let (free, _) = riccati::solve(&problem, &start).unwrap();
         let fastest = free.states.rows(7, 7).amax();
         let mut limits = Limits::none(7);
-        limits.velocity = vec![(-0.6 * fastest, 0.6 * fastest); 7];
-        limits.position = vec![(-0.45, 0.45); 7];
+        limits.velocity = vec![Bound::between(-0.6 * fastest, 0.6 * fastest); 7];
+        limits.position = vec![Bound::between(-0.45, 0.45); 7];
         let constrained = solve(&problem, &start, &limits).unwrap();
         assert!(constrained.cost > free.cost * 1.001, "the limits bind");
         c.bench_function("lqt/qp/t200_d14_limits_active", |b| {

@@ -1,6 +1,7 @@
 //! Times the parts of one EM iteration at the whole-body size (development aid).
 use std::time::Instant;
-use taskc_runtime::gmm::{EmSettings, Evaluator, mstep, responsibilities, train};
+use taskc_runtime::gmm::{Evaluator, mstep, responsibilities, train};
+use taskc_runtime::plan::EmSettings;
 use taskc_runtime::observations::Observations;
 
 fn main() {
@@ -20,7 +21,7 @@ fn main() {
         .and_then(|a| a.parse().ok())
         .unwrap_or(1e-3);
     settings.parallel = parallel;
-    settings.init = taskc_runtime::gmm::Init::KBins;
+    settings.init = taskc_runtime::plan::Init::KBins;
     let (model, _) = train(&data, &settings).unwrap();
     let reps = 5;
     let t = Instant::now();

@@ -3,7 +3,8 @@
 #[path = "../tests/common/mod.rs"]
 mod common;
 use std::time::Instant;
-use taskc_runtime::gmm::{EmSettings, em_iteration, expectation, initial_model, m_step};
+use taskc_runtime::gmm::{em_iteration, expectation, initial_model, m_step};
+use taskc_runtime::plan::EmSettings;
 
 fn time<T>(reps: usize, mut f: impl FnMut() -> T) -> f64 {
     let started = Instant::now();

@@ -17,7 +17,7 @@ use nalgebra::DVector;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use taskc_runtime::lqt::qp::QpTracker;
-use taskc_runtime::lqt::{Limits, Reference, Solution, Tracking, riccati};
+use taskc_runtime::lqt::{Bound, Limits, Reference, Solution, Tracking, riccati};
 
 const COORDINATES: usize = 7;
 const HORIZON: usize = 200;
@@ -45,11 +45,11 @@ fn limits(free: &Solution, benchmark: bool) -> Limits {
     let fastest = free.states.rows(n, n).amax();
     let farthest = free.states.rows(0, n).amax();
     let mut limits = Limits::none(n);
-    limits.velocity = vec![(-0.6 * fastest, 0.6 * fastest); n];
+    limits.velocity = vec![Bound::between(-0.6 * fastest, 0.6 * fastest); n];
     limits.position = if benchmark {
-        vec![(-0.45, 0.45); n]
+        vec![Bound::between(-0.45, 0.45); n]
     } else {
-        vec![(-0.8 * farthest, 0.8 * farthest); n]
+        vec![Bound::between(-0.8 * farthest, 0.8 * farthest); n]
     };
     limits
 }

@@ -4,7 +4,8 @@
 #[path = "../tests/common/mod.rs"]
 mod common;
 
-use taskc_runtime::gmm::{EmSettings, Init, train};
+use taskc_runtime::gmm::train;
+use taskc_runtime::plan::{EmSettings, Init};
 
 fn main() {
     let mut args = std::env::args().skip(1);

@@ -11,11 +11,9 @@ use crate::frames::{Frame, FramePoses, Pose};
 use crate::layout::Layout;
 use crate::observations::Demonstration;
 
-/// Demonstration files larger than this are refused before they are read.
-pub const MAX_FILE_BYTES: u64 = 256 << 20;
-
-/// How far a quaternion read from a file may be from unit norm before it is an error.
-pub const QUATERNION_TOLERANCE: f64 = 1e-3;
+use crate::caps::MAX_DEMO_FILE_BYTES;
+use crate::plan::{Columns, FramePlan, FrameSource, TaskSpec};
+use crate::quat::UNIT_TOLERANCE;
 
 /// The largest magnitude a value the task reads (a state, rate or frame column) may have.
 ///
@@ -33,7 +31,7 @@ pub const MAX_MAGNITUDE: f64 = 1e12;
 pub enum DataError {
     #[error("cannot read {}: {reason}", path.display())]
     Unreadable { path: PathBuf, reason: String },
-    #[error("{} holds more than the {MAX_FILE_BYTES} bytes a CSV file may have", path.display())]
+    #[error("{} holds more than the {MAX_DEMO_FILE_BYTES} bytes a CSV file may have", path.display())]
     TooLarge { path: PathBuf },
     #[error("{} has no rows of data", path.display())]
     Empty { path: PathBuf },
@@ -96,9 +94,9 @@ pub struct CsvTable {
 
 impl CsvTable {
     /// Reads a CSV file through the bounded reader: a regular file of at most
-    /// [`MAX_FILE_BYTES`].
+    /// [`MAX_DEMO_FILE_BYTES`].
     pub fn read(path: &Path) -> Result<CsvTable, DataError> {
-        let text = crate::input::read_text(path, MAX_FILE_BYTES).map_err(|error| match error {
+        let text = crate::input::read_text(path, MAX_DEMO_FILE_BYTES).map_err(|error| match error {
             crate::input::InputError::TooLarge { .. } => DataError::TooLarge {
                 path: path.to_path_buf(),
             },
@@ -250,10 +248,10 @@ fn check_magnitudes<'a>(
 }
 
 /// The pose columns of the frames read from columns.
-fn frame_columns(sources: &[FrameSource]) -> Vec<String> {
-    sources
+fn frame_columns(frames: &[FramePlan]) -> Vec<String> {
+    frames
         .iter()
-        .filter_map(|source| match source {
+        .filter_map(|frame| match &frame.source {
             FrameSource::Columns { prefix, .. } => Some(pose_columns(prefix)),
             _ => None,
         })
@@ -261,45 +259,54 @@ fn frame_columns(sources: &[FrameSource]) -> Vec<String> {
         .collect()
 }
 
-/// Where one frame's pose comes from.
-#[derive(Clone, Debug, PartialEq)]
-pub enum FrameSource {
-    /// `PREFIX.p.x` .. `PREFIX.q.z`; `varying` allows the pose to change from row to row.
-    Columns {
-        name: String,
-        prefix: String,
-        varying: bool,
-    },
-    Constant(Pose),
-    Identity,
+/// Reads a demonstration of the task `spec` describes from a parsed file: the columns of
+/// each block (and of its rates, or central differences of its values), and the frames.
+///
+/// ```
+/// use std::path::Path;
+/// use taskc_runtime::data::{CsvTable, DataError, demonstration};
+/// use taskc_runtime::layout::{Block, Layout, Space};
+/// use taskc_runtime::plan::{Columns, FORMAT_VERSION, FramePlan, FrameSource, TaskSpec};
+///
+/// let layout = Layout::new(vec![Block { name: "x".into(), space: Space::Euclidean(1) }], 1)?;
+/// let spec = TaskSpec {
+///     version: FORMAT_VERSION,
+///     task: "line".into(),
+///     dt: 0.5,
+///     layout,
+///     frames: vec![FramePlan { name: "world".into(), source: FrameSource::Identity }],
+///     columns: Columns { values: vec![vec!["x".into()]], rates: vec![None] },
+/// };
+/// let table = CsvTable::parse(Path::new("demo_1.csv"), "t,x\n0,0\n0.5,1\n1,2\n")?;
+/// let demo = demonstration(&table, &spec)?;
+/// // The rates are central differences: 2 per second everywhere on this line.
+/// assert_eq!(demo.trajectory.row(1).iter().copied().collect::<Vec<_>>(), [2.0, 2.0, 2.0]);
+/// // A column the task reads and the file lacks is an error that names it.
+/// let table = CsvTable::parse(Path::new("demo_2.csv"), "t,y\n0,0\n")?;
+/// assert!(matches!(demonstration(&table, &spec), Err(DataError::MissingColumn { .. })));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn demonstration(table: &CsvTable, spec: &TaskSpec) -> Result<Demonstration, DataError> {
+    read(table, &spec.layout, &spec.columns, &spec.frames, spec.dt)
 }
 
-/// How a demonstration file maps onto a layout: the columns of each block, in layout order,
-/// those of its rates (`None`: computed by finite differences), and the frames.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ColumnMap {
-    pub values: Vec<Vec<String>>,
-    pub rates: Vec<Option<Vec<String>>>,
-    pub frames: Vec<FrameSource>,
-}
-
-/// Reads a demonstration from a parsed file.
-pub fn demonstration(
+fn read(
     table: &CsvTable,
     layout: &Layout,
-    map: &ColumnMap,
+    columns: &Columns,
+    frame_plans: &[FramePlan],
     dt: f64,
 ) -> Result<Demonstration, DataError> {
     let rows = table.rows.len();
-    let frame_names = frame_columns(&map.frames);
-    let read = map.values.iter().flatten();
-    let rates = map.rates.iter().flatten().flatten();
+    let frame_names = frame_columns(frame_plans);
+    let read = columns.values.iter().flatten();
+    let rates = columns.rates.iter().flatten().flatten();
     check_magnitudes(table, read.chain(rates).chain(&frame_names))?;
     let mut trajectory = DMatrix::zeros(layout.dim(), rows);
     let value_dim = layout.value_dim();
     let segments = layout.segments();
     for segment in segments.iter().filter(|segment| segment.order == 0) {
-        let names = &map.values[segment.block];
+        let names = &columns.values[segment.block];
         let values = table.columns(names)?;
         for (t, row) in values.iter().enumerate() {
             if segment.space == crate::layout::Space::Quaternion {
@@ -313,7 +320,7 @@ pub fn demonstration(
             continue;
         }
         let rate_offset = value_dim + segment.offset;
-        match &map.rates[segment.block] {
+        match &columns.rates[segment.block] {
             Some(rate_names) => {
                 for (t, row) in table.columns(rate_names)?.iter().enumerate() {
                     for (c, value) in row.iter().enumerate() {
@@ -339,10 +346,9 @@ pub fn demonstration(
             }
         }
     }
-    let frames = map
-        .frames
+    let frames = frame_plans
         .iter()
-        .map(|source| frame_poses(table, source))
+        .map(|frame| frame_poses(table, frame))
         .collect::<Result<_, _>>()?;
     Ok(Demonstration { trajectory, frames })
 }
@@ -365,7 +371,7 @@ pub fn differentiate(series: &[f64], dt: f64) -> Vec<f64> {
 
 fn check_unit(table: &CsvTable, row: usize, names: &[String], q: &[f64]) -> Result<(), DataError> {
     let norm = q.iter().map(|c| c * c).sum::<f64>().sqrt();
-    if (norm - 1.0).abs() > QUATERNION_TOLERANCE {
+    if (norm - 1.0).abs() > UNIT_TOLERANCE {
         return Err(DataError::NotUnit {
             path: table.path.clone(),
             row,
@@ -386,11 +392,11 @@ pub fn pose_columns(prefix: &str) -> Vec<String> {
 
 /// The frames' poses from a file that holds them (`taskc run --frames`): one row, or one
 /// row per step for frames declared varying.
-pub fn frames_of(table: &CsvTable, sources: &[FrameSource]) -> Result<Vec<FramePoses>, DataError> {
-    check_magnitudes(table, &frame_columns(sources))?;
-    sources
+pub fn frames_of(table: &CsvTable, frames: &[FramePlan]) -> Result<Vec<FramePoses>, DataError> {
+    check_magnitudes(table, &frame_columns(frames))?;
+    frames
         .iter()
-        .map(|source| frame_poses(table, source))
+        .map(|frame| frame_poses(table, frame))
         .collect()
 }
 
@@ -399,14 +405,11 @@ pub fn frames_of(table: &CsvTable, sources: &[FrameSource]) -> Result<Vec<FrameP
 /// zero: a robot at rest.
 pub fn states_of(
     table: &CsvTable,
-    layout: &Layout,
-    map: &ColumnMap,
-    dt: f64,
+    spec: &TaskSpec,
 ) -> Result<Vec<nalgebra::DVector<f64>>, DataError> {
     let has_all = |names: &[String]| names.iter().all(|name| table.header.contains(name));
-    let mut map = map.clone();
-    map.frames.clear();
-    for rates in &mut map.rates {
+    let mut columns = spec.columns.clone();
+    for rates in &mut columns.rates {
         if rates.as_deref().is_some_and(|names| !has_all(names)) {
             *rates = None;
         }
@@ -418,7 +421,7 @@ pub fn states_of(
     if single {
         table.rows.push(table.rows[0].clone());
     }
-    let demo = demonstration(&table, layout, &map, dt)?;
+    let demo = read(&table, &spec.layout, &columns, &[], spec.dt)?;
     let count = if single { 1 } else { demo.trajectory.ncols() };
     Ok(demo
         .trajectory
@@ -428,15 +431,11 @@ pub fn states_of(
         .collect())
 }
 
-fn frame_poses(table: &CsvTable, source: &FrameSource) -> Result<FramePoses, DataError> {
-    let (name, prefix, varying) = match source {
+fn frame_poses(table: &CsvTable, frame: &FramePlan) -> Result<FramePoses, DataError> {
+    let (name, prefix, varying) = match &frame.source {
         FrameSource::Identity => return Ok(FramePoses::Constant(Frame::identity())),
-        FrameSource::Constant(pose) => return Ok(FramePoses::Constant(Frame::new(*pose))),
-        FrameSource::Columns {
-            name,
-            prefix,
-            varying,
-        } => (name, prefix, *varying),
+        FrameSource::Pose { pose } => return Ok(FramePoses::Constant(Frame::new(*pose))),
+        FrameSource::Columns { prefix, varying } => (&frame.name, prefix, *varying),
     };
     let names = pose_columns(prefix);
     let values = table.columns(&names)?;
@@ -450,11 +449,9 @@ fn frame_poses(table: &CsvTable, source: &FrameSource) -> Result<FramePoses, Dat
                 row: t + 1,
             });
         }
-        let quat = crate::quat::normalize([row[3], row[4], row[5], row[6]]);
-        frames.push(Frame::new(Pose {
-            position: [row[0], row[1], row[2]],
-            quat,
-        }));
+        let pose = Pose::new([row[0], row[1], row[2]], [row[3], row[4], row[5], row[6]])
+            .expect("checked finite and unit above");
+        frames.push(Frame::new(pose));
     }
     Ok(if varying {
         FramePoses::Varying(frames)
@@ -491,7 +488,7 @@ mod tests {
     fn values_the_task_reads_are_bound_and_the_others_are_not() {
         let text =
             format!("t,p.x,p.y,{FRAME}\n1e200,0,0,1,2,3,1,0,0,0\n2e200,0,-2e12,1,2,3,1,0,0,0\n");
-        let error = demonstration(&parse(&text).unwrap(), &layout(), &map(), 0.1).unwrap_err();
+        let error = demonstration(&parse(&text).unwrap(), &spec(0.1)).unwrap_err();
         assert_eq!(
             error,
             DataError::Huge {
@@ -506,9 +503,9 @@ mod tests {
             "d.csv, row 2, column `p.y`: -2e12 is larger in magnitude than 1e12"
         );
         let bound = format!("t,p.x,p.y,{FRAME}\n1e200,0,1e12,1,2,3,1,0,0,0\n0,0,0,1,2,3,1,0,0,0\n");
-        assert!(demonstration(&parse(&bound).unwrap(), &layout(), &map(), 0.1).is_ok());
+        assert!(demonstration(&parse(&bound).unwrap(), &spec(0.1)).is_ok());
         let frame = format!("p.x,p.y,{FRAME}\n0,0,1e13,2,3,1,0,0,0\n");
-        let error = frames_of(&parse(&frame).unwrap(), &map().frames).unwrap_err();
+        let error = frames_of(&parse(&frame).unwrap(), &spec(0.1).frames).unwrap_err();
         assert!(
             matches!(&error, DataError::Huge { column, .. } if column == "f.p.x"),
             "{error}"
@@ -526,15 +523,23 @@ mod tests {
         .unwrap()
     }
 
-    fn map() -> ColumnMap {
-        ColumnMap {
-            values: vec![vec!["p.x".into(), "p.y".into()]],
-            rates: vec![None],
-            frames: vec![FrameSource::Columns {
+    fn spec(dt: f64) -> TaskSpec {
+        TaskSpec {
+            version: crate::plan::FORMAT_VERSION,
+            task: "t".into(),
+            dt,
+            layout: layout(),
+            frames: vec![FramePlan {
                 name: "f".into(),
-                prefix: "f".into(),
-                varying: false,
+                source: FrameSource::Columns {
+                    prefix: "f".into(),
+                    varying: false,
+                },
             }],
+            columns: Columns {
+                values: vec![vec!["p.x".into(), "p.y".into()]],
+                rates: vec![None],
+            },
         }
     }
 
@@ -548,18 +553,18 @@ mod tests {
     fn reads_values_rates_and_frames() {
         let text =
             format!("p.x,p.y,{FRAME}\n0,0,1,2,3,1,0,0,0\n1,2,1,2,3,1,0,0,0\n2,4,1,2,3,1,0,0,0\n");
-        let demo = demonstration(&parse(&text).unwrap(), &layout(), &map(), 0.5).unwrap();
+        let demo = demonstration(&parse(&text).unwrap(), &spec(0.5)).unwrap();
         assert_eq!(demo.trajectory.column(1).as_slice(), [1.0, 2.0, 2.0, 4.0]);
         let FramePoses::Constant(frame) = &demo.frames[0] else {
             panic!()
         };
-        assert_eq!(frame.pose.position, [1.0, 2.0, 3.0]);
+        assert_eq!(frame.pose.position(), [1.0, 2.0, 3.0]);
     }
 
     #[test]
     fn errors_name_the_file_row_and_column() {
         let missing =
-            demonstration(&parse("p.x\n1\n").unwrap(), &layout(), &map(), 0.1).unwrap_err();
+            demonstration(&parse("p.x\n1\n").unwrap(), &spec(0.1)).unwrap_err();
         assert_eq!(missing.to_string(), "d.csv: column `p.y` is missing");
         assert_eq!(
             parse("a,b\n1,2\n3\n").unwrap_err().to_string(),
@@ -579,13 +584,13 @@ mod tests {
         ));
         assert!(matches!(parse("a,b\n"), Err(DataError::Empty { .. })));
         let moving = format!("p.x,p.y,{FRAME}\n0,0,1,2,3,1,0,0,0\n0,0,1,2,4,1,0,0,0\n");
-        let error = demonstration(&parse(&moving).unwrap(), &layout(), &map(), 0.1).unwrap_err();
+        let error = demonstration(&parse(&moving).unwrap(), &spec(0.1)).unwrap_err();
         assert!(
             matches!(error, DataError::VaryingFrame { row: 2, .. }),
             "{error}"
         );
         let not_unit = format!("p.x,p.y,{FRAME}\n0,0,1,2,3,2,0,0,0\n0,0,1,2,3,2,0,0,0\n");
-        let error = demonstration(&parse(&not_unit).unwrap(), &layout(), &map(), 0.1).unwrap_err();
+        let error = demonstration(&parse(&not_unit).unwrap(), &spec(0.1)).unwrap_err();
         assert!(error.to_string().contains("normalise it?"), "{error}");
     }
 

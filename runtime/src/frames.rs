@@ -15,15 +15,38 @@ use crate::error::FrameError;
 use crate::layout::{Layout, Space};
 use crate::quat::{self, Quat};
 
-/// How far from 1 the norm of a pose's quaternion may be; within it, the quaternion is
-/// normalised.
-pub const UNIT_TOLERANCE: f64 = 1e-3;
-
-/// A position in metres and an orientation as a unit quaternion (w, x, y, z).
+/// A position in metres and an orientation as a unit quaternion (w, x, y, z). The fields
+/// are private so that every pose is finite with a unit quaternion: [`Pose::new`] and
+/// deserialisation check it.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "PoseFields", into = "PoseFields")]
 pub struct Pose {
-    pub position: [f64; 3],
-    pub quat: Quat,
+    position: [f64; 3],
+    quat: Quat,
+}
+
+/// A pose as it is written, before it is checked.
+#[derive(Clone, Copy, Serialize, Deserialize)]
+struct PoseFields {
+    position: [f64; 3],
+    quat: Quat,
+}
+
+impl TryFrom<PoseFields> for Pose {
+    type Error = FrameError;
+
+    fn try_from(fields: PoseFields) -> Result<Pose, FrameError> {
+        Pose::new(fields.position, fields.quat)
+    }
+}
+
+impl From<Pose> for PoseFields {
+    fn from(pose: Pose) -> PoseFields {
+        PoseFields {
+            position: pose.position,
+            quat: pose.quat,
+        }
+    }
 }
 
 impl Pose {
@@ -38,7 +61,7 @@ impl Pose {
             return Err(FrameError::NonFinite);
         }
         let norm = quat::norm(quat);
-        if (norm - 1.0).abs() > UNIT_TOLERANCE {
+        if (norm - 1.0).abs() > quat::UNIT_TOLERANCE {
             return Err(FrameError::NotUnit(
                 quat[0], quat[1], quat[2], quat[3], norm,
             ));
@@ -47,6 +70,14 @@ impl Pose {
             position,
             quat: quat::normalize(quat),
         })
+    }
+
+    pub fn position(&self) -> [f64; 3] {
+        self.position
+    }
+
+    pub fn quat(&self) -> Quat {
+        self.quat
     }
 
     /// Interpolates positions linearly and orientations along the shorter arc.

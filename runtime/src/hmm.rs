@@ -13,19 +13,10 @@ use std::time::Instant;
 use nalgebra::{DMatrix, DMatrixView, DVector};
 
 use crate::error::TrainError;
-use crate::gmm::{EmSettings, Evaluator, Termination, TpGmm, convergence, initial_model, m_step};
+use crate::em::{self, Measured, Step, Termination, TrainingReport};
+use crate::gmm::{Evaluator, TpGmm, initial_model, m_step};
+use crate::plan::{EmSettings, Topology};
 use crate::observations::Observations;
-
-/// The transition structure.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Topology {
-    /// Start in state 1 and move forward one state at a time: `a_ii = 1 - K/T`,
-    /// `a_i,i+1 = K/T` at first (T the mean demonstration length), the last state
-    /// absorbing. Baum-Welch keeps the zeros, so the structure stays left-right.
-    LeftRight,
-    /// Any state to any state, starting anywhere.
-    Ergodic,
-}
 
 /// A trained HMM: emissions, initial state probabilities and transitions.
 #[derive(Clone, Debug, PartialEq)]
@@ -36,8 +27,6 @@ pub struct Hmm {
     pub transitions: DMatrix<f64>,
 }
 
-/// What Baum-Welch did: the same report as the mixture's.
-pub type HmmReport = crate::gmm::TrainingReport;
 
 /// The initial state probabilities and transitions of a topology for K states and
 /// demonstrations of mean length `mean_length`.
@@ -435,7 +424,7 @@ pub fn train(
     data: &Observations,
     settings: &EmSettings,
     topology: Topology,
-) -> Result<(Hmm, HmmReport), TrainError> {
+) -> Result<(Hmm, TrainingReport), TrainError> {
     train_from(data, settings, initial_hmm(data, settings, topology)?)
 }
 
@@ -445,7 +434,7 @@ pub fn train_from(
     data: &Observations,
     settings: &EmSettings,
     start: Hmm,
-) -> Result<(Hmm, HmmReport), TrainError> {
+) -> Result<(Hmm, TrainingReport), TrainError> {
     train_from_reporting(data, settings, start, &mut |_, _| {})
 }
 
@@ -456,45 +445,32 @@ pub fn train_from_reporting(
     settings: &EmSettings,
     start: Hmm,
     on_iteration: &mut dyn FnMut(usize, f64),
-) -> Result<(Hmm, HmmReport), TrainError> {
-    let started = Instant::now();
-    let mut model = start;
-    let mut log_likelihood = Vec::new();
-    let mut objective = Vec::new();
-    let mut termination = Termination::MaxIterations;
-    let mut iterations = 0;
-    loop {
-        let (posteriors, measured, penalised) = expectation(data, &model, settings, iterations)?;
-        log_likelihood.push(measured);
-        objective.push(penalised);
-        on_iteration(iterations, penalised);
-        if let Some(converged) = convergence(&objective, iterations, settings) {
-            termination = converged;
-            break;
-        }
-        if iterations == settings.max_iter {
-            break;
-        }
+) -> Result<(Hmm, TrainingReport), TrainError> {
+    let (mut model, report) = em::run(
+        settings,
+        start,
+        Instant::now(),
+        |model, iteration| {
+            let (posterior, log_likelihood, objective) =
+                expectation(data, model, settings, iteration)?;
+            Ok(Measured {
+                posterior,
+                log_likelihood,
+                objective,
+            })
+        },
         // A state the data stop visiting has nothing to re-estimate from: Baum-Welch stops
         // with the last model in which every state was used, and says so.
-        match maximisation(data, &model, posteriors, settings, iterations + 1) {
-            Ok(next) => model = next,
+        |model, posterior, iteration| match maximisation(data, model, posterior, settings, iteration) {
+            Ok(next) => Ok(Step::Next(next)),
             Err(TrainError::EmptyComponent { component, .. }) => {
-                termination = Termination::LostSupport { component };
-                break;
+                Ok(Step::Stop(Termination::LostSupport { component }))
             }
-            Err(error) => return Err(error),
-        }
-        iterations += 1;
-    }
+            Err(error) => Err(error),
+        },
+        on_iteration,
+    )?;
     model.emissions.compose_covariances();
-    let report = HmmReport {
-        log_likelihood,
-        objective,
-        iterations,
-        termination,
-        seconds: started.elapsed().as_secs_f64(),
-    };
     Ok((model, report))
 }
 

@@ -34,6 +34,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::caps::{MAX_D_MAX, MAX_PLANNING_VALUES, MAX_PLANNING_WORK};
 use crate::gaussian::{Gaussian, LN_2PI};
 use crate::hmm::{Hmm, viterbi};
 use crate::observations::Observations;
@@ -102,10 +103,6 @@ pub fn fit_durations(runs: &[Vec<usize>], self_transitions: &[f64], floor: f64) 
         .collect()
 }
 
-/// The longest duration any model may consider, in steps: a task file may not write more
-/// (E0209), training never defaults to more, and a model file with more is refused.
-pub const MAX_D_MAX: usize = 100_000;
-
 /// The largest `d_max` a model trained on demonstrations whose longest has `longest_demo`
 /// steps may have: no state can last longer than a whole demonstration, and none longer than
 /// [`MAX_D_MAX`]; at least 1. This one bound holds for a `d_max` a task file writes (the
@@ -140,18 +137,6 @@ pub fn without_self_transitions(transitions: &DMatrix<f64>) -> DMatrix<f64> {
         }
     }
     out
-}
-
-/// Trains the HSMM: Baum-Welch for the HMM, then durations from its Viterbi paths.
-pub fn train(
-    data: &Observations,
-    settings: &crate::gmm::EmSettings,
-    topology: crate::hmm::Topology,
-    duration_floor: f64,
-    d_max: Option<usize>,
-) -> Result<(Hsmm, crate::hmm::HmmReport), crate::error::TrainError> {
-    let (hmm, report) = crate::hmm::train(data, settings, topology)?;
-    Ok((Hsmm::from_hmm(hmm, data, duration_floor, d_max)?, report))
 }
 
 impl Hsmm {
@@ -226,20 +211,6 @@ impl Hsmm {
             .collect()
     }
 }
-
-/// The most work a plan may take, counted as `K x d_max x horizon`: each planned step adds
-/// every state's new segments over its `d_max` remaining durations. Out of the cache one
-/// such unit costs 3 to 5 ns (measured with `plan_from_emissions` at K = 50 to 1000 and
-/// d_max = 1000 to 100,000 on the 2-core build machine), so the cap keeps planning under
-/// about a second; the bundled tasks (K = 7, d_max <= 200, horizon 200: 280,000) are 700
-/// times below it.
-pub const MAX_PLANNING_WORK: u64 = 200_000_000;
-
-/// The most values a plan may hold: the forward variable's `K x d_max` masses and duration
-/// probabilities (and the duration table it is built from), `3 K d_max` in all, plus the
-/// plan's `K x horizon` occupancies. `2^24` values are 128 MiB of `f64`, so that planning
-/// stays within a few hundred MB whatever the horizon; the bundled tasks need about 6,000.
-pub const MAX_PLANNING_VALUES: u64 = 1 << 24;
 
 /// A plan too large to compute, with its numbers.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -586,6 +557,19 @@ pub fn plan_from_emissions(hsmm: &Hsmm, observed: &[Vec<f64>], horizon: usize) -
         occupancy.column_mut(t).copy_from_slice(h);
     }
     StatePlan { states, occupancy }
+}
+
+impl crate::error::Coded for PlanningError {
+    fn code(&self) -> &'static str {
+        match self {
+            PlanningError::Work { .. } => "E0405",
+            PlanningError::Memory { .. } => "E0406",
+        }
+    }
+
+    fn subject(&self) -> crate::error::Subject {
+        crate::error::Subject::key("controller", "horizon")
+    }
 }
 
 #[cfg(test)]

@@ -8,8 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::LayoutError;
 
-/// The most coordinates a datapoint may have (values and rates), as a task file may.
-pub const MAX_DIM: usize = 1024;
+use crate::caps::MAX_DIM;
 
 /// Written `"R3"` or `"quat"` in plans and model files.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

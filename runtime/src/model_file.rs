@@ -7,7 +7,8 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::gmm::{FrameGaussians, SemiTied, Termination, TpGmm, TrainingReport};
+use crate::em::{Termination, TrainingReport};
+use crate::gmm::{FrameGaussians, SemiTied, TpGmm};
 use crate::hmm::Hmm;
 use crate::hsmm::{Duration, Hsmm};
 use crate::layout::Layout;
@@ -20,9 +21,7 @@ pub const MODEL_FORMAT: &str = "taskc-model";
 pub const MODEL_VERSION: u32 = 1;
 /// The longest duration a model file may ask the planner to consider, as a task file may
 /// (the bound of [`crate::hsmm::d_max_limit`]).
-pub use crate::hsmm::MAX_D_MAX;
-/// The most components a model file may have, as a task file may.
-pub const MAX_COMPONENTS: usize = 1000;
+use crate::caps::{MAX_COMPONENTS, MAX_D_MAX};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ModelFile {
@@ -848,8 +847,8 @@ impl<'de> serde::de::Visitor<'de> for Node<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gmm::{EmSettings, Init};
-    use crate::hmm::{self, Topology};
+    use crate::hmm;
+    use crate::plan::{EmSettings, Init, Topology};
     use crate::layout::{Block, Space};
     use crate::observations::Observations;
 

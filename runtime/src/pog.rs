@@ -23,6 +23,16 @@ pub struct PogError {
     pub component: usize,
 }
 
+impl crate::error::Coded for PogError {
+    fn code(&self) -> &'static str {
+        "E0407"
+    }
+
+    fn subject(&self) -> crate::error::Subject {
+        crate::error::Subject::section("frames")
+    }
+}
+
 /// Component i of frame j seen in the world through `frame`: `N(A mu + b, A Sigma A^T)`.
 pub fn transformed(
     model: &TpGmm,
@@ -185,12 +195,12 @@ mod tests {
         let moved: Vec<Frame> = frames
             .iter()
             .map(|frame| {
-                let position = (quat::rotation_matrix(motion.pose.quat)
-                    * nalgebra::Vector3::from(frame.pose.position)
-                    + nalgebra::Vector3::from(motion.pose.position))
+                let position = (quat::rotation_matrix(motion.pose.quat())
+                    * nalgebra::Vector3::from(frame.pose.position())
+                    + nalgebra::Vector3::from(motion.pose.position()))
                 .into();
                 Frame::new(
-                    Pose::new(position, quat::multiply(motion.pose.quat, frame.pose.quat)).unwrap(),
+                    Pose::new(position, quat::multiply(motion.pose.quat(), frame.pose.quat())).unwrap(),
                 )
             })
             .collect();

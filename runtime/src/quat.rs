@@ -7,6 +7,26 @@ pub type Quat = [f64; 4];
 
 pub const IDENTITY: Quat = [1.0, 0.0, 0.0, 0.0];
 
+/// How far from 1 the norm of a quaternion may be, wherever one is read (a task file's
+/// constant pose, a demonstration's column, a model file); within it, the quaternion is
+/// taken as unit and normalised. Recorded data is written with a few digits (the paper's
+/// valve recordings have norms within 2e-4 of 1).
+pub const UNIT_TOLERANCE: f64 = 1e-3;
+
+/// The quaternion of roll, pitch and yaw about the fixed x, y and z axes:
+/// `R = Rz(yaw) Ry(pitch) Rx(roll)`, the convention of ROS and URDF.
+pub fn from_rpy(roll: f64, pitch: f64, yaw: f64) -> Quat {
+    let (sr, cr) = (roll / 2.0).sin_cos();
+    let (sp, cp) = (pitch / 2.0).sin_cos();
+    let (sy, cy) = (yaw / 2.0).sin_cos();
+    [
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    ]
+}
+
 /// The Hamilton product `a b`.
 pub fn multiply(a: Quat, b: Quat) -> Quat {
     [
@@ -99,6 +119,34 @@ mod tests {
     use super::*;
     use nalgebra::{Quaternion, UnitQuaternion, Vector3, Vector4};
     use proptest::prelude::*;
+
+    #[test]
+    fn rpy_of_a_pure_yaw_is_a_rotation_about_z() {
+        let q = from_rpy(0.0, 0.0, std::f64::consts::FRAC_PI_2);
+        let half = std::f64::consts::FRAC_1_SQRT_2;
+        for (got, want) in q.iter().zip([half, 0.0, 0.0, half]) {
+            assert!((got - want).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn rpy_composes_as_z_y_x() {
+        // Against the product qz * qy * qx of the three elementary rotations.
+        let (roll, pitch, yaw) = (0.3_f64, -0.7_f64, 1.9_f64);
+        let qx = [(roll / 2.0).cos(), (roll / 2.0).sin(), 0.0, 0.0];
+        let qy = [(pitch / 2.0).cos(), 0.0, (pitch / 2.0).sin(), 0.0];
+        let qz = [(yaw / 2.0).cos(), 0.0, 0.0, (yaw / 2.0).sin()];
+        let product = multiply(multiply(qz, qy), qx);
+        for (got, want) in from_rpy(roll, pitch, yaw).iter().zip(product) {
+            assert!((got - want).abs() < 1e-15);
+        }
+        // And against nalgebra's Euler angles, the same convention.
+        let theirs = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+        let theirs = [theirs.w, theirs.i, theirs.j, theirs.k];
+        for (got, want) in from_rpy(roll, pitch, yaw).iter().zip(theirs) {
+            assert!((got - want).abs() < 1e-15);
+        }
+    }
 
     fn unit() -> impl Strategy<Value = Quat> {
         proptest::array::uniform4(-1.0..1.0f64)

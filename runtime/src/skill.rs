@@ -11,18 +11,18 @@
 use nalgebra::{DMatrix, DVector};
 use thiserror::Error;
 
-use crate::error::TrainError;
+use crate::error::{Coded, PlanError, Subject, TrainError};
 use crate::frames::{Frame, FramePoses, align_gaussian, align_point};
 use crate::gaussian::Gaussian;
-use crate::gmm::{self, TrainingReport};
+use crate::em::TrainingReport;
+use crate::gmm;
 use crate::hmm;
-use crate::hsmm::{self, Hsmm, StatePlan};
+use crate::hsmm::{self, Hsmm, PlanningError, StatePlan};
 use crate::layout::Layout;
 use crate::lqt::riccati::Gains;
 use crate::lqt::{DoubleIntegrator, LqtError, Reference, Tracking};
-use crate::model_file::{ModelFile, ModelFileError};
 use crate::observations::{Demonstration, Observations};
-use crate::plan::{Program, Role, Solver, TrainingPlan};
+use crate::plan::{Demonstrations, Program, Role, Solver, TrainingPlan};
 use crate::pog::{self, PogError};
 
 /// A trained skill: the HSMM and what training did.
@@ -36,25 +36,13 @@ pub struct Skill {
 /// What a training stage reports as it goes: the stage, the iteration, the objective.
 pub type Progress<'a> = &'a mut dyn FnMut(&str, usize, f64);
 
-/// The demonstrations of `plan` with the given role, from all of them in plan order.
-pub fn with_role<'d>(
-    plan: &TrainingPlan,
-    demonstrations: &'d [Demonstration],
-    role: Role,
-) -> Vec<&'d Demonstration> {
-    plan.demonstrations
-        .iter()
-        .zip(demonstrations)
-        .filter(|(file, _)| file.role == role)
-        .map(|(_, demo)| demo)
-        .collect()
-}
-
 /// Trains the skill on the training demonstrations of `plan` (`demonstrations` holds all of
-/// them, in plan order), optionally with another tying factor than the plan's.
+/// them, by number), optionally with another tying factor than the plan's. The plan is
+/// checked first ([`TrainingPlan::check`]), and the demonstrations matched to its files
+/// ([`TrainingPlan::with_role`]).
 pub fn train(
     plan: &TrainingPlan,
-    demonstrations: &[Demonstration],
+    demonstrations: &Demonstrations,
     alpha: Option<f64>,
 ) -> Result<Skill, TrainError> {
     train_with(plan, demonstrations, alpha, &mut |_, _, _| {})
@@ -63,16 +51,18 @@ pub fn train(
 /// [`train`], reporting progress.
 pub fn train_with(
     plan: &TrainingPlan,
-    demonstrations: &[Demonstration],
+    demonstrations: &Demonstrations,
     alpha: Option<f64>,
     progress: Progress<'_>,
 ) -> Result<Skill, TrainError> {
-    let training: Vec<Demonstration> = with_role(plan, demonstrations, Role::Train)
+    plan.check()?;
+    let training: Vec<Demonstration> = plan
+        .with_role(demonstrations, Role::Train)?
         .into_iter()
-        .cloned()
+        .map(|(_, demo)| demo.clone())
         .collect();
-    let data = Observations::from_demonstrations(&plan.layout, &training)?;
-    let mut settings = plan.model.em_settings();
+    let data = Observations::from_demonstrations(&plan.spec.layout, &training)?;
+    let mut settings = plan.model.em.clone();
     if let Some(alpha) = alpha {
         settings.alpha = alpha;
     }
@@ -80,7 +70,7 @@ pub fn train_with(
         gmm::train_reporting(&data, &settings, &mut |iteration, objective| {
             progress("mixture", iteration, objective)
         })?;
-    let start = hmm::hmm_from(&data, mixture, plan.model.topology())?;
+    let start = hmm::hmm_from(&data, mixture, plan.model.topology)?;
     let (trained, hmm_report) =
         hmm::train_from_reporting(&data, &settings, start, &mut |iteration, objective| {
             progress("hsmm", iteration, objective)
@@ -95,6 +85,10 @@ pub fn train_with(
 
 #[derive(Clone, Debug, PartialEq, Error)]
 pub enum RunError {
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+    #[error(transparent)]
+    Planning(#[from] PlanningError),
     #[error(transparent)]
     Pog(#[from] PogError),
     #[error(transparent)]
@@ -160,7 +154,7 @@ pub fn default_start(
         });
     }
     let first: Vec<Frame> = frames.iter().map(|poses| poses.at(0).clone()).collect();
-    let components = pog::adapt(model, &program.layout, &first)?;
+    let components = pog::adapt(model, &program.spec.layout, &first)?;
     let state = (0..hsmm.states())
         .max_by(|&a, &b| {
             hsmm.hmm.initial[a]
@@ -168,13 +162,13 @@ pub fn default_start(
                 .then(b.cmp(&a))
         })
         .unwrap_or(0);
-    let n = program.layout.value_dim();
-    let mut start = DVector::zeros(program.layout.dim());
+    let n = program.spec.layout.value_dim();
+    let mut start = DVector::zeros(program.spec.layout.dim());
     start
         .rows_mut(0, n)
         .copy_from(&components[state].mean.rows(0, n));
     // A product of Gaussians averages quaternions: bring the mean back to unit norm.
-    for segment in program.layout.quaternions() {
+    for segment in program.spec.layout.quaternions() {
         let o = segment.offset;
         let unit = crate::quat::normalize([start[o], start[o + 1], start[o + 2], start[o + 3]]);
         start.rows_mut(o, 4).copy_from_slice(&unit);
@@ -189,7 +183,9 @@ pub fn reproduce(
     situation: &Situation,
     horizon: usize,
 ) -> Result<Reproduction, RunError> {
-    let layout = &program.layout;
+    program.check()?;
+    hsmm.check_planning(horizon)?;
+    let layout = &program.spec.layout;
     let model = &hsmm.hmm.emissions;
     if situation.frames.len() != model.frames.len() {
         return Err(RunError::Frames {
@@ -264,7 +260,7 @@ pub fn reproduce(
     let tracking = Tracking {
         system: DoubleIntegrator {
             coordinates: n,
-            dt: program.dt,
+            dt: program.spec.dt,
         },
         reference,
         control_weight: DMatrix::from_diagonal(&DVector::from_vec(
@@ -313,7 +309,7 @@ fn solve_qp(
     Ok(crate::lqt::qp::solve(
         tracking,
         start,
-        &program.controller.limits.limits(),
+        &program.controller.limits,
     )?)
 }
 
@@ -372,60 +368,6 @@ fn same_set<'c>(components: &impl Fn(usize) -> &'c Vec<Gaussian>, a: usize, b: u
     std::ptr::eq(components(a), components(b))
 }
 
-/// One row of an evaluation.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
-pub struct EvalRow {
-    pub alpha: f64,
-    pub train_mse: f64,
-    pub test_mse: f64,
-    pub cov_params: usize,
-    pub train_seconds: f64,
-    pub iterations: usize,
-    /// With trials in a scene: the share of random situations inside the demonstrated
-    /// range that succeeded, and beyond it.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub success_inside: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub success_beyond: Option<f64>,
-}
-
-/// The mean squared error of a reproduction against its demonstration, as the author
-/// defines it: the mean over time steps and over the layout's values (positions and
-/// quaternion coefficients, not rates). Each reproduced quaternion is compared in the
-/// demonstration's hemisphere, since `q` and `-q` are one orientation.
-pub fn mse(layout: &Layout, demonstration: &Demonstration, reproduction: &Reproduction) -> f64 {
-    let n = layout.value_dim();
-    let steps = demonstration
-        .trajectory
-        .ncols()
-        .min(reproduction.states.ncols());
-    let mut sum = 0.0;
-    for t in 0..steps {
-        let demo: Vec<f64> = demonstration
-            .trajectory
-            .column(t)
-            .iter()
-            .copied()
-            .take(n)
-            .collect();
-        let mut reproduced: Vec<f64> = reproduction
-            .states
-            .column(t)
-            .iter()
-            .copied()
-            .take(n)
-            .collect();
-        let values_only = Layout::new(layout.blocks().to_vec(), 0).expect("valid layout");
-        align_point(&values_only, &mut reproduced, &demo);
-        sum += demo
-            .iter()
-            .zip(&reproduced)
-            .map(|(a, b)| (a - b) * (a - b))
-            .sum::<f64>();
-    }
-    sum / (n * steps) as f64
-}
-
 /// The situation of a demonstration: its frames and its first state.
 pub fn situation_of(demonstration: &Demonstration, observed: usize) -> Situation {
     let observed = observed.clamp(1, demonstration.trajectory.ncols());
@@ -437,139 +379,30 @@ pub fn situation_of(demonstration: &Demonstration, observed: usize) -> Situation
     }
 }
 
-/// Table I: [`evaluate_alpha`] for each tying factor. A tying factor that fails (training
-/// loses a component, a reproduction fails) gives its error in its place, so that the
-/// others are still measured.
-pub fn evaluate(
-    plan: &TrainingPlan,
-    program: &Program,
-    demonstrations: &[Demonstration],
-    alphas: &[f64],
-    trials: usize,
-) -> Vec<(f64, Result<EvalRow, EvalError>)> {
-    evaluate_with(plan, program, demonstrations, alphas, trials, &mut |_| {})
-}
-
-/// [`evaluate`], telling `progress` of every step done: one per training, one per trial.
-pub fn evaluate_with(
-    plan: &TrainingPlan,
-    program: &Program,
-    demonstrations: &[Demonstration],
-    alphas: &[f64],
-    trials: usize,
-    progress: &mut dyn FnMut(&str),
-) -> Vec<(f64, Result<EvalRow, EvalError>)> {
-    alphas
-        .iter()
-        .map(|&alpha| {
-            let row = evaluate_alpha(plan, program, demonstrations, alpha, trials, progress);
-            (alpha, row)
-        })
-        .collect()
-}
-
-/// One row of Table I: train on the training demonstrations with tying factor `alpha`,
-/// reproduce every demonstration of both splits from its own frames and first state over
-/// its own length, and report the mean squared errors (averaged over demonstrations), the
-/// covariance parameter count, the training time and the EM iterations; with `trials`, also
-/// the success rates in the task's scene.
-pub fn evaluate_alpha(
-    plan: &TrainingPlan,
-    program: &Program,
-    demonstrations: &[Demonstration],
-    alpha: f64,
-    trials: usize,
-    progress: &mut dyn FnMut(&str),
-) -> Result<EvalRow, EvalError> {
-    let started = std::time::Instant::now();
-    let skill = train(plan, demonstrations, Some(alpha))?;
-    let train_seconds = started.elapsed().as_secs_f64();
-    let skill = as_written(plan, &skill)?;
-    progress(&format!("alpha {alpha}: trained"));
-    let mut errors = [Vec::new(), Vec::new()];
-    let used = plan
-        .demonstrations
-        .iter()
-        .zip(demonstrations)
-        .filter(|(file, _)| file.role != Role::Unused);
-    for (file, demo) in used {
-        let hsmm = &skill.hsmm;
-        hsmm::check_planning_work(hsmm.states(), hsmm.d_max, demo.trajectory.ncols())?;
-        let reproduction = reproduce(
-            program,
-            &skill.hsmm,
-            &situation_of(demo, 1),
-            demo.trajectory.ncols(),
-        )?;
-        let bucket = usize::from(file.role == Role::Test);
-        errors[bucket].push(mse(&plan.layout, demo, &reproduction));
+impl Coded for RunError {
+    fn code(&self) -> &'static str {
+        match self {
+            RunError::Plan(error) => error.code(),
+            RunError::Planning(error) => error.code(),
+            RunError::Pog(error) => error.code(),
+            RunError::Lqt(error) => error.code(),
+            RunError::Frames { .. } => "E0401",
+            RunError::State { .. } => "E0402",
+            RunError::Horizon { .. } => "E0403",
+            RunError::QpUnavailable => "E0404",
+        }
     }
-    let mean = |values: &[f64]| {
-        if values.is_empty() {
-            f64::NAN
-        } else {
-            values.iter().sum::<f64>() / values.len() as f64
-        }
-    };
-    let rates = match (&program.scene, trials) {
-        (Some(scene), 1..) => {
-            let training: Vec<&Demonstration> = plan
-                .demonstrations
-                .iter()
-                .zip(demonstrations)
-                .filter(|(file, _)| file.role == Role::Train)
-                .map(|(_, demo)| demo)
-                .collect();
-            let seed = scene.seed();
-            Some(crate::sim::run::success_rates(
-                program,
-                &skill.hsmm,
-                scene,
-                &training,
-                trials,
-                seed,
-                &mut |done| progress(&format!("alpha {alpha}: trial {done} of {}", 2 * trials)),
-            )?)
-        }
-        _ => None,
-    };
-    let model = &skill.hsmm.hmm.emissions;
-    Ok(EvalRow {
-        alpha,
-        train_mse: mean(&errors[0]),
-        test_mse: mean(&errors[1]),
-        cov_params: crate::metrics::covariance_parameters(
-            model.frames.len(),
-            model.components(),
-            model.dim(),
-            alpha,
-        ),
-        train_seconds,
-        iterations: skill.mixture_report.iterations + skill.hmm_report.iterations,
-        success_inside: rates.map(|r| r.inside),
-        success_beyond: rates.map(|r| r.beyond),
-    })
-}
 
-/// The skill as `taskc run` would read it back from its model file: written, read and
-/// checked with the same checks, so that an evaluation never measures a model that `run`
-/// would refuse. The file keeps every bit, so the skill is the same.
-fn as_written(plan: &TrainingPlan, skill: &Skill) -> Result<Skill, ModelFileError> {
-    let frames: Vec<String> = plan.frames.iter().map(|frame| frame.name.clone()).collect();
-    let file = ModelFile::from_skill(&plan.task, &plan.layout, &frames, skill);
-    ModelFile::read(&file.to_json(), &plan.task, &plan.layout, &frames)
-}
-
-#[derive(Clone, Debug, PartialEq, Error)]
-pub enum EvalError {
-    #[error(transparent)]
-    Train(#[from] TrainError),
-    #[error("training gave a model that taskc cannot use: {0}")]
-    Model(#[from] ModelFileError),
-    #[error(transparent)]
-    Planning(#[from] hsmm::PlanningError),
-    #[error(transparent)]
-    Run(#[from] RunError),
-    #[error(transparent)]
-    Sim(#[from] crate::sim::SimError),
+    fn subject(&self) -> Subject {
+        match self {
+            RunError::Plan(error) => error.subject(),
+            RunError::Planning(error) => error.subject(),
+            RunError::Pog(error) => error.subject(),
+            RunError::Lqt(error) => error.subject(),
+            RunError::Frames { .. } => Subject::section("frames"),
+            RunError::State { .. } => Subject::section("state"),
+            RunError::Horizon { .. } => Subject::key("controller", "horizon"),
+            RunError::QpUnavailable => Subject::key("controller", "solver"),
+        }
+    }
 }

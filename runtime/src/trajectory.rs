@@ -19,7 +19,7 @@ pub const OWN_PREFIX: &str = "taskc.";
 /// generated rates are named first, then `t`, then `state`. The header is then unique
 /// unless the task itself names one column twice, which [`first_repeat`] tells.
 pub fn header(program: &Program) -> Vec<String> {
-    let columns = &program.columns;
+    let columns = &program.spec.columns;
     let own: Vec<&String> = columns
         .values
         .iter()
@@ -72,7 +72,7 @@ pub fn to_csv(program: &Program, reproduction: &Reproduction) -> String {
     let failed = "writing CSV to memory cannot fail";
     writer.write_record(header(program)).expect(failed);
     for t in 0..reproduction.states.ncols() {
-        let mut record = vec![format_number(t as f64 * program.dt)];
+        let mut record = vec![format_number(t as f64 * program.spec.dt)];
         record.extend(
             reproduction
                 .states
@@ -127,7 +127,7 @@ pub fn gains_json(program: &Program, reproduction: &Reproduction) -> String {
         .zip(&reproduction.targets)
         .enumerate()
         .map(|(i, (gains, target))| GainStep {
-            t: (start + i) as f64 * program.dt,
+            t: (start + i) as f64 * program.spec.dt,
             target: target.iter().copied().collect(),
             stiffness: rows(&gains.stiffness),
             damping: rows(&gains.damping),
@@ -137,9 +137,9 @@ pub fn gains_json(program: &Program, reproduction: &Reproduction) -> String {
     let file = GainsFile {
         format: "taskc-gains",
         version: 1,
-        task: &program.task,
-        dt: program.dt,
-        columns: program.columns.values.iter().flatten().cloned().collect(),
+        task: &program.spec.task,
+        dt: program.spec.dt,
+        columns: program.spec.columns.values.iter().flatten().cloned().collect(),
         steps,
     };
     serde_json::to_string_pretty(&file).expect("gains are plain data") + "\n"
@@ -150,7 +150,7 @@ mod tests {
     use super::*;
     use crate::hsmm::StatePlan;
     use crate::layout::{Block, Layout, Space};
-    use crate::plan::{Columns, ControllerPlan, FORMAT_VERSION};
+    use crate::plan::{Columns, ControllerPlan, FORMAT_VERSION, TaskSpec};
     use nalgebra::DMatrix;
 
     fn names(list: &[&str]) -> Vec<String> {
@@ -169,16 +169,18 @@ mod tests {
             .collect();
         let layout = Layout::new(blocks, 1).unwrap();
         Program {
-            version: FORMAT_VERSION,
-            task: "header".to_string(),
-            dt: 0.5,
-            columns: Columns {
-                values: values.iter().map(|list| names(list)).collect(),
-                rates: rates.iter().map(|list| list.map(names)).collect(),
-            },
             controller: ControllerPlan::new(layout.value_dim(), 3),
-            layout,
-            frames: vec![],
+            spec: TaskSpec {
+                version: FORMAT_VERSION,
+                task: "header".to_string(),
+                dt: 0.5,
+                columns: Columns {
+                    values: values.iter().map(|list| names(list)).collect(),
+                    rates: rates.iter().map(|list| list.map(names)).collect(),
+                },
+                layout,
+                frames: vec![],
+            },
             scene: None,
         }
     }

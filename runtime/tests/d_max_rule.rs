@@ -4,9 +4,10 @@
 
 use nalgebra::DMatrix;
 use taskc_runtime::error::TrainError;
-use taskc_runtime::gmm::{EmSettings, Init};
-use taskc_runtime::hmm::{self, Topology};
-use taskc_runtime::hsmm::{Hsmm, MAX_D_MAX, d_max_limit};
+use taskc_runtime::hmm;
+use taskc_runtime::plan::{EmSettings, Init, Topology};
+use taskc_runtime::caps::MAX_D_MAX;
+use taskc_runtime::hsmm::{Hsmm, d_max_limit};
 use taskc_runtime::layout::{Block, Layout, Space};
 use taskc_runtime::model_file::ModelFile;
 use taskc_runtime::observations::{Observations, concatenate};
@@ -32,11 +33,11 @@ fn hmm_of(data: &Observations) -> hmm::Hmm {
 }
 
 fn skill(hsmm: Hsmm) -> Skill {
-    let report = taskc_runtime::gmm::TrainingReport {
+    let report = taskc_runtime::em::TrainingReport {
         log_likelihood: vec![-1.0],
         objective: vec![-1.0],
         iterations: 0,
-        termination: taskc_runtime::gmm::Termination::MaxIterations,
+        termination: taskc_runtime::em::Termination::MaxIterations,
         seconds: 0.0,
     };
     Skill {

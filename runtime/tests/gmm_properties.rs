@@ -8,7 +8,8 @@ use proptest::prelude::*;
 use taskc_runtime::error::TrainError;
 use taskc_runtime::frames::{Frame, FramePoses, Pose};
 use taskc_runtime::gaussian::{Gaussian, log_sum_exp};
-use taskc_runtime::gmm::{EmSettings, Evaluator, Init, TpGmm, train};
+use taskc_runtime::gmm::{Evaluator, TpGmm, train};
+use taskc_runtime::plan::{EmSettings, Init};
 use taskc_runtime::layout::{Block, Layout, Space};
 use taskc_runtime::observations::{Demonstration, Observations};
 use taskc_runtime::quat;
@@ -176,11 +177,11 @@ fn moving_data_and_frames_together_leaves_the_local_model_unchanged() {
                     let FramePoses::Constant(frame) = poses else {
                         panic!("valve frames are constant")
                     };
-                    let p = quat::rotation_matrix(motion.quat)
-                        * nalgebra::Vector3::from(frame.pose.position)
-                        + nalgebra::Vector3::from(motion.position);
+                    let p = quat::rotation_matrix(motion.quat())
+                        * nalgebra::Vector3::from(frame.pose.position())
+                        + nalgebra::Vector3::from(motion.position());
                     FramePoses::Constant(Frame::new(
-                        Pose::new(p.into(), quat::multiply(motion.quat, frame.pose.quat)).unwrap(),
+                        Pose::new(p.into(), quat::multiply(motion.quat(), frame.pose.quat())).unwrap(),
                     ))
                 })
                 .collect();

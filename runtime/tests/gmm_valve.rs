@@ -4,9 +4,11 @@
 mod common;
 
 use nalgebra::DMatrix;
-use taskc_runtime::gmm::{EmSettings, Termination, TpGmm, train};
+use taskc_runtime::em::Termination;
+use taskc_runtime::gmm::{TpGmm, train};
+use taskc_runtime::plan::EmSettings;
 
-fn fit(alpha: f64) -> (TpGmm, taskc_runtime::gmm::TrainingReport) {
+fn fit(alpha: f64) -> (TpGmm, taskc_runtime::em::TrainingReport) {
     let mut settings = EmSettings::new(7);
     settings.alpha = alpha;
     settings.seed = 1;

@@ -4,9 +4,9 @@
 mod common;
 
 use nalgebra::{DMatrix, DVector};
-use taskc_runtime::gmm::Termination;
-use taskc_runtime::gmm::{EmSettings, Init};
-use taskc_runtime::hmm::{self, Topology};
+use taskc_runtime::em::Termination;
+use taskc_runtime::hmm;
+use taskc_runtime::plan::{EmSettings, Init, Topology};
 use taskc_runtime::hsmm::{Forward, Hsmm, log_emissions, plan, run_lengths};
 use taskc_runtime::observations::Observations;
 use taskc_runtime::pog;

@@ -214,7 +214,7 @@ fn quaternions_are_renormalised_with_their_rates() {
 #[cfg(feature = "qp")]
 mod qp {
     use super::*;
-    use taskc_runtime::lqt::Limits;
+    use taskc_runtime::lqt::{Bound, Limits};
     use taskc_runtime::lqt::qp::{QpTracker, TOLERANCE, solve};
 
     #[test]
@@ -222,9 +222,9 @@ mod qp {
         let (problem, start) = random_problem(11, 3, 40, 3, true);
         let (free, _) = riccati::solve(&problem, &start).unwrap();
         let mut limits = Limits::none(3);
-        limits.position = vec![(-100.0, 100.0); 3];
-        limits.velocity = vec![(-100.0, 100.0); 3];
-        limits.control = vec![(-1e4, 1e4); 3];
+        limits.position = vec![Bound::between(-100.0, 100.0); 3];
+        limits.velocity = vec![Bound::between(-100.0, 100.0); 3];
+        limits.control = vec![Bound::between(-1e4, 1e4); 3];
         let constrained = solve(&problem, &start, &limits).unwrap();
         assert!(
             (&constrained.states - &free.states).amax() < 1e-5,
@@ -241,8 +241,8 @@ mod qp {
         // Tighten the velocity limits well inside what the free motion uses.
         let fastest = free.states.rows(3, 3).amax();
         let mut limits = Limits::none(3);
-        limits.velocity = vec![(-0.5 * fastest, 0.5 * fastest); 3];
-        limits.position = vec![(-1.5, 1.5); 3];
+        limits.velocity = vec![Bound::between(-0.5 * fastest, 0.5 * fastest); 3];
+        limits.position = vec![Bound::between(-1.5, 1.5); 3];
         let mut start = start;
         for i in 3..6 {
             start[i] = start[i].clamp(-0.5 * fastest, 0.5 * fastest);
@@ -263,7 +263,7 @@ mod qp {
     fn infeasible_limits_are_errors() {
         let (problem, start) = random_problem(13, 2, 20, 2, false);
         let mut limits = Limits::none(2);
-        limits.position = vec![(start[0] + 1.0, start[0] + 2.0), (-10.0, 10.0)];
+        limits.position = vec![Bound::between(start[0] + 1.0, start[0] + 2.0), Bound::between(-10.0, 10.0)];
         assert!(matches!(
             solve(&problem, &start, &limits),
             Err(LqtError::StartOutsideLimits {
@@ -277,13 +277,13 @@ mod qp {
         let mut start = DVector::zeros(4);
         start[2] = 5.0;
         let mut limits = Limits::none(2);
-        limits.position = vec![(-1.0, 1.0), (-1.0, 1.0)];
-        limits.control = vec![(-0.1, 0.1), (-0.1, 0.1)];
+        limits.position = vec![Bound::between(-1.0, 1.0), Bound::between(-1.0, 1.0)];
+        limits.control = vec![Bound::between(-0.1, 0.1), Bound::between(-0.1, 0.1)];
         assert_eq!(
             solve(&problem, &start, &limits).unwrap_err(),
             LqtError::Infeasible
         );
-        limits.control = vec![(1.0, -1.0), (-0.1, 0.1)];
+        limits.control = vec![Bound::between(1.0, -1.0), Bound::between(-0.1, 0.1)];
         assert!(matches!(
             solve(&problem, &start, &limits),
             Err(LqtError::EmptyLimit {
@@ -297,7 +297,7 @@ mod qp {
     fn a_warm_started_resolve_matches_a_fresh_solve() {
         let (problem, start) = random_problem(14, 3, 40, 3, true);
         let mut limits = Limits::none(3);
-        limits.velocity = vec![(-2.0, 2.0); 3];
+        limits.velocity = vec![Bound::between(-2.0, 2.0); 3];
         let mut tracker = QpTracker::new(&problem, &start, &limits).unwrap();
         let first = tracker.solve().unwrap();
         let cold_iterations = tracker.iterations;
@@ -338,8 +338,8 @@ mod qp {
         let fastest = free.states.rows(n, n).amax();
         let hardest = free.controls.amax();
         let mut limits = Limits::none(n);
-        limits.velocity = vec![(-0.7 * fastest, 0.7 * fastest); n];
-        limits.control = vec![(-0.5 * hardest, 0.5 * hardest); n];
+        limits.velocity = vec![Bound::between(-0.7 * fastest, 0.7 * fastest); n];
+        limits.control = vec![Bound::between(-0.5 * hardest, 0.5 * hardest); n];
         let mut start = start;
         for i in n..2 * n {
             start[i] = start[i].clamp(-0.7 * fastest, 0.7 * fastest);
@@ -381,9 +381,9 @@ mod qp {
         for t in 1..horizon {
             for k in 0..dim {
                 let bounds = if k < n {
-                    limits.position[k]
+                    limits.position[k].pair()
                 } else {
-                    limits.velocity[k - n]
+                    limits.velocity[k - n].pair()
                 };
                 let side = side(constrained.states[(k, t)], bounds);
                 if side != 0.0 {
@@ -395,14 +395,14 @@ mod qp {
         }
         for s in 0..horizon - 1 {
             for i in 0..n {
-                let side = side(constrained.controls[(i, s)], limits.control[i]);
+                let side = side(constrained.controls[(i, s)], limits.control[i].pair());
                 if side != 0.0 {
                     let mut row = DVector::zeros(controls);
                     row[s * n + i] = 1.0;
                     let bound = if side > 0.0 {
-                        limits.control[i].1
+                        limits.control[i].pair().1
                     } else {
-                        limits.control[i].0
+                        limits.control[i].pair().0
                     };
                     active.push((row, bound, side));
                 }

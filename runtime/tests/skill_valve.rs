@@ -1,102 +1,24 @@
-//! The whole skill on the paper's valve demonstrations: Table I from the runtime alone.
+//! The whole skill on the paper's valve demonstrations from the runtime alone: training and
+//! reproduction through plans built by hand, and model files read back.
 
 mod common;
 
-use std::path::PathBuf;
-
-use common::{valve_demos, valve_layout};
+use common::{valve_plans, valve_set};
 use taskc_runtime::model_file::{ModelFile, ModelFileError};
-use taskc_runtime::plan::{
-    Columns, ControllerPlan, DemoFile, FORMAT_VERSION, FramePlan, FrameSource, InitPlan, ModelPlan,
-    Program, Role, TrainingPlan,
-};
-use taskc_runtime::skill;
-
-fn names(list: &[&str]) -> Vec<String> {
-    list.iter().map(|name| name.to_string()).collect()
-}
-
-fn plans() -> (TrainingPlan, Program) {
-    let layout = valve_layout();
-    let frames: Vec<FramePlan> = ["valve_start", "valve_goal"]
-        .iter()
-        .map(|name| FramePlan {
-            name: name.to_string(),
-            source: FrameSource::Columns {
-                prefix: name.to_string(),
-                varying: false,
-            },
-        })
-        .collect();
-    let columns = Columns {
-        values: vec![names(&["x", "y", "z"]), names(&["qw", "qx", "qy", "qz"])],
-        rates: vec![
-            Some(names(&["dx", "dy", "dz"])),
-            Some(names(&["dqw", "dqx", "dqy", "dqz"])),
-        ],
-    };
-    let demonstrations = (1..=8)
-        .map(|number| DemoFile {
-            number,
-            path: PathBuf::from(format!("demo_{number}.csv")),
-            role: if number <= 4 { Role::Train } else { Role::Test },
-            rows: 0,
-        })
-        .collect();
-    let mut model = ModelPlan::new(7);
-    model.seed = 1;
-    // Time-based initialisation, as in the author's code; see EXPERIMENTS.md.
-    model.init = InitPlan::Kbins;
-    let plan = TrainingPlan {
-        version: FORMAT_VERSION,
-        task: "valve".into(),
-        dt: 0.1,
-        layout: layout.clone(),
-        frames: frames.clone(),
-        columns: columns.clone(),
-        demonstrations,
-        model,
-    };
-    let program = Program {
-        version: FORMAT_VERSION,
-        task: "valve".into(),
-        dt: 0.1,
-        layout: layout.clone(),
-        frames,
-        columns,
-        controller: ControllerPlan::new(layout.value_dim(), 200),
-        scene: None,
-    };
-    (plan, program)
-}
-
-#[test]
-fn table_one_on_the_valve_data() {
-    let (plan, program) = plans();
-    let demos = valve_demos(&[1, 2, 3, 4, 5, 6, 7, 8]);
-    let rows: Vec<skill::EvalRow> = skill::evaluate(&plan, &program, &demos, &[0.0, 0.5, 1.0], 0)
-        .into_iter()
-        .map(|(_, row)| row.unwrap())
-        .collect();
-    let counts: Vec<usize> = rows.iter().map(|row| row.cov_params).collect();
-    assert_eq!(counts, [1470, 1470, 588]);
-    assert!(
-        rows.iter()
-            .all(|row| row.train_mse.is_finite() && row.test_mse.is_finite())
-    );
-}
+use taskc_runtime::plan::Role;
+use taskc_runtime::{PlanError, TrainError, skill};
 
 #[test]
 fn a_model_read_back_reproduces_bit_for_bit() {
-    let (plan, program) = plans();
-    let demos = valve_demos(&[1, 2, 3, 4, 5, 6, 7, 8]);
-    let frames: Vec<String> = plan.frames.iter().map(|frame| frame.name.clone()).collect();
+    let demos = valve_set(&[1, 2, 3, 4, 5, 6, 7, 8]);
+    let (plan, program) = valve_plans(&demos);
+    let frames = plan.spec.frame_names();
     for alpha in [0.0, 1.0] {
         let skill = skill::train(&plan, &demos, Some(alpha)).unwrap();
-        let text = ModelFile::from_skill("valve", &plan.layout, &frames, &skill).to_json();
+        let text = ModelFile::from_skill("valve", &plan.spec.layout, &frames, &skill).to_json();
         let read = ModelFile::from_json(&text).unwrap().to_skill().unwrap();
         assert_eq!(read, skill);
-        let situation = skill::situation_of(&demos[5], 1);
+        let situation = skill::situation_of(&demos[&6], 1);
         let before = skill::reproduce(&program, &skill.hsmm, &situation, 200).unwrap();
         let after = skill::reproduce(&program, &read.hsmm, &situation, 200).unwrap();
         let bits = |m: &nalgebra::DMatrix<f64>| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
@@ -104,18 +26,78 @@ fn a_model_read_back_reproduces_bit_for_bit() {
     }
 }
 
+#[test]
+fn demonstrations_are_matched_to_the_plan_by_number() {
+    let demos = valve_set(&[1, 2, 3, 4, 5, 6, 7, 8]);
+    let (plan, _) = valve_plans(&demos);
+    // One missing, one the plan does not list, one of the wrong length: each an error that
+    // names the demonstration, never a silent truncation.
+    let mut missing = demos.clone();
+    missing.remove(&3);
+    let error = skill::train(&plan, &missing, None).unwrap_err();
+    assert_eq!(error, TrainError::Plan(PlanError::MissingDemonstration(3)));
+    let mut extra = demos.clone();
+    extra.insert(9, demos[&1].clone());
+    let error = skill::train(&plan, &extra, None).unwrap_err();
+    assert_eq!(error, TrainError::Plan(PlanError::UnknownDemonstration(9)));
+    let mut swapped = demos.clone();
+    swapped.insert(2, demos[&5].clone());
+    let rows = (plan.spec.dt, demos[&2].trajectory.ncols(), demos[&5].trajectory.ncols());
+    let result = skill::train(&plan, &swapped, None);
+    if rows.1 != rows.2 {
+        assert!(matches!(
+            result,
+            Err(TrainError::Plan(PlanError::DemonstrationLength { number: 2, .. }))
+        ));
+    }
+    // The roles come from the plan, by number.
+    let training: Vec<usize> = plan
+        .with_role(&demos, Role::Train)
+        .unwrap()
+        .iter()
+        .map(|(file, _)| file.number)
+        .collect();
+    assert_eq!(training, [1, 2, 3, 4]);
+}
+
+#[test]
+fn a_plan_that_does_not_fit_together_is_refused_before_training() {
+    let demos = valve_set(&[1, 2, 3, 4, 5, 6, 7, 8]);
+    let (mut plan, mut program) = valve_plans(&demos);
+    plan.spec.columns.values[0].pop();
+    let error = skill::train(&plan, &demos, None).unwrap_err();
+    assert!(
+        matches!(error, TrainError::Plan(PlanError::Columns { ref block, found: 2, expected: 3 }) if block == "position"),
+        "{error}"
+    );
+    program.controller.control_weight.pop();
+    let (good, _) = valve_plans(&demos);
+    let skill = skill::train(&good, &demos, None).unwrap();
+    let situation = skill::situation_of(&demos[&1], 1);
+    let error = skill::reproduce(&program, &skill.hsmm, &situation, 200).unwrap_err();
+    assert!(
+        matches!(
+            error,
+            skill::RunError::Plan(PlanError::Coordinates {
+                what: "control_weight",
+                found: 6,
+                expected: 7
+            })
+        ),
+        "{error}"
+    );
+}
+
 /// A way of breaking a model file, for the refusal test.
 type Damage = fn(&mut ModelFile);
 
 #[test]
 fn a_damaged_model_file_is_refused_with_the_reason() {
-    let (plan, _) = plans();
-    let demos = valve_demos(&[1, 2, 3, 4]);
-    let mut train_plan = plan.clone();
-    train_plan.demonstrations.truncate(4);
-    let skill = skill::train(&train_plan, &demos, None).unwrap();
-    let frames: Vec<String> = plan.frames.iter().map(|frame| frame.name.clone()).collect();
-    let good = ModelFile::from_skill("valve", &plan.layout, &frames, &skill);
+    let demos = valve_set(&[1, 2, 3, 4]);
+    let (plan, _) = valve_plans(&demos);
+    let skill = skill::train(&plan, &demos, None).unwrap();
+    let frames = plan.spec.frame_names();
+    let good = ModelFile::from_skill("valve", &plan.spec.layout, &frames, &skill);
     let damaged: [(&str, Damage); 7] = [
         ("a mean missing", |file| {
             file.components[1].means.pop();
@@ -140,7 +122,7 @@ fn a_damaged_model_file_is_refused_with_the_reason() {
         let error = read.to_skill().unwrap_err();
         assert!(matches!(error, ModelFileError::Shape(_)), "{what}: {error}");
     }
-    let mut newer = ModelFile::from_skill("valve", &plan.layout, &frames, &skill);
+    let mut newer = ModelFile::from_skill("valve", &plan.spec.layout, &frames, &skill);
     newer.version = 99;
     assert_eq!(
         ModelFile::from_json(&newer.to_json()),

@@ -3,7 +3,6 @@
 use taskc_lang::{Entry, Span, Value};
 
 use crate::check::layout::report_unknown_block;
-use crate::check::model::MAX_STEPS;
 use crate::check::values::{Checker, Dim, Len};
 use crate::errors::SemanticError;
 use crate::task::{Block, ControlWeight, Controller, Limit, LimitTarget, Solver, Space};
@@ -26,7 +25,7 @@ pub(crate) fn check(
     let section = Some(table);
     let horizon = match dt {
         Some(dt) => checker.optional(section, "horizon", &mut ok, |c, e| {
-            let steps = c.count(e, Dim::Duration { dt }, 2, MAX_STEPS)?;
+            let steps = c.count(e, Dim::Duration { dt }, 2, taskc_runtime::caps::MAX_STEPS as u64)?;
             Some((steps as usize, e.value.span))
         }),
         None => None,

@@ -1,6 +1,8 @@
 //! Task frames and where their poses come from.
 
 use taskc_lang::{Entry, Table, Value};
+use taskc_runtime::frames::Pose;
+use taskc_runtime::{caps, quat};
 
 use crate::check::Place;
 use crate::check::values::{Checker, Dim};
@@ -8,12 +10,7 @@ use crate::errors::SemanticError;
 use crate::task::{Block, Frame, FrameSource};
 use crate::units::Kind;
 
-/// The most frames a task may have. Training and reproduction cost grows with the number
-/// of frames (a product of P Gaussians per component and step); the paper's tasks have two.
-pub const MAX_FRAMES: usize = 64;
 
-/// How far from 1 the norm of a written quaternion may be.
-pub const UNIT_TOLERANCE: f64 = 1e-6;
 
 const POSE_KEYS: &[&str] = &["position", "quat", "rpy"];
 const COLUMN_KEYS: &[&str] = &["prefix", "varying"];
@@ -40,12 +37,13 @@ pub(crate) fn check(
         });
         return None;
     }
-    if let Some(extra) = table.entries.get(MAX_FRAMES) {
+    if let Some(extra) = table.entries.get(caps::MAX_FRAMES) {
         checker.report(SemanticError::OverLimit {
             span: extra.key.span,
             what: format!(
-                "the task has {} frames, and taskc takes at most {MAX_FRAMES}",
-                table.entries.len()
+                "the task has {} frames, and taskc takes at most {}",
+                table.entries.len(),
+                caps::MAX_FRAMES
             ),
             help: "a task is seen from a few frames (objects, goals): keep the ones the motion depends on".to_string(),
         });
@@ -169,19 +167,17 @@ fn pose(checker: &mut Checker<'_>, frame: &Entry, table: &Table) -> Option<Frame
         (Some(entry), None) => unit_quaternion(checker, entry),
         (None, Some(entry)) => checker
             .vector::<3>(entry, Dim::Of(Kind::Angle))
-            .map(|[roll, pitch, yaw]| quaternion_from_rpy(roll, pitch, yaw)),
+            .map(|[roll, pitch, yaw]| quat::from_rpy(roll, pitch, yaw)),
         (None, None) => Some([1.0, 0.0, 0.0, 0.0]),
     };
-    Some(FrameSource::Pose {
-        position: position?,
-        quat: quat?,
-    })
+    let pose = Pose::new(position?, quat?).ok()?;
+    Some(FrameSource::Pose { pose })
 }
 
 fn unit_quaternion(checker: &mut Checker<'_>, entry: &Entry) -> Option<[f64; 4]> {
     let quat = checker.vector::<4>(entry, Dim::Plain)?;
     let norm = quat.iter().map(|c| c * c).sum::<f64>().sqrt();
-    if (norm - 1.0).abs() > UNIT_TOLERANCE {
+    if (norm - 1.0).abs() > quat::UNIT_TOLERANCE {
         let normalised = if norm > 0.0 {
             let parts: Vec<String> = quat.iter().map(|c| format!("{:.6}", c / norm)).collect();
             format!("quat = [{}]", parts.join(", "))
@@ -196,55 +192,4 @@ fn unit_quaternion(checker: &mut Checker<'_>, entry: &Entry) -> Option<[f64; 4]>
         return None;
     }
     Some(quat)
-}
-
-/// The quaternion (w, x, y, z) of roll, pitch and yaw about the fixed x, y and z axes:
-/// `R = Rz(yaw) Ry(pitch) Rx(roll)`, the convention of ROS and URDF.
-pub fn quaternion_from_rpy(roll: f64, pitch: f64, yaw: f64) -> [f64; 4] {
-    let (sr, cr) = (roll / 2.0).sin_cos();
-    let (sp, cp) = (pitch / 2.0).sin_cos();
-    let (sy, cy) = (yaw / 2.0).sin_cos();
-    [
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    ]
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn rpy_of_a_pure_yaw_is_a_rotation_about_z() {
-        let q = quaternion_from_rpy(0.0, 0.0, std::f64::consts::FRAC_PI_2);
-        let half = std::f64::consts::FRAC_1_SQRT_2;
-        for (got, want) in q.iter().zip([half, 0.0, 0.0, half]) {
-            assert!((got - want).abs() < 1e-15);
-        }
-    }
-
-    #[test]
-    fn rpy_composes_as_z_y_x() {
-        // Against the product qz * qy * qx written out by hand for one set of angles.
-        let (roll, pitch, yaw) = (0.3_f64, -0.7_f64, 1.9_f64);
-        let qx = [(roll / 2.0).cos(), (roll / 2.0).sin(), 0.0, 0.0];
-        let qy = [(pitch / 2.0).cos(), 0.0, (pitch / 2.0).sin(), 0.0];
-        let qz = [(yaw / 2.0).cos(), 0.0, 0.0, (yaw / 2.0).sin()];
-        let product = multiply(multiply(qz, qy), qx);
-        let q = quaternion_from_rpy(roll, pitch, yaw);
-        for (got, want) in q.iter().zip(product) {
-            assert!((got - want).abs() < 1e-15);
-        }
-    }
-
-    fn multiply(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
-        [
-            a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
-            a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-            a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
-            a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
-        ]
-    }
 }

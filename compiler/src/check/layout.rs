@@ -2,17 +2,13 @@
 
 use taskc_lang::errors::suggest;
 use taskc_lang::{Entry, Table, Value};
+use taskc_runtime::caps;
 
 use crate::check::Place;
 use crate::check::values::Checker;
 use crate::errors::SemanticError;
 use crate::task::{Block, Column, Space};
 
-/// Largest `Rn` block.
-pub const MAX_BLOCK_DIM: usize = 256;
-/// Largest dimension D of a datapoint: the covariance matrices are D x D per component
-/// and frame, so this keeps a typo from asking for gigabytes.
-pub const MAX_DIMENSION: usize = 1024;
 
 const SPACES: &[&str] = &["R1", "R2", "R3", "R4", "R6", "R7", "quat"];
 
@@ -53,12 +49,12 @@ pub(crate) fn check(
         return None;
     }
     let dimension = blocks.iter().map(|block| block.space.dim()).sum::<usize>() * (derivatives + 1);
-    if dimension > MAX_DIMENSION {
+    if dimension > caps::MAX_DIM {
         checker.report(SemanticError::OutOfRange {
             span: entry.key.span,
             key: "state".to_string(),
             value: format!("{dimension}-dimensional"),
-            range: format!("at most {MAX_DIMENSION}-dimensional"),
+            range: format!("at most {max_dim}-dimensional", max_dim = caps::MAX_DIM),
             help: Some("split the skill, or model fewer coordinates".to_string()),
         });
         return None;
@@ -76,14 +72,14 @@ fn space(checker: &mut Checker<'_>, block: &Entry) -> Option<Space> {
         && digits.bytes().all(|byte| byte.is_ascii_digit())
     {
         let dim: usize = digits.parse().unwrap_or(usize::MAX);
-        if (1..=MAX_BLOCK_DIM).contains(&dim) {
+        if (1..=caps::MAX_BLOCK_DIM).contains(&dim) {
             return Some(Space::Euclidean(dim));
         }
         checker.report(SemanticError::OutOfRange {
             span: block.value.span,
             key: block.key.node.clone(),
             value: format!("`{written}`"),
-            range: format!("`R1` to `R{MAX_BLOCK_DIM}`"),
+            range: format!("`R1` to `R{max_block_dim}`", max_block_dim = caps::MAX_BLOCK_DIM),
             help: None,
         });
         return None;

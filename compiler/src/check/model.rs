@@ -2,18 +2,12 @@
 
 use taskc_lang::{Table, Value};
 
+use taskc_runtime::caps;
+
 use crate::check::Place;
 use crate::check::values::{Checker, Dim};
 use crate::task::{Init, Model, Topology};
 
-/// The most Gaussians a model may have.
-pub const MAX_K: u64 = 1000;
-/// The most EM iterations.
-pub const MAX_ITERATIONS: u64 = 100_000;
-/// The most steps of a duration or a horizon.
-pub const MAX_STEPS: u64 = 100_000;
-/// Seeds are kept exactly representable in the JSON of plans and models.
-pub const MAX_SEED: u64 = (1 << 53) - 1;
 /// The largest covariance regulariser: a variance of 10^6 (a metre squared in millimetres)
 /// is more than any coordinate of a demonstration spreads, so a larger one erases what the
 /// data say, and far larger ones overflow the products of Gaussians.
@@ -41,7 +35,7 @@ pub(crate) fn check(
         .required(table, "k", place, "k = 7")
         .and_then(|entry| {
             Some((
-                checker.count(entry, Dim::Plain, 1, MAX_K)? as usize,
+                checker.count(entry, Dim::Plain, 1, caps::MAX_COMPONENTS as u64)? as usize,
                 entry.value.span,
             ))
         });
@@ -51,7 +45,7 @@ pub(crate) fn check(
         c.scalar_in(e, Dim::Plain, 0.0, 1.0)
     });
     let seed = checker.optional(table, "seed", &mut ok, |c, e| {
-        c.count(e, Dim::Plain, 0, MAX_SEED)
+        c.count(e, Dim::Plain, 0, caps::MAX_SEED)
     });
     let cov_reg = checker.optional(table, "cov_reg", &mut ok, |c, e| {
         c.scalar_in(e, Dim::Plain, 0.0, MAX_COV_REG)
@@ -67,10 +61,10 @@ pub(crate) fn check(
 
     let em = table.and_then(|table| table.table("em"));
     let min_iter = checker.optional(em, "min_iter", &mut ok, |c, e| {
-        c.count(e, Dim::Plain, 0, MAX_ITERATIONS)
+        c.count(e, Dim::Plain, 0, caps::MAX_ITERATIONS as u64)
     });
     let max_iter = checker.optional(em, "max_iter", &mut ok, |c, e| {
-        c.count(e, Dim::Plain, 1, MAX_ITERATIONS)
+        c.count(e, Dim::Plain, 1, caps::MAX_ITERATIONS as u64)
     });
     if let (Some(min), Some(max), Some(entry)) =
         (min_iter, max_iter, em.and_then(|em| em.get("min_iter")))
@@ -96,11 +90,11 @@ pub(crate) fn check(
     let dt = dt?;
     let hsmm = table.and_then(|table| table.table("hsmm"));
     let d_max = checker.optional(hsmm, "d_max", &mut ok, |c, e| {
-        let steps = c.count(e, Dim::Duration { dt }, 1, MAX_STEPS)?;
+        let steps = c.count(e, Dim::Duration { dt }, 1, caps::MAX_STEPS as u64)?;
         Some((steps as usize, e.value.span))
     });
     let duration_floor = checker.optional(hsmm, "duration_floor", &mut ok, |c, e| {
-        c.scalar_in(e, Dim::Duration { dt }, 0.0, MAX_STEPS as f64)
+        c.scalar_in(e, Dim::Duration { dt }, 0.0, caps::MAX_STEPS as f64)
     });
     let duration_floor_span = hsmm
         .and_then(|hsmm| hsmm.get("duration_floor"))

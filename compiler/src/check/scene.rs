@@ -13,7 +13,7 @@ pub(crate) fn check(checker: &mut Checker<'_>, entry: &Entry) -> Option<Scene> {
     };
     let mut ok = true;
     let seed = checker.optional(Some(table), "seed", &mut ok, |c, e| {
-        c.count(e, Dim::Plain, 0, crate::check::model::MAX_SEED)
+        c.count(e, Dim::Plain, 0, taskc_runtime::caps::MAX_SEED)
     });
     let kind = match (table.get("valve"), table.get("pick_place")) {
         (Some(valve), Some(pick_place)) => {

@@ -6,8 +6,8 @@ use std::path::Path;
 
 use taskc_lang::Span;
 use taskc_lang::errors::suggest;
-use taskc_runtime::data::{self as rt, ColumnMap, CsvTable, pose_columns};
-use taskc_runtime::layout::Layout;
+use taskc_runtime::data::{self as rt, CsvTable, pose_columns};
+use taskc_runtime::plan::TaskSpec;
 use taskc_runtime::observations::Demonstration;
 
 use crate::errors::DataError;
@@ -66,8 +66,7 @@ fn needs(task: &Task) -> Vec<Need> {
 pub(crate) fn read_all(
     task: &Task,
     files: &[std::path::PathBuf],
-    layout: &Layout,
-    map: &ColumnMap,
+    spec: &TaskSpec,
     sink: &mut Sink<'_>,
 ) -> Option<Vec<Demonstration>> {
     let total: u64 = files
@@ -102,7 +101,7 @@ pub(crate) fn read_all(
             ok = false;
             report_time(task, problem, path, sink, &mut shared);
         }
-        match rt::demonstration(&table, layout, map, task.dt) {
+        match rt::demonstration(&table, spec) {
             // A reproduction starts at the first row and moves on: one row is no motion.
             Ok(demonstration) if demonstration.trajectory.ncols() < 2 => {
                 ok = false;
@@ -227,7 +226,7 @@ fn report(
             what: format!(
                 "`{}` holds more than the {} bytes one demonstration may have",
                 shown(&path),
-                rt::MAX_FILE_BYTES
+                taskc_runtime::caps::MAX_DEMO_FILE_BYTES
             ),
             help: "downsample the recording, or split it into demonstrations".to_string(),
         }),

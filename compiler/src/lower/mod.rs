@@ -10,20 +10,19 @@ pub mod settings;
 
 use std::path::{Path, PathBuf};
 
-use taskc_runtime::observations::Demonstration;
-use taskc_runtime::plan::{DemoFile, FORMAT_VERSION, Program, Role, TrainingPlan};
+use taskc_runtime::plan::{DemoFile, Demonstrations, FORMAT_VERSION, Program, Role, TaskSpec, TrainingPlan};
 
 use crate::check::{Compilation, LoadError, check_path};
 use crate::errors::DataError;
 use crate::source::{FileDiagnostic, FileId, Loader, SourceFile};
 use crate::task::Task;
 
-/// A task ready to execute: its plans and its demonstrations (all of them, in plan order).
+/// A task ready to execute: its plans and its demonstrations (all of them, by number).
 #[derive(Clone, Debug)]
 pub struct Lowered {
     pub plan: TrainingPlan,
     pub program: Program,
-    pub demonstrations: Vec<Demonstration>,
+    pub demonstrations: Demonstrations,
 }
 
 /// The outcome of compiling a task file: every file read and every diagnostic, and the
@@ -102,7 +101,7 @@ impl Sink<'_> {
 
     /// Reports an error located in a demonstration file, read again for the purpose.
     fn in_file(&mut self, path: &Path, error: impl FnOnce(&str) -> DataError) {
-        let text = taskc_runtime::input::read_text(path, taskc_runtime::data::MAX_FILE_BYTES)
+        let text = taskc_runtime::input::read_text(path, taskc_runtime::caps::MAX_DEMO_FILE_BYTES)
             .unwrap_or_default();
         let diagnostic = error(&text).into_diagnostic();
         self.files.push(SourceFile {
@@ -125,11 +124,15 @@ fn lower(task: &Task, sink: &mut Sink<'_>) -> Option<Lowered> {
     let roles = split(task, paths.len())
         .map_err(|errors| errors.into_iter().for_each(|error| sink.task(error)))
         .ok()?;
-    let layout = settings::layout(task);
-    let frames = settings::frames(task);
-    let columns = settings::columns(task);
-    let map = settings::column_map(&columns, &frames);
-    let demonstrations = data::read_all(task, &paths, &layout, &map, sink)?;
+    let spec = TaskSpec {
+        version: FORMAT_VERSION,
+        task: task.name.clone(),
+        dt: task.dt,
+        layout: settings::layout(task),
+        frames: settings::frames(task),
+        columns: settings::columns(task),
+    };
+    let demonstrations = data::read_all(task, &paths, &spec, sink)?;
     let lengths: Vec<usize> = demonstrations
         .iter()
         .map(|demo| demo.trajectory.ncols())
@@ -143,7 +146,7 @@ fn lower(task: &Task, sink: &mut Sink<'_>) -> Option<Lowered> {
     let model = settings::model_plan(task, &training)
         .map_err(|error| sink.task(error))
         .ok()?;
-    let controller = settings::controller_plan(task, &layout, &training, &lengths)
+    let controller = settings::controller_plan(task, &spec.layout, &training, &lengths)
         .map_err(|error| sink.task(error))
         .ok()?;
     let demos = paths
@@ -160,25 +163,17 @@ fn lower(task: &Task, sink: &mut Sink<'_>) -> Option<Lowered> {
         })
         .collect();
     let plan = TrainingPlan {
-        version: FORMAT_VERSION,
-        task: task.name.clone(),
-        dt: task.dt,
-        layout: layout.clone(),
-        frames: frames.clone(),
-        columns: columns.clone(),
+        spec: spec.clone(),
         demonstrations: demos,
         model,
     };
     let program = Program {
-        version: FORMAT_VERSION,
-        task: task.name.clone(),
-        dt: task.dt,
-        layout,
-        frames,
-        columns,
+        spec,
         controller,
         scene: scene::lower(task.scene.as_ref()),
     };
+    // The files are numbered 1 to N in order, so the demonstrations are too.
+    let demonstrations = (1..).zip(demonstrations).collect();
     Some(Lowered {
         plan,
         program,

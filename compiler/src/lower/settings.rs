@@ -2,24 +2,13 @@
 //! model and controller settings, the runtime's defaults filling what the file leaves out,
 //! and the checks of those settings against the demonstrations' sizes.
 
-use taskc_runtime::data::{self as rt, ColumnMap};
-use taskc_runtime::frames::Pose;
+use taskc_runtime::caps;
 use taskc_runtime::layout::{self, Layout};
-use taskc_runtime::plan::{
-    Bound, Columns, ControllerPlan, FramePlan, FrameSource, InitPlan, LimitsPlan, ModelPlan,
-    Solver, TopologyPlan,
-};
+use taskc_runtime::plan::{Bound, Columns, ControllerPlan, FramePlan, Init, Limits, ModelPlan, Solver};
 
 use crate::errors::DataError;
 use crate::task::{self, ControlWeight, LimitTarget, Task};
 
-/// The most memory training may be estimated to need (see [`training_bytes`]): 2 GiB, a
-/// quarter of a small workstation, and far above any task of the paper (the valve needs
-/// under 1 MiB, the whole-body dance about 30 MiB).
-pub const MAX_TRAINING_BYTES: u64 = 2 << 30;
-/// The longest demonstration, in rows: as long as the longest horizon and duration taskc
-/// plans over, the one bound on steps a task file's durations are checked against.
-pub const MAX_DEMO_ROWS: usize = crate::check::model::MAX_STEPS as usize;
 /// The largest dense system the batch LQT may build: (T x 2n)^2 values, 512 MiB.
 pub const MAX_BATCH_VALUES: usize = 1 << 26;
 /// The most values the time-varying Riccati gains may hold (T x 3n^2).
@@ -33,10 +22,7 @@ pub fn layout(task: &Task) -> Layout {
         .iter()
         .map(|block| layout::Block {
             name: block.name.clone(),
-            space: match block.space {
-                task::Space::Euclidean(n) => layout::Space::Euclidean(n),
-                task::Space::Quaternion => layout::Space::Quaternion,
-            },
+            space: block.space,
         })
         .collect();
     Layout::new(blocks, task.derivatives).expect("a checked task has a valid layout")
@@ -47,17 +33,7 @@ pub fn frames(task: &Task) -> Vec<FramePlan> {
         .iter()
         .map(|frame| FramePlan {
             name: frame.name.clone(),
-            source: match &frame.source {
-                task::FrameSource::Columns { prefix, varying } => FrameSource::Columns {
-                    prefix: prefix.clone(),
-                    varying: *varying,
-                },
-                task::FrameSource::Pose { position, quat } => FrameSource::Pose {
-                    pose: Pose::new(*position, *quat)
-                        .expect("a checked pose has a unit quaternion"),
-                },
-                task::FrameSource::Identity => FrameSource::Identity,
-            },
+            source: frame.source.clone(),
         })
         .collect()
 }
@@ -79,52 +55,23 @@ pub fn columns(task: &Task) -> Columns {
     }
 }
 
-/// How the runtime reads a demonstration of this task.
-pub fn column_map(columns: &Columns, frames: &[FramePlan]) -> ColumnMap {
-    ColumnMap {
-        values: columns.values.clone(),
-        rates: columns.rates.clone(),
-        frames: frames
-            .iter()
-            .map(|frame| match &frame.source {
-                FrameSource::Columns { prefix, varying } => rt::FrameSource::Columns {
-                    name: frame.name.clone(),
-                    prefix: prefix.clone(),
-                    varying: *varying,
-                },
-                FrameSource::Pose { pose } => rt::FrameSource::Constant(*pose),
-                FrameSource::Identity => rt::FrameSource::Identity,
-            })
-            .collect(),
-    }
-}
-
 /// The model plan: the runtime's defaults, overridden by the file; then K checked against
 /// the training demonstrations' lengths.
 pub fn model_plan(task: &Task, training_lengths: &[usize]) -> Result<ModelPlan, DataError> {
     let m = &task.model;
     let mut plan = ModelPlan::new(m.k);
-    set(&mut plan.alpha, m.alpha);
-    set(&mut plan.seed, m.seed);
-    set(&mut plan.cov_reg, m.cov_reg);
-    set(&mut plan.min_iter, m.min_iter);
-    set(&mut plan.max_iter, m.max_iter);
-    set(&mut plan.tol, m.tol);
-    set(&mut plan.b0, m.b0);
-    set(&mut plan.sweeps, m.sweeps);
+    let em = &mut plan.em;
+    set(&mut em.alpha, m.alpha);
+    set(&mut em.seed, m.seed);
+    set(&mut em.cov_reg, m.cov_reg);
+    set(&mut em.min_iter, m.min_iter);
+    set(&mut em.max_iter, m.max_iter);
+    set(&mut em.tol, m.tol);
+    set(&mut em.b0, m.b0);
+    set(&mut em.sweeps, m.sweeps);
+    set(&mut em.init, m.init);
+    set(&mut plan.topology, m.topology);
     set(&mut plan.duration_floor, m.duration_floor);
-    if let Some(init) = m.init {
-        plan.init = match init {
-            task::Init::KMeans => InitPlan::Kmeans,
-            task::Init::KBins => InitPlan::Kbins,
-        };
-    }
-    if let Some(topology) = m.topology {
-        plan.topology = match topology {
-            task::Topology::LeftRight => TopologyPlan::LeftRight,
-            task::Topology::Ergodic => TopologyPlan::Ergodic,
-        };
-    }
     plan.d_max = m.d_max.map(|(steps, _)| steps);
     check_lengths(task, training_lengths)?;
     check_components(task, &plan, training_lengths)?;
@@ -153,11 +100,11 @@ pub fn model_plan(task: &Task, training_lengths: &[usize]) -> Result<ModelPlan, 
 /// the longest of them.
 fn check_lengths(task: &Task, lengths: &[usize]) -> Result<(), DataError> {
     let longest = lengths.iter().copied().max().unwrap_or(0);
-    if longest > MAX_DEMO_ROWS {
+    if longest > caps::MAX_STEPS {
         return Err(DataError::Resource {
             span: task.demos.files_span,
             what: format!(
-                "a training demonstration has {longest} rows, more than the {MAX_DEMO_ROWS} steps taskc plans over"
+                "a training demonstration has {longest} rows, more than the {max_steps} steps taskc plans over", max_steps = caps::MAX_STEPS
             ),
             help: "downsample the recordings (and raise `dt` to match), or cut them into demonstrations".to_string(),
         });
@@ -186,7 +133,7 @@ fn set<T: Copy>(slot: &mut T, value: Option<T>) {
 }
 
 fn check_components(task: &Task, plan: &ModelPlan, lengths: &[usize]) -> Result<(), DataError> {
-    let (k, span) = (plan.k, task.model.k_span);
+    let (k, span) = (plan.em.k, task.model.k_span);
     let points: usize = lengths.iter().sum();
     if k > points {
         return Err(DataError::TooManyComponents {
@@ -196,7 +143,7 @@ fn check_components(task: &Task, plan: &ModelPlan, lengths: &[usize]) -> Result<
             help: format!("use at most {points} components, or train on more demonstrations"),
         });
     }
-    if plan.init == InitPlan::Kbins
+    if plan.em.init == Init::KBins
         && let Some(shortest) = lengths.iter().copied().min()
         && shortest < k
     {
@@ -209,8 +156,8 @@ fn check_components(task: &Task, plan: &ModelPlan, lengths: &[usize]) -> Result<
             help: format!("use at most {shortest} components, or `init = kmeans`"),
         });
     }
-    let bytes = training_bytes(task.frames.len(), k, points, task.dimension());
-    if bytes > MAX_TRAINING_BYTES {
+    let bytes = caps::training_bytes(task.frames.len(), k, points, task.dimension());
+    if bytes > caps::MAX_TRAINING_BYTES {
         return Err(DataError::Resource {
             span,
             what: format!(
@@ -221,29 +168,11 @@ fn check_components(task: &Task, plan: &ModelPlan, lengths: &[usize]) -> Result<
             ),
             help: format!(
                 "taskc trains within {}: reduce `k`, downsample the demonstrations, or use fewer frames",
-                gibibytes(MAX_TRAINING_BYTES)
+                gibibytes(caps::MAX_TRAINING_BYTES)
             ),
         });
     }
     Ok(())
-}
-
-/// An estimate of the memory one training run takes, in bytes: the datapoints seen from
-/// every frame (P x N x D, twice: the data and its centred copy), the responsibilities and
-/// the HMM's forward, backward and posterior variables (about six K x N), and each
-/// component's covariance with its factor, inverse and update in every frame (four
-/// P x K x D^2). Saturating, so that an absurd task gives a huge estimate, not an overflow.
-pub fn training_bytes(frames: usize, k: usize, points: usize, dim: usize) -> u64 {
-    let (p, k, n, d) = (frames as u64, k as u64, points as u64, dim as u64);
-    let data = p.saturating_mul(n).saturating_mul(d).saturating_mul(2);
-    let states = k.saturating_mul(n).saturating_mul(6);
-    let covariances = p
-        .saturating_mul(k)
-        .saturating_mul(d.saturating_mul(d))
-        .saturating_mul(4);
-    data.saturating_add(states)
-        .saturating_add(covariances)
-        .saturating_mul(8)
 }
 
 fn gibibytes(bytes: u64) -> String {
@@ -269,16 +198,8 @@ pub fn controller_plan(
     if let Some(weight) = &task.controller.r {
         plan.control_weight = control_weight(task, weight);
     }
-    if let Some(q_reg) = task.controller.q_reg {
-        plan.q_reg = q_reg;
-    }
-    if let Some(solver) = task.controller.solver {
-        plan.solver = match solver {
-            task::Solver::Riccati => Solver::Riccati,
-            task::Solver::Batch => Solver::Batch,
-            task::Solver::Qp => Solver::Qp,
-        };
-    }
+    set(&mut plan.q_reg, task.controller.q_reg);
+    set(&mut plan.solver, task.controller.solver);
     plan.limits = limits(task, layout);
     check_horizon(task, &plan, n, all_lengths)?;
     Ok(plan)
@@ -301,8 +222,8 @@ fn control_weight(task: &Task, weight: &ControlWeight) -> Vec<f64> {
     out
 }
 
-fn limits(task: &Task, layout: &Layout) -> LimitsPlan {
-    let mut plan = LimitsPlan::none(layout.value_dim());
+fn limits(task: &Task, layout: &Layout) -> Limits {
+    let mut plan = Limits::none(layout.value_dim());
     let offsets: Vec<usize> = layout
         .segments()
         .iter()
@@ -322,12 +243,8 @@ fn limits(task: &Task, layout: &Layout) -> LimitsPlan {
             LimitTarget::Rate => &mut plan.velocity,
             LimitTarget::Control => &mut plan.control,
         };
-        let finite = |value: f64| value.is_finite().then_some(value);
         for (c, (min, max)) in limit.min.iter().zip(&limit.max).enumerate() {
-            bounds[offsets[block] + c] = Bound {
-                min: finite(*min),
-                max: finite(*max),
-            };
+            bounds[offsets[block] + c] = Bound::between(*min, *max);
         }
     }
     plan
@@ -380,10 +297,10 @@ pub fn horizon_problem(
             help: format!("a horizon near {longest} steps reproduces the whole skill"),
         });
     }
-    if horizon > MAX_DEMO_ROWS {
+    if horizon > caps::MAX_STEPS {
         return Some(HorizonProblem::Resource {
             what: format!(
-                "a horizon of {horizon} steps, more than the {MAX_DEMO_ROWS} taskc plans over"
+                "a horizon of {horizon} steps, more than the {max_steps} taskc plans over", max_steps = caps::MAX_STEPS
             ),
             help: "give a shorter horizon with --horizon".to_string(),
         });

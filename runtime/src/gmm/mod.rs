@@ -12,97 +12,14 @@ use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::error::{SettingsError, TrainError};
+use crate::em::{self, Measured, Step, TrainingReport};
+use crate::error::TrainError;
 use crate::kmeans::{kbins, kmeans};
 use crate::observations::Observations;
+use crate::plan::{EmSettings, Init};
 pub use estep::{Evaluator, responsibilities};
 pub use mstep::m_step;
 pub use semi_tied::SemiTied;
-
-/// How the first responsibilities are found.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Init {
-    /// Seeded k-means++ and Lloyd iterations on the datapoints seen from all frames.
-    KMeans,
-    /// Every demonstration cut into K bins of equal duration.
-    KBins,
-}
-
-/// Settings of EM, with the defaults of [`EmSettings::new`].
-#[derive(Clone, Debug, PartialEq)]
-pub struct EmSettings {
-    /// Number of components K.
-    pub k: usize,
-    /// Tying factor of Eq. 10.
-    pub alpha: f64,
-    pub init: Init,
-    pub seed: u64,
-    /// Covariance regulariser (see [`mstep`]).
-    pub cov_reg: f64,
-    /// Iterations always run before convergence is tested.
-    pub min_iter: usize,
-    pub max_iter: usize,
-    /// EM stops when the objective per datapoint rises by less than this.
-    pub tol: f64,
-    /// B starts at `b0 I`.
-    pub b0: f64,
-    /// Row-by-row sweeps over B per EM iteration.
-    pub sweeps: usize,
-    /// Spread the E-step and the M-step over the rayon pool. The results are bit-identical
-    /// to a sequential run. It pays at the whole-body size (K = 75, D = 94: 9.5 -> 5.7 ms
-    /// per iteration on 2 cores); at the valve size (K = 7, D = 14, two frames) handing the
-    /// frames to the pool costs more than it saves (0.16 -> 0.22 ms).
-    pub parallel: bool,
-}
-
-impl EmSettings {
-    /// The defaults: semi-tied (alpha = 1), k-means seeded with 0, the author's EM limits
-    /// (5 to 100 iterations, tolerance 1e-4 on the average log-likelihood), regulariser 1e-5,
-    /// B = 0.1 I and one sweep per iteration as in the paper's code.
-    pub fn new(k: usize) -> EmSettings {
-        EmSettings {
-            k,
-            alpha: 1.0,
-            init: Init::KMeans,
-            seed: 0,
-            cov_reg: 1e-5,
-            min_iter: 5,
-            max_iter: 100,
-            tol: 1e-4,
-            b0: 0.1,
-            sweeps: 1,
-            parallel: false,
-        }
-    }
-
-    pub fn validate(&self) -> Result<(), SettingsError> {
-        if self.k == 0 {
-            return Err(SettingsError::NoComponents);
-        }
-        if !(0.0..=1.0).contains(&self.alpha) {
-            return Err(SettingsError::Alpha(self.alpha));
-        }
-        if !(self.cov_reg >= 0.0 && self.cov_reg.is_finite()) {
-            return Err(SettingsError::Regulariser(self.cov_reg));
-        }
-        if !(self.b0 > 0.0 && self.b0.is_finite()) {
-            return Err(SettingsError::InitialScale(self.b0));
-        }
-        if self.sweeps == 0 {
-            return Err(SettingsError::Sweeps);
-        }
-        if self.tol.is_nan() || self.tol <= 0.0 {
-            return Err(SettingsError::Tolerance(self.tol));
-        }
-        if self.max_iter == 0 || self.max_iter < self.min_iter {
-            return Err(SettingsError::Iterations {
-                min: self.min_iter,
-                max: self.max_iter,
-            });
-        }
-        Ok(())
-    }
-}
 
 /// One frame's view of the components.
 #[derive(Clone, Debug, PartialEq)]
@@ -219,69 +136,6 @@ impl TpGmm {
     }
 }
 
-/// Whether EM stops after `iterations` iterations, once `min_iter` have run: `Converged`
-/// when the objective per datapoint changed by less than the tolerance in the last one
-/// (either way), `Decreased` when it fell by the tolerance or more. Both stop training, as
-/// any change below the tolerance always has; they differ only in what the report says.
-/// This is the stopping rule of the mixture's EM and of Baum-Welch alike.
-pub(crate) fn convergence(
-    objective: &[f64],
-    iterations: usize,
-    settings: &EmSettings,
-) -> Option<Termination> {
-    match objective {
-        [.., before, last] if iterations >= settings.min_iter => {
-            let change = last - before;
-            if change.abs() < settings.tol {
-                Some(Termination::Converged { change })
-            } else if change < 0.0 {
-                Some(Termination::Decreased { change })
-            } else {
-                None
-            }
-        }
-        _ => None,
-    }
-}
-
-/// Why EM stopped.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Termination {
-    /// The objective per datapoint changed by less than the tolerance in the last
-    /// iteration. `change` is that change, and may be negative: a fall smaller than the
-    /// tolerance, from rounding, or from an M-step that only approximately maximises (the
-    /// sweeps over B).
-    Converged {
-        change: f64,
-    },
-    /// The objective per datapoint fell by the tolerance or more in the last iteration
-    /// (`change` is negative): exact EM cannot do that, so the model has reached the limit
-    /// of its arithmetic; training stopped with the model last measured.
-    Decreased {
-        change: f64,
-    },
-    MaxIterations,
-    /// Baum-Welch only: re-estimating would leave this state (1-based) without data, so
-    /// training kept the model before that step.
-    LostSupport {
-        component: usize,
-    },
-}
-
-/// What training did.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TrainingReport {
-    /// Average log-likelihood per datapoint of the parameters after each M-step, starting
-    /// with those of the initialisation.
-    pub log_likelihood: Vec<f64>,
-    /// The same with the regulariser's penalty (see [`mstep`]): what EM increases.
-    pub objective: Vec<f64>,
-    /// EM iterations (M-steps after the initial one).
-    pub iterations: usize,
-    pub termination: Termination,
-    pub seconds: f64,
-}
-
 /// The log-likelihood and the objective (the log-likelihood with the regulariser's penalty
 /// in every datapoint's density) of a model, each per datapoint, with the
 /// responsibilities of the objective.
@@ -373,40 +227,25 @@ pub fn train_reporting(
     on_iteration: &mut dyn FnMut(usize, f64),
 ) -> Result<(TpGmm, TrainingReport), TrainError> {
     let started = Instant::now();
-    let mut model = initial_model(data, settings)?;
-    let mut log_likelihood = Vec::new();
-    let mut objective = Vec::new();
-    let mut termination = Termination::MaxIterations;
-    let mut iterations = 0;
-    loop {
-        let measured = expectation(data, &model, settings, iterations)?;
-        log_likelihood.push(measured.log_likelihood);
-        objective.push(measured.objective);
-        on_iteration(iterations, measured.objective);
-        if let Some(converged) = convergence(&objective, iterations, settings) {
-            termination = converged;
-            break;
-        }
-        if iterations == settings.max_iter {
-            break;
-        }
-        iterations += 1;
-        model = mstep::m_step(
-            data,
-            &measured.responsibilities,
-            settings,
-            Some(&model),
-            iterations,
-        )?;
-    }
+    let start = initial_model(data, settings)?;
+    let (mut model, report) = em::run(
+        settings,
+        start,
+        started,
+        |model, iteration| {
+            let measured = expectation(data, model, settings, iteration)?;
+            Ok(Measured {
+                log_likelihood: measured.log_likelihood,
+                objective: measured.objective,
+                posterior: measured.responsibilities,
+            })
+        },
+        |model, responsibilities, iteration| {
+            mstep::m_step(data, &responsibilities, settings, Some(model), iteration).map(Step::Next)
+        },
+        on_iteration,
+    )?;
     model.compose_covariances();
-    let report = TrainingReport {
-        log_likelihood,
-        objective,
-        iterations,
-        termination,
-        seconds: started.elapsed().as_secs_f64(),
-    };
     Ok((model, report))
 }
 
@@ -435,56 +274,5 @@ fn with_regulariser(error: TrainError, settings: &EmSettings) -> TrainError {
             cov_reg: settings.cov_reg,
         },
         other => other,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn after(objective: &[f64]) -> Option<Termination> {
-        let settings = EmSettings::new(2);
-        convergence(objective, settings.min_iter, &settings)
-    }
-
-    #[test]
-    fn the_reason_to_stop_says_which_way_the_objective_went() {
-        // A rise below the tolerance (1e-4), and a fall below it: both converged, with the
-        // sign kept, as in the trace.
-        assert_eq!(
-            after(&[-2.0, -1.0, -1.0 + 5e-5]),
-            Some(Termination::Converged {
-                change: (-1.0 + 5e-5) - -1.0
-            })
-        );
-        assert_eq!(
-            after(&[-1.0, -1.0 - 1.89e-5]),
-            Some(Termination::Converged {
-                change: (-1.0 - 1.89e-5) - -1.0
-            })
-        );
-        // A fall of the tolerance or more is not convergence; EM still stops.
-        assert_eq!(
-            after(&[-1.0, -1.5]),
-            Some(Termination::Decreased { change: -0.5 })
-        );
-        assert_eq!(
-            after(&[-1.0, -1.0 - 2e-4]),
-            Some(Termination::Decreased {
-                change: (-1.0 - 2e-4) - -1.0
-            })
-        );
-        // A rise of the tolerance or more goes on; so does anything before min_iter.
-        assert_eq!(after(&[-1.0, -0.5]), None);
-        let settings = EmSettings::new(2);
-        assert_eq!(
-            convergence(&[-1.0, -1.5], settings.min_iter - 1, &settings),
-            None
-        );
-        // The stopping rule is the old one: stop exactly when the change is below tol.
-        for change in [-1.0, -1e-4, -5e-5, 0.0, 5e-5, 1e-4, 1.0] {
-            let stops = after(&[0.0, change]).is_some();
-            assert_eq!(stops, change < settings.tol, "{change}");
-        }
     }
 }

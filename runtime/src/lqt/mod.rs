@@ -41,6 +41,7 @@ use thiserror::Error;
 
 use crate::gaussian::Gaussian;
 use crate::layout::Layout;
+pub use crate::plan::{Bound, Limits};
 
 #[derive(Clone, Debug, PartialEq, Error)]
 pub enum LqtError {
@@ -77,6 +78,34 @@ pub enum LqtError {
         "the QP solver stopped without a solution ({0}); loosen the limits or raise the iteration limit"
     )]
     Solver(String),
+}
+
+impl crate::error::Coded for LqtError {
+    fn code(&self) -> &'static str {
+        match self {
+            LqtError::NotPositiveDefinite { .. } => "E0408",
+            LqtError::ControlWeight => "E0409",
+            LqtError::Shape { .. } | LqtError::Horizon => "E0410",
+            LqtError::EmptyLimit { .. } => "E0411",
+            LqtError::StartOutsideLimits { .. } => "E0412",
+            LqtError::Infeasible => "E0413",
+            LqtError::Solver(_) => "E0414",
+        }
+    }
+
+    fn subject(&self) -> crate::error::Subject {
+        use crate::error::Subject;
+        match self {
+            LqtError::NotPositiveDefinite { .. } => Subject::key("controller", "q_reg"),
+            LqtError::ControlWeight => Subject::key("controller", "r"),
+            LqtError::Shape { .. } => Subject::section("state"),
+            LqtError::Horizon => Subject::key("controller", "horizon"),
+            LqtError::EmptyLimit { .. }
+            | LqtError::StartOutsideLimits { .. }
+            | LqtError::Infeasible
+            | LqtError::Solver(_) => Subject::key("controller", "limits"),
+        }
+    }
 }
 
 /// The discrete double integrator of `coordinates` unit masses.
@@ -238,64 +267,42 @@ pub struct Solution {
     pub cost: f64,
 }
 
-/// Box limits per coordinate, `(min, max)`, infinite where a side is free: on the positions
-/// (the blocks' values), the velocities (their rates) and the controls (accelerations).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Limits {
-    pub position: Vec<(f64, f64)>,
-    pub velocity: Vec<(f64, f64)>,
-    pub control: Vec<(f64, f64)>,
-}
-
-impl Limits {
-    /// No limit on any of `n` coordinates.
-    pub fn none(n: usize) -> Limits {
-        let free = vec![(f64::NEG_INFINITY, f64::INFINITY); n];
-        Limits {
-            position: free.clone(),
-            velocity: free.clone(),
-            control: free,
-        }
-    }
-
-    /// Every `min <= max`, and the start state within the limits.
-    pub fn check(&self, start: &DVector<f64>) -> Result<(), LqtError> {
-        let n = self.position.len();
-        for (what, bounds) in [
-            ("position", &self.position),
-            ("velocity", &self.velocity),
-            ("control", &self.control),
-        ] {
-            for (coordinate, &(min, max)) in bounds.iter().enumerate() {
-                if min.is_nan() || max.is_nan() || min > max {
-                    return Err(LqtError::EmptyLimit {
-                        coordinate,
-                        what,
-                        min,
-                        max,
-                    });
-                }
+/// Every `min <= max` of `limits` (the plan's box limits on the positions, velocities and
+/// controls), and the start state within those on positions and velocities.
+pub fn check_limits(limits: &Limits, start: &DVector<f64>) -> Result<(), LqtError> {
+    let n = limits.position.len();
+    for (what, bounds) in limits.kinds() {
+        for (coordinate, bound) in bounds.iter().enumerate() {
+            let (min, max) = bound.pair();
+            if min.is_nan() || max.is_nan() || min > max {
+                return Err(LqtError::EmptyLimit {
+                    coordinate,
+                    what,
+                    min,
+                    max,
+                });
             }
         }
-        for (what, bounds, offset) in [
-            ("position", &self.position, 0),
-            ("velocity", &self.velocity, n),
-        ] {
-            for (coordinate, &(min, max)) in bounds.iter().enumerate() {
-                let value = start[offset + coordinate];
-                if value < min || value > max {
-                    return Err(LqtError::StartOutsideLimits {
-                        coordinate,
-                        what,
-                        value,
-                        min,
-                        max,
-                    });
-                }
+    }
+    for (what, bounds, offset) in [
+        ("position", &limits.position, 0),
+        ("velocity", &limits.velocity, n),
+    ] {
+        for (coordinate, bound) in bounds.iter().enumerate() {
+            let (min, max) = bound.pair();
+            let value = start[offset + coordinate];
+            if value < min || value > max {
+                return Err(LqtError::StartOutsideLimits {
+                    coordinate,
+                    what,
+                    value,
+                    min,
+                    max,
+                });
             }
         }
-        Ok(())
     }
+    Ok(())
 }
 
 /// Each quaternion block of every state (2n x T, positions first as in the layout's values)

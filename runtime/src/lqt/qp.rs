@@ -222,17 +222,17 @@ fn constraints(
     }
     for t in 1..horizon {
         for i in 0..n {
-            if let Some(row) = rows.limit(limits.position[i]) {
+            if let Some(row) = rows.limit(limits.position[i].pair()) {
                 rows.a.push(row, layout.position(t) + i, 1.0);
             }
-            if let Some(row) = rows.limit(limits.velocity[i]) {
+            if let Some(row) = rows.limit(limits.velocity[i].pair()) {
                 rows.a.push(row, layout.velocity(t) + i, 1.0);
             }
         }
     }
     for t in 0..horizon - 1 {
         for i in 0..n {
-            if let Some(row) = rows.limit(limits.control[i]) {
+            if let Some(row) = rows.limit(limits.control[i].pair()) {
                 rows.a.push(row, layout.velocity(t + 1) + i, 1.0 / dt);
                 rows.a.push(row, layout.velocity(t) + i, -1.0 / dt);
             }
@@ -277,7 +277,7 @@ impl QpTracker {
                 found: limits.position.len(),
             });
         }
-        limits.check(start)?;
+        crate::lqt::check_limits(limits, start)?;
         let layout = Layout {
             n,
             horizon: tracking.reference.horizon(),
@@ -357,7 +357,7 @@ impl QpTracker {
     /// Re-solves from a new start state, starting OSQP from the last solution.
     pub fn resolve(&mut self, start: &DVector<f64>) -> Result<Solution, LqtError> {
         let n = self.layout.n;
-        self.limits.check(start)?;
+        crate::lqt::check_limits(&self.limits, start)?;
         for i in 0..2 * n {
             self.lower[i] = start[i];
             self.upper[i] = start[i];
@@ -383,15 +383,15 @@ impl QpTracker {
             |value: f64, (min, max): (f64, f64)| value < min - TOLERANCE || value > max + TOLERANCE;
         for column in solution.states.column_iter() {
             for i in 0..n {
-                if outside(column[i], self.limits.position[i])
-                    || outside(column[n + i], self.limits.velocity[i])
+                if outside(column[i], self.limits.position[i].pair())
+                    || outside(column[n + i], self.limits.velocity[i].pair())
                 {
                     return Err(LqtError::Solver("the solution breaks a state limit".into()));
                 }
             }
         }
         for column in solution.controls.column_iter() {
-            if (0..n).any(|i| outside(column[i], self.limits.control[i])) {
+            if (0..n).any(|i| outside(column[i], self.limits.control[i].pair())) {
                 return Err(LqtError::Solver(
                     "the solution breaks a control limit".into(),
                 ));

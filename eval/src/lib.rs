@@ -1,0 +1,16 @@
+//! The evaluation layer of taskc (`taskc-eval`): what measures a skill rather than executes
+//! it. It sits above the runtime's [`taskc_runtime::skill`] (training and reproduction) and
+//! the simulator [`taskc_sim`] (execution and the scenes' checks), which know nothing of it
+//! nor of each other.
+//!
+//! - [`table`]: Table I, the errors, parameter counts and times of every tying factor;
+//! - [`scene_run`]: a skill executed in its scene, and the success rates over situations it
+//!   was not shown.
+
+#![forbid(unsafe_code)]
+
+pub mod scene_run;
+pub mod table;
+
+pub use scene_run::{SceneRun, SuccessRates, run_scene, success_rates};
+pub use table::{EvalError, EvalRow, evaluate, evaluate_alpha, evaluate_with};

@@ -1,0 +1,225 @@
+//! Table I (Sec. IV-B): every tying factor trained on the training demonstrations, every
+//! demonstration reproduced from its own frames and first state, the mean squared errors,
+//! the covariance parameter counts, the training times, and with `trials` the success rates
+//! in the task's scene.
+
+use taskc_runtime::error::TrainError;
+use taskc_runtime::frames::align_point;
+use taskc_runtime::layout::Layout;
+use taskc_runtime::model_file::{ModelFile, ModelFileError};
+use taskc_runtime::observations::Demonstration;
+use taskc_runtime::error::PlanError;
+use taskc_runtime::plan::{Demonstrations, Program, Role, TrainingPlan};
+use taskc_runtime::skill::{self, Reproduction, RunError, Skill, situation_of};
+use taskc_sim::SimError;
+use thiserror::Error;
+
+use crate::scene_run;
+
+/// One row of an evaluation.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct EvalRow {
+    pub alpha: f64,
+    pub train_mse: f64,
+    pub test_mse: f64,
+    pub cov_params: usize,
+    pub train_seconds: f64,
+    pub iterations: usize,
+    /// With trials in a scene: the share of random situations inside the demonstrated
+    /// range that succeeded, and beyond it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub success_inside: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub success_beyond: Option<f64>,
+}
+
+/// The mean squared error of a reproduction against its demonstration, as the author
+/// defines it: the mean over time steps and over the layout's values (positions and
+/// quaternion coefficients, not rates). Each reproduced quaternion is compared in the
+/// demonstration's hemisphere, since `q` and `-q` are one orientation.
+pub fn mse(layout: &Layout, demonstration: &Demonstration, reproduction: &Reproduction) -> f64 {
+    let n = layout.value_dim();
+    let steps = demonstration
+        .trajectory
+        .ncols()
+        .min(reproduction.states.ncols());
+    let mut sum = 0.0;
+    for t in 0..steps {
+        let demo: Vec<f64> = demonstration
+            .trajectory
+            .column(t)
+            .iter()
+            .copied()
+            .take(n)
+            .collect();
+        let mut reproduced: Vec<f64> = reproduction
+            .states
+            .column(t)
+            .iter()
+            .copied()
+            .take(n)
+            .collect();
+        let values_only = Layout::new(layout.blocks().to_vec(), 0).expect("valid layout");
+        align_point(&values_only, &mut reproduced, &demo);
+        sum += demo
+            .iter()
+            .zip(&reproduced)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>();
+    }
+    sum / (n * steps) as f64
+}
+
+/// Table I: [`evaluate_alpha`] for each tying factor. A tying factor that fails (training
+/// loses a component, a reproduction fails) gives its error in its place, so that the
+/// others are still measured.
+pub fn evaluate(
+    plan: &TrainingPlan,
+    program: &Program,
+    demonstrations: &Demonstrations,
+    alphas: &[f64],
+    trials: usize,
+) -> Vec<(f64, Result<EvalRow, EvalError>)> {
+    evaluate_with(plan, program, demonstrations, alphas, trials, &mut |_| {})
+}
+
+/// [`evaluate`], telling `progress` of every step done: one per training, one per trial.
+pub fn evaluate_with(
+    plan: &TrainingPlan,
+    program: &Program,
+    demonstrations: &Demonstrations,
+    alphas: &[f64],
+    trials: usize,
+    progress: &mut dyn FnMut(&str),
+) -> Vec<(f64, Result<EvalRow, EvalError>)> {
+    alphas
+        .iter()
+        .map(|&alpha| {
+            let row = evaluate_alpha(plan, program, demonstrations, alpha, trials, progress);
+            (alpha, row)
+        })
+        .collect()
+}
+
+/// One row of Table I: train on the training demonstrations with tying factor `alpha`,
+/// reproduce every demonstration of both splits from its own frames and first state over
+/// its own length, and report the mean squared errors (averaged over demonstrations), the
+/// covariance parameter count, the training time and the EM iterations; with `trials`, also
+/// the success rates in the task's scene.
+pub fn evaluate_alpha(
+    plan: &TrainingPlan,
+    program: &Program,
+    demonstrations: &Demonstrations,
+    alpha: f64,
+    trials: usize,
+    progress: &mut dyn FnMut(&str),
+) -> Result<EvalRow, EvalError> {
+    let started = std::time::Instant::now();
+    let skill = skill::train(plan, demonstrations, Some(alpha))?;
+    let train_seconds = started.elapsed().as_secs_f64();
+    let skill = as_written(plan, &skill)?;
+    progress(&format!("alpha {alpha}: trained"));
+    let mut errors = [Vec::new(), Vec::new()];
+    let used = plan
+        .with_role(demonstrations, Role::Train)?
+        .into_iter()
+        .chain(plan.with_role(demonstrations, Role::Test)?);
+    for (file, demo) in used {
+        let reproduction = skill::reproduce(
+            program,
+            &skill.hsmm,
+            &situation_of(demo, 1),
+            demo.trajectory.ncols(),
+        )?;
+        let bucket = usize::from(file.role == Role::Test);
+        errors[bucket].push(mse(&plan.spec.layout, demo, &reproduction));
+    }
+    let mean = |values: &[f64]| {
+        if values.is_empty() {
+            f64::NAN
+        } else {
+            values.iter().sum::<f64>() / values.len() as f64
+        }
+    };
+    let rates = match (&program.scene, trials) {
+        (Some(scene), 1..) => {
+            let training: Vec<&Demonstration> = plan
+                .with_role(demonstrations, Role::Train)?
+                .into_iter()
+                .map(|(_, demo)| demo)
+                .collect();
+            let seed = scene.seed();
+            Some(scene_run::success_rates(
+                program,
+                &skill.hsmm,
+                scene,
+                &training,
+                trials,
+                seed,
+                &mut |done| progress(&format!("alpha {alpha}: trial {done} of {}", 2 * trials)),
+            )?)
+        }
+        _ => None,
+    };
+    let model = &skill.hsmm.hmm.emissions;
+    Ok(EvalRow {
+        alpha,
+        train_mse: mean(&errors[0]),
+        test_mse: mean(&errors[1]),
+        cov_params: taskc_runtime::metrics::covariance_parameters(
+            model.frames.len(),
+            model.components(),
+            model.dim(),
+            alpha,
+        ),
+        train_seconds,
+        iterations: skill.mixture_report.iterations + skill.hmm_report.iterations,
+        success_inside: rates.map(|r| r.inside),
+        success_beyond: rates.map(|r| r.beyond),
+    })
+}
+
+/// The skill as `taskc run` would read it back from its model file: written, read and
+/// checked with the same checks, so that an evaluation never measures a model that `run`
+/// would refuse. The file keeps every bit, so the skill is the same.
+fn as_written(plan: &TrainingPlan, skill: &Skill) -> Result<Skill, ModelFileError> {
+    let frames: Vec<String> = plan.spec.frames.iter().map(|frame| frame.name.clone()).collect();
+    let file = ModelFile::from_skill(&plan.spec.task, &plan.spec.layout, &frames, skill);
+    ModelFile::read(&file.to_json(), &plan.spec.task, &plan.spec.layout, &frames)
+}
+
+#[derive(Clone, Debug, PartialEq, Error)]
+pub enum EvalError {
+    #[error(transparent)]
+    Train(#[from] TrainError),
+    #[error("training gave a model that taskc cannot use: {0}")]
+    Model(#[from] ModelFileError),
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+    #[error(transparent)]
+    Run(#[from] RunError),
+    #[error(transparent)]
+    Sim(#[from] SimError),
+}
+
+impl taskc_runtime::Coded for EvalError {
+    fn code(&self) -> &'static str {
+        match self {
+            EvalError::Train(error) => error.code(),
+            EvalError::Model(_) => "E0313",
+            EvalError::Plan(error) => error.code(),
+            EvalError::Run(error) => error.code(),
+            EvalError::Sim(error) => error.code(),
+        }
+    }
+
+    fn subject(&self) -> taskc_runtime::Subject {
+        match self {
+            EvalError::Train(error) => error.subject(),
+            EvalError::Model(_) => taskc_runtime::Subject::section("model"),
+            EvalError::Plan(error) => error.subject(),
+            EvalError::Run(error) => error.subject(),
+            EvalError::Sim(error) => error.subject(),
+        }
+    }
+}

@@ -1,0 +1,185 @@
+//! The one EM driver, shared by the mixture's EM (Alg. 1) and Baum-Welch (Sec. III-A):
+//! measure the model (E-step), stop by the rule of [`convergence`] or at `max_iter`, else
+//! re-estimate (M-step) and go on. Each caller supplies its E-step and M-step; the driver
+//! keeps the trace and says why it stopped, as argmin's solvers report a termination
+//! reason.
+
+use std::time::Instant;
+
+use crate::error::TrainError;
+use crate::plan::EmSettings;
+
+/// What an E-step measured: the posterior the M-step needs, and the model's log-likelihood
+/// and objective per datapoint.
+pub struct Measured<P> {
+    pub posterior: P,
+    pub log_likelihood: f64,
+    pub objective: f64,
+}
+
+/// What an M-step gives: the next model, or a reason to stop with the current one.
+pub enum Step<M> {
+    Next(M),
+    Stop(Termination),
+}
+
+/// Whether EM stops after `iterations` iterations, once `min_iter` have run: `Converged`
+/// when the objective per datapoint changed by less than the tolerance in the last one
+/// (either way), `Decreased` when it fell by the tolerance or more. Both stop training, as
+/// any change below the tolerance always has; they differ only in what the report says.
+/// This is the stopping rule of the mixture's EM and of Baum-Welch alike.
+pub fn convergence(
+    objective: &[f64],
+    iterations: usize,
+    settings: &EmSettings,
+) -> Option<Termination> {
+    match objective {
+        [.., before, last] if iterations >= settings.min_iter => {
+            let change = last - before;
+            if change.abs() < settings.tol {
+                Some(Termination::Converged { change })
+            } else if change < 0.0 {
+                Some(Termination::Decreased { change })
+            } else {
+                None
+            }
+        }
+        _ => None,
+    }
+}
+
+/// Why EM stopped.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Termination {
+    /// The objective per datapoint changed by less than the tolerance in the last
+    /// iteration. `change` is that change, and may be negative: a fall smaller than the
+    /// tolerance, from rounding, or from an M-step that only approximately maximises (the
+    /// sweeps over B).
+    Converged {
+        change: f64,
+    },
+    /// The objective per datapoint fell by the tolerance or more in the last iteration
+    /// (`change` is negative): exact EM cannot do that, so the model has reached the limit
+    /// of its arithmetic; training stopped with the model last measured.
+    Decreased {
+        change: f64,
+    },
+    MaxIterations,
+    /// Baum-Welch only: re-estimating would leave this state (1-based) without data, so
+    /// training kept the model before that step.
+    LostSupport {
+        component: usize,
+    },
+}
+
+/// What training did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrainingReport {
+    /// Average log-likelihood per datapoint of the parameters after each M-step, starting
+    /// with those of the initialisation.
+    pub log_likelihood: Vec<f64>,
+    /// The same with the regulariser's penalty (see [`crate::gmm::mstep`]): what EM increases.
+    pub objective: Vec<f64>,
+    /// EM iterations (M-steps after the initial one).
+    pub iterations: usize,
+    pub termination: Termination,
+    pub seconds: f64,
+}
+
+/// EM from `start` (built since `started`): `expect` measures a model at an iteration,
+/// `maximise` re-estimates it from the posterior for the next iteration; `on_iteration`
+/// hears each measured objective. The model returned is the one last measured.
+pub fn run<M, P>(
+    settings: &EmSettings,
+    start: M,
+    started: Instant,
+    mut expect: impl FnMut(&M, usize) -> Result<Measured<P>, TrainError>,
+    mut maximise: impl FnMut(&M, P, usize) -> Result<Step<M>, TrainError>,
+    on_iteration: &mut dyn FnMut(usize, f64),
+) -> Result<(M, TrainingReport), TrainError> {
+    let mut model = start;
+    let mut log_likelihood = Vec::new();
+    let mut objective = Vec::new();
+    let mut termination = Termination::MaxIterations;
+    let mut iterations = 0;
+    loop {
+        let measured = expect(&model, iterations)?;
+        log_likelihood.push(measured.log_likelihood);
+        objective.push(measured.objective);
+        on_iteration(iterations, measured.objective);
+        if let Some(converged) = convergence(&objective, iterations, settings) {
+            termination = converged;
+            break;
+        }
+        if iterations == settings.max_iter {
+            break;
+        }
+        match maximise(&model, measured.posterior, iterations + 1)? {
+            Step::Next(next) => model = next,
+            Step::Stop(reason) => {
+                termination = reason;
+                break;
+            }
+        }
+        iterations += 1;
+    }
+    let report = TrainingReport {
+        log_likelihood,
+        objective,
+        iterations,
+        termination,
+        seconds: started.elapsed().as_secs_f64(),
+    };
+    Ok((model, report))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn after(objective: &[f64]) -> Option<Termination> {
+        let settings = EmSettings::new(2);
+        convergence(objective, settings.min_iter, &settings)
+    }
+
+    #[test]
+    fn the_reason_to_stop_says_which_way_the_objective_went() {
+        // A rise below the tolerance (1e-4), and a fall below it: both converged, with the
+        // sign kept, as in the trace.
+        assert_eq!(
+            after(&[-2.0, -1.0, -1.0 + 5e-5]),
+            Some(Termination::Converged {
+                change: (-1.0 + 5e-5) - -1.0
+            })
+        );
+        assert_eq!(
+            after(&[-1.0, -1.0 - 1.89e-5]),
+            Some(Termination::Converged {
+                change: (-1.0 - 1.89e-5) - -1.0
+            })
+        );
+        // A fall of the tolerance or more is not convergence; EM still stops.
+        assert_eq!(
+            after(&[-1.0, -1.5]),
+            Some(Termination::Decreased { change: -0.5 })
+        );
+        assert_eq!(
+            after(&[-1.0, -1.0 - 2e-4]),
+            Some(Termination::Decreased {
+                change: (-1.0 - 2e-4) - -1.0
+            })
+        );
+        // A rise of the tolerance or more goes on; so does anything before min_iter.
+        assert_eq!(after(&[-1.0, -0.5]), None);
+        let settings = EmSettings::new(2);
+        assert_eq!(
+            convergence(&[-1.0, -1.5], settings.min_iter - 1, &settings),
+            None
+        );
+        // The stopping rule is the old one: stop exactly when the change is below tol.
+        for change in [-1.0, -1e-4, -5e-5, 0.0, 5e-5, 1e-4, 1.0] {
+            let stops = after(&[0.0, change]).is_some();
+            assert_eq!(stops, change < settings.tol, "{change}");
+        }
+    }
+}

@@ -1,0 +1,152 @@
+//! The controller that reproduces the skill: LQT's horizon, weights, solver and box limits.
+//! The LQT solvers read these types as they are.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::PlanError;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Solver {
+    /// The backward Riccati recursion of Eq. 19 (unconstrained).
+    Riccati,
+    /// The batch least-squares solution over the whole horizon (unconstrained).
+    Batch,
+    /// The batch problem with the box limits, through OSQP.
+    Qp,
+}
+
+impl Solver {
+    /// The name a task file uses.
+    pub fn name(self) -> &'static str {
+        match self {
+            Solver::Riccati => "riccati",
+            Solver::Batch => "batch",
+            Solver::Qp => "qp",
+        }
+    }
+}
+
+/// One bound; `None` is no bound on that side.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Bound {
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+}
+
+impl Bound {
+    pub const FREE: Bound = Bound {
+        min: None,
+        max: None,
+    };
+
+    /// `min <= x <= max`; an infinite side is no bound.
+    pub fn between(min: f64, max: f64) -> Bound {
+        let finite = |value: f64| (!value.is_infinite()).then_some(value);
+        Bound {
+            min: finite(min),
+            max: finite(max),
+        }
+    }
+
+    /// The bound as `(min, max)`, infinite where there is none.
+    pub fn pair(self) -> (f64, f64) {
+        (
+            self.min.unwrap_or(f64::NEG_INFINITY),
+            self.max.unwrap_or(f64::INFINITY),
+        )
+    }
+}
+
+/// Box limits per coordinate of the layout's values (n coordinates each), SI units.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Limits {
+    pub position: Vec<Bound>,
+    pub velocity: Vec<Bound>,
+    pub control: Vec<Bound>,
+}
+
+impl Limits {
+    /// No limit on any of `n` coordinates.
+    pub fn none(n: usize) -> Limits {
+        Limits {
+            position: vec![Bound::FREE; n],
+            velocity: vec![Bound::FREE; n],
+            control: vec![Bound::FREE; n],
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.kinds().iter().all(|(_, bounds)| bounds.iter().all(|b| *b == Bound::FREE))
+    }
+
+    /// The three kinds of limit with their names.
+    pub fn kinds(&self) -> [(&'static str, &[Bound]); 3] {
+        [
+            ("position", &self.position),
+            ("velocity", &self.velocity),
+            ("control", &self.control),
+        ]
+    }
+}
+
+/// The controller that reproduces the skill.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ControllerPlan {
+    /// Steps.
+    pub horizon: usize,
+    /// The diagonal of R, one weight per coordinate of the layout's values.
+    pub control_weight: Vec<f64>,
+    /// lambda in `Q_t = (Sigma^_t + lambda I)^-1`.
+    pub q_reg: f64,
+    pub solver: Solver,
+    pub limits: Limits,
+}
+
+impl ControllerPlan {
+    /// The defaults for a layout with `coordinates` values and a horizon: R = 9 I (the
+    /// paper's setting), lambda = 2e-3 (the author's code), the Riccati solver, no limits.
+    pub fn new(coordinates: usize, horizon: usize) -> ControllerPlan {
+        ControllerPlan {
+            horizon,
+            control_weight: vec![9.0; coordinates],
+            q_reg: 2e-3,
+            solver: Solver::Riccati,
+            limits: Limits::none(coordinates),
+        }
+    }
+
+    /// The settings fit a layout of `n` value coordinates and are in range.
+    pub fn check(&self, n: usize) -> Result<(), PlanError> {
+        if !(2..=crate::caps::MAX_STEPS).contains(&self.horizon) {
+            return Err(PlanError::Horizon(self.horizon));
+        }
+        if self.control_weight.len() != n {
+            return Err(PlanError::Coordinates {
+                what: "control_weight",
+                found: self.control_weight.len(),
+                expected: n,
+            });
+        }
+        if let Some(&weight) = self
+            .control_weight
+            .iter()
+            .find(|w| !(w.is_finite() && **w > 0.0))
+        {
+            return Err(PlanError::ControlWeight(weight));
+        }
+        if !(self.q_reg.is_finite() && self.q_reg >= 0.0) {
+            return Err(PlanError::QReg(self.q_reg));
+        }
+        for (what, bounds) in self.limits.kinds() {
+            if bounds.len() != n {
+                return Err(PlanError::Coordinates {
+                    what,
+                    found: bounds.len(),
+                    expected: n,
+                });
+            }
+        }
+        Ok(())
+    }
+}

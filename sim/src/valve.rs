@@ -1,0 +1,394 @@
+//! The valve scene of Sec. IV-B: a wheel with a handle on its rim, grasped by the end
+//! effector and turned from its initial angle to the open (goal) angle.
+//!
+//! The geometry is that of the paper's recordings, read off the bundled demonstrations: the
+//! observed handle poses of the eight demonstrations lie on a circle of radius 0.18 m about
+//! an axis along the base frame's y axis through (0.59, -1.085, 0.26) m, and the grasp
+//! orientation turns rigidly with the wheel (the frame of the 90 deg demonstration is the
+//! goal frame turned by 90 deg about that axis, to a few degrees). Angle 0 is the open
+//! position, where every demonstration ends.
+//!
+//! The contact rules: the handle is grasped when the tool comes within the grasp
+//! tolerances of it; while grasped, the wheel turns with the tool (the handle follows the
+//! tool's angle about the axis) until the tool pulls off the wheel along its axis by more
+//! than the release distance, which releases it, or strays across the wheel's plane from
+//! the rim by more than the slip distance, which loses it. Frame 1 of the task is the handle's pose at the initial
+//! angle, frame 2 at the goal angle.
+
+use nalgebra::{UnitQuaternion, Vector3};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use taskc_runtime::quat::{self, Quat};
+use crate::SimError;
+use crate::arm::{Arm, IkSettings, Joints, Pose};
+use crate::demo::FramePose;
+use crate::execute::Execution;
+use crate::path::Segment;
+use crate::report::{Criterion, Report};
+use crate::path::Move;
+
+/// The wheel: its centre, axis, radius and the tool orientation that holds the handle at
+/// angle 0.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Valve {
+    pub centre: Vector3<f64>,
+    /// Unit axis; angles turn about it by the right-hand rule.
+    pub axis: Vector3<f64>,
+    /// Unit direction from the centre to the handle at angle 0, perpendicular to the axis.
+    pub zero: Vector3<f64>,
+    pub radius: f64,
+    pub grasp_at_zero: Quat,
+}
+
+impl Valve {
+    /// The valve of the paper's recordings, in Baxter's base frame.
+    pub fn baxter() -> Valve {
+        Valve {
+            centre: Vector3::new(0.59, -1.085, 0.26),
+            axis: Vector3::y(),
+            zero: Vector3::x(),
+            radius: 0.18,
+            grasp_at_zero: quat::normalize([0.7259, 0.6845, 0.0333, 0.0585]),
+        }
+    }
+
+    /// The rotation of the wheel by `angle` (rad) about its axis.
+    pub fn turn(&self, angle: f64) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(self.axis), angle)
+    }
+
+    /// The pose that grasps the handle when the wheel is at `angle`.
+    pub fn handle(&self, angle: f64) -> Pose {
+        let turn = self.turn(angle);
+        let q = quat::from_unit(&turn);
+        Pose {
+            position: self.centre + turn * (self.zero * self.radius),
+            orientation: quat::multiply(q, self.grasp_at_zero),
+        }
+    }
+
+    /// The angle of `point` about the axis, in (-π, π].
+    pub fn angle_of(&self, point: &Vector3<f64>) -> f64 {
+        let offset = point - self.centre;
+        let across = self.axis.cross(&self.zero);
+        offset.dot(&across).atan2(offset.dot(&self.zero))
+    }
+
+    /// How far `point` is from the handle's circle (the rim at the point's own angle).
+    pub fn distance_from_rim(&self, point: &Vector3<f64>) -> f64 {
+        (point - self.handle(self.angle_of(point)).position).norm()
+    }
+
+    /// How far `point` is from the wheel's plane, along the axis (m).
+    pub fn distance_from_plane(&self, point: &Vector3<f64>) -> f64 {
+        (point - self.centre).dot(&self.axis).abs()
+    }
+
+    /// How far `point` is from the rim within the wheel's plane (m).
+    pub fn distance_across_plane(&self, point: &Vector3<f64>) -> f64 {
+        let offset = point - self.centre;
+        let in_plane = offset - self.axis * offset.dot(&self.axis);
+        (in_plane.norm() - self.radius).abs()
+    }
+}
+
+/// Tolerances of the contact rules and the success check.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerances {
+    /// The tool grasps the handle within this distance (m) ...
+    pub grasp_distance: f64,
+    /// ... and this orientation error (rad).
+    pub grasp_angle: f64,
+    /// A grasped handle is released when the tool pulls off it along the axis by more than
+    /// this (m) ...
+    pub release_distance: f64,
+    /// ... or slips off it when the tool strays across the wheel's plane further than this
+    /// from the rim (m): the grasp is compliant, as the robot's arm was.
+    pub slip_distance: f64,
+    /// Success: the wheel ends within this angle of the goal (rad) ...
+    pub goal_angle: f64,
+    /// ... and the tool ends within this distance of home (m).
+    pub home_distance: f64,
+    /// The executed path may leave the commanded one by at most this much (m).
+    pub tracking: f64,
+}
+
+impl Default for Tolerances {
+    fn default() -> Tolerances {
+        Tolerances {
+            grasp_distance: 0.02,
+            grasp_angle: 20f64.to_radians(),
+            release_distance: 0.04,
+            slip_distance: 0.06,
+            goal_angle: 5f64.to_radians(),
+            home_distance: 0.03,
+            tracking: 0.01,
+        }
+    }
+}
+
+/// One valve situation: the wheel at its initial angle, the goal angle, the arm's home.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValveScene {
+    pub valve: Valve,
+    pub initial_angle: f64,
+    pub goal_angle: f64,
+    /// The arm's joints at home, where every motion starts and should end.
+    pub home: Joints,
+    pub tolerances: Tolerances,
+}
+
+/// The arm's home: a configuration that puts the tool at the first row of bundled
+/// demonstration 1, where the recorded motions start (the raw joint logs begin later, at the
+/// handle), found by the arm's inverse kinematics from the first logged configuration.
+pub const BAXTER_HOME: [f64; 7] = [
+    0.745548, -0.692183, -0.178694, 2.194318, 1.472894, -1.348253, -2.036801,
+];
+
+/// The paper's protocol: initial angles (deg) of demonstrations 1 to 8.
+pub const PAPER_ANGLES: [f64; 8] = [180.0, 135.0, 90.0, 45.0, 157.5, 112.5, 67.5, 22.5];
+
+impl ValveScene {
+    /// The recorded valve at `initial_angle` (rad), to be opened to angle 0.
+    pub fn new(initial_angle: f64) -> ValveScene {
+        ValveScene {
+            valve: Valve::baxter(),
+            initial_angle,
+            goal_angle: 0.0,
+            home: Joints::from(BAXTER_HOME),
+            tolerances: Tolerances::default(),
+        }
+    }
+
+    /// The task frames: the handle at the initial angle and at the goal angle.
+    pub fn frames(&self) -> Vec<FramePose> {
+        vec![
+            FramePose {
+                name: "valve_start".into(),
+                pose: self.valve.handle(self.initial_angle),
+            },
+            FramePose {
+                name: "valve_goal".into(),
+                pose: self.valve.handle(self.goal_angle),
+            },
+        ]
+    }
+
+    /// The tool's pose at home.
+    pub fn home_pose(&self, arm: &Arm) -> Pose {
+        arm.forward(&self.home)
+    }
+
+    /// The scripted demonstration: from home to a point before the handle, onto the
+    /// handle, around the axis to the goal angle, away from the rim and home, each move
+    /// timed by the variation's factor and the grasp point moved by its noise. The approach
+    /// comes along the axis from the robot's side.
+    ///
+    /// The move from home to the point before the handle is made in joint space, as a
+    /// robot's point-to-point moves are: the straight line between two configurations never
+    /// leaves the joint limits, while a straight line in Cartesian space with the shorter
+    /// rotation can ask the wrist to turn past its limit.
+    pub fn teacher_moves(&self, arm: &Arm, variation: &Variation) -> Result<Vec<Move>, SimError> {
+        let grasp = variation.apply(&self.valve.handle(self.initial_angle));
+        let approach = 0.08 * self.valve.axis;
+        let before = offset(&grasp, approach);
+        let turn = self.goal_angle - self.initial_angle;
+        let valve = self.valve.clone();
+        let turned = rotate_about(&valve, &grasp, turn);
+        let after = offset(&turned, approach);
+        let reach = arm
+            .solve(&before, &self.home, &IkSettings::default())?
+            .joints;
+        // Home is a position: the hand goes back with the wrist as the turn left it, as the
+        // recorded demonstrations do; unwinding a half turn on the way would leave the
+        // direction of the unwinding to the reproduction's interpolation of quaternions.
+        let back = Pose {
+            position: self.home_pose(arm).position,
+            orientation: after.orientation,
+        };
+        let timing = |i: usize, seconds: f64| seconds * variation.timing[i];
+        let arc = Segment {
+            duration: timing(4, 2.0 + 5.0 * turn.abs() / std::f64::consts::PI),
+            at: Box::new(move |s| rotate_about(&valve, &grasp, s * turn)),
+        };
+        Ok(vec![
+            Move::Joints(self.home, timing(0, 0.5)),
+            Move::Joints(reach, timing(1, 4.0)),
+            Move::Path(Segment::line(before, grasp, timing(2, 2.0))),
+            Move::Path(Segment::hold(grasp, timing(3, 1.5))),
+            Move::Path(arc),
+            Move::Path(Segment::hold(turned, timing(5, 1.0))),
+            Move::Path(Segment::line(turned, after, timing(6, 2.0))),
+            Move::Path(Segment::line(after, back, timing(7, 4.0))),
+            Move::Path(Segment::hold(back, timing(8, 0.5))),
+        ])
+    }
+
+    /// The success check of an executed motion, criterion by criterion.
+    pub fn check(&self, execution: &Execution, arm: &Arm) -> Report {
+        let tolerances = &self.tolerances;
+        let contact = self.contact(&execution.poses);
+        let home = self.home_pose(arm).position;
+        let end = execution.poses.last().map_or(home, |pose| pose.position);
+        let turned_error = (contact.angle - self.goal_angle).abs();
+        Report {
+            criteria: vec![
+                Criterion::at_most(
+                    "tracked",
+                    execution.worst_position_error,
+                    tolerances.tracking,
+                    "m",
+                ),
+                Criterion::within(
+                    "grasped",
+                    contact.grasped_at.is_some(),
+                    contact.closest_approach,
+                    tolerances.grasp_distance,
+                    "m",
+                ),
+                Criterion::within(
+                    "turned",
+                    contact.grasped_at.is_some(),
+                    turned_error.to_degrees(),
+                    tolerances.goal_angle.to_degrees(),
+                    "deg",
+                ),
+                Criterion::at_least(
+                    "released",
+                    contact.released_at.is_some(),
+                    contact.final_rim_distance,
+                    tolerances.release_distance,
+                    "m",
+                ),
+                Criterion::at_most("home", (end - home).norm(), tolerances.home_distance, "m"),
+            ],
+        }
+    }
+
+    /// Runs the contact rules along the executed tool poses.
+    pub fn contact(&self, poses: &[Pose]) -> Contact {
+        let tolerances = &self.tolerances;
+        let mut contact = Contact {
+            angle: self.initial_angle,
+            grasped_at: None,
+            released_at: None,
+            closest_approach: f64::INFINITY,
+            final_rim_distance: 0.0,
+        };
+        for (k, pose) in poses.iter().enumerate() {
+            let handle = self.valve.handle(contact.angle);
+            let distance = (pose.position - handle.position).norm();
+            match (contact.grasped_at, contact.released_at) {
+                (None, _) => {
+                    contact.closest_approach = contact.closest_approach.min(distance);
+                    let angle = quat::angle_between(pose.orientation, handle.orientation);
+                    if distance <= tolerances.grasp_distance && angle <= tolerances.grasp_angle {
+                        contact.grasped_at = Some(k);
+                    }
+                }
+                (Some(_), None) => {
+                    contact.closest_approach = contact.closest_approach.min(distance);
+                    let pulled = self.valve.distance_from_plane(&pose.position);
+                    let slipped = self.valve.distance_across_plane(&pose.position);
+                    if pulled > tolerances.release_distance || slipped > tolerances.slip_distance {
+                        contact.released_at = Some(k);
+                    } else {
+                        let step = wrap(self.valve.angle_of(&pose.position) - contact.angle);
+                        contact.angle += step;
+                    }
+                }
+                (Some(_), Some(_)) => {}
+            }
+        }
+        if let Some(last) = poses.last() {
+            contact.final_rim_distance =
+                (last.position - self.valve.handle(contact.angle).position).norm();
+        }
+        contact
+    }
+}
+
+/// What the contact rules saw along a motion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Contact {
+    /// The wheel's angle at the end (rad).
+    pub angle: f64,
+    /// The step at which the handle was grasped, and released.
+    pub grasped_at: Option<usize>,
+    pub released_at: Option<usize>,
+    /// The tool's closest distance to the handle until it let go (m).
+    pub closest_approach: f64,
+    /// The tool's distance from the handle at the end (m).
+    pub final_rim_distance: f64,
+}
+
+/// The teacher's variability for one demonstration: a timing factor per segment, and the
+/// grasp point's position and orientation noise.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Variation {
+    pub timing: [f64; 9],
+    pub position: Vector3<f64>,
+    /// A small rotation vector (rad) applied to the grasp orientation.
+    pub rotation: Vector3<f64>,
+}
+
+impl Variation {
+    /// None: every segment at its nominal duration, the exact handle pose.
+    pub fn none() -> Variation {
+        Variation {
+            timing: [1.0; 9],
+            position: Vector3::zeros(),
+            rotation: Vector3::zeros(),
+        }
+    }
+
+    /// Timing within ±`timing` of nominal, position noise of `millimetres` per axis and
+    /// orientation noise of `degrees` per axis, drawn from `seed`.
+    pub fn random(seed: u64, timing: f64, millimetres: f64, degrees: f64) -> Variation {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut spread = |scale: f64| scale * rng.random_range(-1.0..1.0);
+        Variation {
+            timing: std::array::from_fn(|_| 1.0 + spread(timing)),
+            position: Vector3::from_fn(|_, _| spread(millimetres * 1e-3)),
+            rotation: Vector3::from_fn(|_, _| spread(degrees.to_radians())),
+        }
+    }
+
+    /// `pose` moved by this variation's noise.
+    fn apply(&self, pose: &Pose) -> Pose {
+        let noise = UnitQuaternion::from_scaled_axis(self.rotation);
+        let q = quat::from_unit(&noise);
+        Pose {
+            position: pose.position + self.position,
+            orientation: quat::multiply(q, pose.orientation),
+        }
+    }
+}
+
+/// `pose` turned with the wheel by `angle` about the valve's axis.
+fn rotate_about(valve: &Valve, pose: &Pose, angle: f64) -> Pose {
+    let turn = valve.turn(angle);
+    let q = quat::from_unit(&turn);
+    Pose {
+        position: valve.centre + turn * (pose.position - valve.centre),
+        orientation: quat::multiply(q, pose.orientation),
+    }
+}
+
+fn offset(pose: &Pose, by: Vector3<f64>) -> Pose {
+    Pose {
+        position: pose.position + by,
+        orientation: pose.orientation,
+    }
+}
+
+/// `angle` into (-π, π].
+fn wrap(angle: f64) -> f64 {
+    let turned = angle.rem_euclid(std::f64::consts::TAU);
+    if turned > std::f64::consts::PI {
+        turned - std::f64::consts::TAU
+    } else {
+        turned
+    }
+}
