@@ -5,6 +5,7 @@ use std::path::Path;
 
 use serde_json::json;
 use taskc_eval::{EvalError, EvalRow};
+use taskc_runtime::Coded;
 
 use crate::output::{Format, stdout, table_number};
 use crate::pipeline::{Failure, lower};
@@ -60,7 +61,8 @@ pub fn run(task: &Path, alphas: &str, trials: usize, format: Format) -> Result<(
         return Err(format!("--trials is {trials}, but at most {MAX_TRIALS} are run").into());
     }
     let alphas = parse_alphas(alphas)?;
-    let lowered = lower(task, format)?.lowered;
+    let compiled = lower(task, format)?;
+    let lowered = &compiled.lowered;
     if trials > 0 && lowered.program.scene.is_none() {
         return Err(format!(
             "--trials runs the skill in the task's scene, but task `{}` has none; add one, e.g. `scene {{ valve {{ initial_angle = 90 deg }} }}`",
@@ -95,8 +97,15 @@ pub fn run(task: &Path, alphas: &str, trials: usize, format: Format) -> Result<(
     if failed.is_empty() {
         return Ok(());
     }
-    // The rows already say why, in the report; the summary goes to standard error so that
-    // a JSON report stays one document.
+    // The rows already say why, in the report; the located diagnostics and the summary go
+    // to standard error so that a JSON report stays one document.
+    if format == Format::Text {
+        for (_, row) in &rows {
+            if let Err(error) = row {
+                compiled.fail(error, format);
+            }
+        }
+    }
     eprintln!("error: evaluation failed for alpha {}", failed.join(", "));
     Err(Failure::Reported)
 }
@@ -105,7 +114,7 @@ pub fn run(task: &Path, alphas: &str, trials: usize, format: Format) -> Result<(
 fn json_row((alpha, row): &(f64, Result<EvalRow, EvalError>)) -> serde_json::Value {
     match row {
         Ok(row) => serde_json::to_value(row).expect("rows are plain data"),
-        Err(error) => json!({ "alpha": alpha, "error": error.to_string() }),
+        Err(error) => json!({ "alpha": alpha, "code": error.code(), "error": error.to_string() }),
     }
 }
 
@@ -129,7 +138,7 @@ fn table(task: &str, rows: &[(f64, Result<EvalRow, EvalError>)]) -> String {
         let row = match row {
             Ok(row) => row,
             Err(error) => {
-                out += &format!("{alpha:<5}   failed: {error}\n");
+                out += &format!("{alpha:<5}   failed: [{}] {error}\n", error.code());
                 continue;
             }
         };

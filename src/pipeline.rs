@@ -3,11 +3,12 @@
 
 use std::path::{Path, PathBuf};
 
-use taskc_compiler::{FsLoader, Lowered, compile_path};
+use taskc_compiler::{Compilation, FsLoader, Lowered, compile_path};
+use taskc_runtime::Coded;
 use taskc_runtime::model_file::ModelFile;
 use taskc_runtime::skill::Skill;
 
-use crate::output::{Format, print_diagnostics};
+use crate::output::{Format, print_diagnostics, print_json, print_text};
 
 /// Why a command stops: diagnostics already printed, or a message still to print.
 pub enum Failure {
@@ -26,6 +27,22 @@ impl From<String> for Failure {
 pub struct Compiled {
     pub lowered: Lowered,
     pub inputs: Vec<PathBuf>,
+    /// The files compiled, so that a runtime error can be shown in the task file.
+    pub compilation: Compilation,
+}
+
+impl Compiled {
+    /// Prints a runtime error as a diagnostic located on the task-file key it is about
+    /// (see `taskc_compiler::lift`), and says that it was reported.
+    pub fn fail(&self, error: &dyn Coded, format: Format) -> Failure {
+        let lifted = taskc_compiler::lift(error, &self.compilation);
+        let file = self.compilation.file(lifted.file);
+        match format {
+            Format::Text => print_text(&lifted.diagnostic, &file.path, &file.text),
+            Format::Json => print_json(&lifted.diagnostic, &file.path, &file.text),
+        }
+        Failure::Reported
+    }
 }
 
 /// Compiles the task at `path` and reads its demonstrations, printing every diagnostic.
@@ -48,7 +65,11 @@ pub fn lower(path: &Path, format: Format) -> Result<Compiled, Failure> {
                         .map(|demo| demo.path.clone()),
                 )
                 .collect();
-            Ok(Compiled { lowered, inputs })
+            Ok(Compiled {
+                lowered,
+                inputs,
+                compilation: compiled.compilation,
+            })
         }
         None if compilation.task.is_none() && !compilation.has_errors() => Err(Failure::Message(
             format!("{} is a library of constants, not a task", path.display()),

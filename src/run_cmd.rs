@@ -16,7 +16,7 @@ use taskc_runtime::trajectory;
 use taskc_sim::scene::Scene;
 
 use crate::output::{Format, emit, seconds, stdout};
-use crate::pipeline::{Failure, check_outputs, default_model_path, lower, read_model};
+use crate::pipeline::{Compiled, Failure, check_outputs, default_model_path, lower, read_model};
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum SolverArg {
@@ -111,17 +111,16 @@ pub fn run(options: &Options) -> Result<(), Failure> {
         None => None,
     };
     if options.sim {
-        return run_in_scene(options, lowered, &program, &skill.hsmm, requested);
+        return run_in_scene(options, &compiled, &program, &skill.hsmm, requested);
     }
-    let (situation, demo_length) = situation(options, lowered, &program, &skill.hsmm)?;
+    let (situation, demo_length) = situation(options, &compiled, &program, &skill.hsmm)?;
     let horizon = requested
         .or(demo_length)
         .unwrap_or(program.controller.horizon);
     check_horizon(horizon, lowered, &program)?;
-    check_planning(&skill.hsmm, horizon)?;
     check_frames_cover(&situation, horizon, options)?;
     let reproduction = skill::reproduce(&program, &skill.hsmm, &situation, horizon)
-        .map_err(|error| format!("cannot reproduce the skill: {error}"))?;
+        .map_err(|error| compiled.fail(&error, options.format))?;
     if let Some(path) = &options.gains {
         emit(Some(path), &trajectory::gains_json(&program, &reproduction))?;
     }
@@ -148,12 +147,6 @@ fn check_run_outputs(options: &Options, inputs: &[PathBuf], model: &Path) -> Res
         outputs.push(("--gains", path));
     }
     check_outputs(&read, &outputs)
-}
-
-/// The work of planning over `horizon` steps with this model, within taskc's bound.
-fn check_planning(hsmm: &taskc_runtime::hsmm::Hsmm, horizon: usize) -> Result<(), Failure> {
-    taskc_runtime::hsmm::check_planning_work(hsmm.states(), hsmm.d_max, horizon)
-        .map_err(|error| Failure::Message(error.to_string()))
 }
 
 /// A frames file with one row per step must cover the horizon, unless `--hold-last` says
@@ -187,11 +180,12 @@ fn check_frames_cover(
 /// checked; the report goes to standard output, and a failed check exits 1.
 fn run_in_scene(
     options: &Options,
-    lowered: &Lowered,
+    compiled: &Compiled,
     program: &Program,
     hsmm: &taskc_runtime::hsmm::Hsmm,
     requested: Option<usize>,
 ) -> Result<(), Failure> {
+    let lowered = &compiled.lowered;
     let Some(plan) = &program.scene else {
         return Err(format!(
             "--sim: task `{}` has no scene; add one, e.g. `scene {{ valve {{ initial_angle = 90 deg }} }}`",
@@ -213,10 +207,9 @@ fn run_in_scene(
     }
     let horizon = requested.unwrap_or(program.controller.horizon);
     check_horizon(horizon, lowered, program)?;
-    check_planning(hsmm, horizon)?;
     let arm = taskc_sim::Arm::baxter_right();
     let run = taskc_eval::run_scene(program, hsmm, &scene, &arm, horizon)
-        .map_err(|error| format!("--sim: {error}"))?;
+        .map_err(|error| compiled.fail(&error, options.format))?;
     if let Some(path) = &options.gains {
         emit(
             Some(path),
@@ -270,10 +263,11 @@ fn check_horizon(horizon: usize, lowered: &Lowered, program: &Program) -> Result
 /// demonstration they come from, if any.
 fn situation(
     options: &Options,
-    lowered: &Lowered,
+    compiled: &Compiled,
     program: &Program,
     hsmm: &taskc_runtime::hsmm::Hsmm,
 ) -> Result<(Situation, Option<usize>), Failure> {
+    let lowered = &compiled.lowered;
     if options.takeover.is_some() && (options.demo.is_none() || options.start.is_some()) {
         return Err("--takeover STEPS takes the first steps of --demo N; with --start, the start file's rows are the motion so far".to_string().into());
     }
@@ -312,7 +306,10 @@ fn situation(
                 .collect()
         }
         (None, None) => {
-            vec![skill::default_start(program, hsmm, &frames).map_err(|error| error.to_string())?]
+            vec![
+                skill::default_start(program, hsmm, &frames)
+                    .map_err(|error| compiled.fail(&error, options.format))?,
+            ]
         }
     };
     Ok((

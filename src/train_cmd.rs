@@ -52,7 +52,7 @@ pub fn run(options: &Options) -> Result<(), Failure> {
     if let Some(bar) = spinner {
         bar.finish_and_clear();
     }
-    let trained = trained.map_err(|error| format!("training failed: {error}"))?;
+    let trained = trained.map_err(|error| compiled.fail(&error, options.format))?;
     let seconds = started.elapsed().as_secs_f64();
     let file = ModelFile::from_skill(
         &lowered.plan.spec.task,
@@ -64,7 +64,7 @@ pub fn run(options: &Options) -> Result<(), Failure> {
     // The model is checked as `taskc run` will read it, before it is written: a model that
     // run would refuse is never written.
     crate::pipeline::check_model_text(&text, lowered)
-        .map_err(|error| format!("training gave a model that taskc cannot use: {error}"))?;
+        .map_err(|error| compiled.fail(&error, options.format))?;
     emit(Some(&path), &text)?;
     let report = match options.format {
         Format::Text => text_report(&file, lowered, seconds, &path),

@@ -6,6 +6,7 @@
 
 pub mod check;
 pub mod errors;
+pub mod lift;
 pub mod lower;
 pub mod source;
 pub mod task;
@@ -16,5 +17,6 @@ pub mod units;
 pub const MAX_DIAGNOSTICS_PER_FILE: usize = 50;
 
 pub use check::{Compilation, LoadError, check_path};
+pub use lift::lift;
 pub use lower::{Compiled, Lowered, compile_path};
 pub use source::{FileDiagnostic, FileId, FsLoader, Loader, MemoryLoader, SourceFile};

@@ -206,7 +206,7 @@ impl taskc_runtime::Coded for EvalError {
     fn code(&self) -> &'static str {
         match self {
             EvalError::Train(error) => error.code(),
-            EvalError::Model(_) => "E0313",
+            EvalError::Model(error) => error.code(),
             EvalError::Plan(error) => error.code(),
             EvalError::Run(error) => error.code(),
             EvalError::Sim(error) => error.code(),
@@ -216,7 +216,7 @@ impl taskc_runtime::Coded for EvalError {
     fn subject(&self) -> taskc_runtime::Subject {
         match self {
             EvalError::Train(error) => error.subject(),
-            EvalError::Model(_) => taskc_runtime::Subject::section("model"),
+            EvalError::Model(error) => error.subject(),
             EvalError::Plan(error) => error.subject(),
             EvalError::Run(error) => error.subject(),
             EvalError::Sim(error) => error.subject(),

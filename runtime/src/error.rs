@@ -28,6 +28,14 @@ impl Subject {
     }
 }
 
+/// Every code the runtime's errors carry: E03xx training, E04xx reproduction, control and
+/// QP. The simulator's E05xx are `taskc_sim::CODES`.
+pub const CODES: &[&str] = &[
+    "E0301", "E0302", "E0303", "E0304", "E0305", "E0306", "E0307", "E0308", "E0309", "E0310",
+    "E0311", "E0312", "E0313", "E0401", "E0402", "E0403", "E0404", "E0405", "E0406", "E0407",
+    "E0408", "E0409", "E0410", "E0411", "E0412", "E0413", "E0414",
+];
+
 /// An error with a stable code and the setting it is about.
 pub trait Coded: std::error::Error {
     /// The stable code, such as `E0307`.
@@ -229,7 +237,7 @@ impl Coded for PlanError {
             PlanError::Settings(error) => error.subject(),
             PlanError::TimeStep(_) => Subject::key("task", "dt"),
             PlanError::TooManyFrames(_) | PlanError::DuplicateFrame(_) => {
-                Subject::section("frames")
+                Subject::section("frame")
             }
             PlanError::Columns { .. } => Subject::section("state"),
             PlanError::UnknownDemonstration(_)

@@ -116,6 +116,19 @@ pub enum ModelFileError {
     Mismatch(String),
 }
 
+/// A model file is checked as `taskc run` reads it; training that gives a model which fails
+/// the checks (a covariance that lost positive definiteness in the last bits, a duration
+/// beyond the cap) is stopped with this code before the file is written.
+impl crate::error::Coded for ModelFileError {
+    fn code(&self) -> &'static str {
+        "E0313"
+    }
+
+    fn subject(&self) -> crate::error::Subject {
+        crate::error::Subject::section("model")
+    }
+}
+
 fn rows(matrix: &DMatrix<f64>) -> Vec<Vec<f64>> {
     matrix
         .row_iter()

@@ -29,7 +29,7 @@ impl crate::error::Coded for PogError {
     }
 
     fn subject(&self) -> crate::error::Subject {
-        crate::error::Subject::section("frames")
+        crate::error::Subject::section("frame")
     }
 }
 

@@ -399,7 +399,7 @@ impl Coded for RunError {
             RunError::Planning(error) => error.subject(),
             RunError::Pog(error) => error.subject(),
             RunError::Lqt(error) => error.subject(),
-            RunError::Frames { .. } => Subject::section("frames"),
+            RunError::Frames { .. } => Subject::section("frame"),
             RunError::State { .. } => Subject::section("state"),
             RunError::Horizon { .. } => Subject::key("controller", "horizon"),
             RunError::QpUnavailable => Subject::key("controller", "solver"),

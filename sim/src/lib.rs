@@ -36,6 +36,11 @@ pub use arm::{
 
 use thiserror::Error;
 
+/// Every code the simulator's errors carry.
+pub const CODES: &[&str] = &[
+    "E0501", "E0502", "E0503", "E0504", "E0505", "E0506", "E0507",
+];
+
 /// Why the simulator could not execute or demonstrate a motion.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SimError {
@@ -82,7 +87,7 @@ impl taskc_runtime::Coded for SimError {
         use taskc_runtime::Subject;
         match self {
             SimError::Layout => Subject::section("state"),
-            SimError::Frames { .. } => Subject::section("frames"),
+            SimError::Frames { .. } => Subject::section("frame"),
             SimError::Setting { .. } => Subject::key("demos", "files"),
             _ => Subject::section("scene"),
         }

@@ -100,11 +100,20 @@ impl crate::error::Coded for LqtError {
             LqtError::ControlWeight => Subject::key("controller", "r"),
             LqtError::Shape { .. } => Subject::section("state"),
             LqtError::Horizon => Subject::key("controller", "horizon"),
-            LqtError::EmptyLimit { .. }
-            | LqtError::StartOutsideLimits { .. }
-            | LqtError::Infeasible
-            | LqtError::Solver(_) => Subject::key("controller", "limits"),
+            LqtError::EmptyLimit { what, .. } | LqtError::StartOutsideLimits { what, .. } => {
+                Subject::key("controller", limits_key(what))
+            }
+            LqtError::Infeasible | LqtError::Solver(_) => Subject::section("controller"),
         }
+    }
+}
+
+/// The task-file key of the limits on positions, velocities or controls.
+fn limits_key(what: &str) -> &'static str {
+    match what {
+        "velocity" => "rate_limits",
+        "control" => "control_limits",
+        _ => "limits",
     }
 }
 
