@@ -109,6 +109,12 @@ pub fn print_json(diagnostic: &Diagnostic, path: &Path, source: &str) {
 /// An error that is no diagnostic of a file (a file that cannot be read, a failed
 /// training), as a JSON line of the same shape with `code` and the position `null`.
 pub fn print_json_error(message: &str, file: Option<&Path>) {
+    print_json_coded(None, message, file);
+}
+
+/// [`print_json_error`] with the error's code, for a runtime error about a command-line
+/// flag rather than a place in a file.
+pub fn print_json_coded(code: Option<&str>, message: &str, file: Option<&Path>) {
     let object = json!({
         "file": file.map(|path| path.display().to_string()),
         "line": null,
@@ -116,7 +122,7 @@ pub fn print_json_error(message: &str, file: Option<&Path>) {
         "end_line": null,
         "end_column": null,
         "severity": "error",
-        "code": null,
+        "code": code,
         "message": message,
         "help": null,
     });

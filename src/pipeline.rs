@@ -8,7 +8,7 @@ use taskc_runtime::Coded;
 use taskc_runtime::model_file::ModelFile;
 use taskc_runtime::skill::Skill;
 
-use crate::output::{Format, print_diagnostics, print_json, print_text};
+use crate::output::{Format, print_diagnostics, print_json, print_json_coded, print_text};
 
 /// Why a command stops: diagnostics already printed, or a message still to print.
 pub enum Failure {
@@ -40,6 +40,17 @@ impl Compiled {
         match format {
             Format::Text => print_text(&lifted.diagnostic, &file.path, &file.text),
             Format::Json => print_json(&lifted.diagnostic, &file.path, &file.text),
+        }
+        Failure::Reported
+    }
+
+    /// A runtime error about a setting the command line gave (`--solver`, `--horizon`):
+    /// printed with its code and the flag, since the task file is not where it was set.
+    pub fn fail_flag(&self, error: &dyn Coded, flag: &str, format: Format) -> Failure {
+        let message = format!("{flag}: {error}");
+        match format {
+            Format::Text => eprintln!("error[{}]: {message}", error.code()),
+            Format::Json => print_json_coded(Some(error.code()), &message, None),
         }
         Failure::Reported
     }

@@ -12,7 +12,7 @@ use taskc_runtime::data::{CsvTable, frames_of, states_of};
 use taskc_runtime::frames::FramePoses;
 use taskc_runtime::plan::{Program, Solver};
 use taskc_runtime::skill::{self, Reproduction, Situation};
-use taskc_runtime::trajectory;
+use taskc_runtime::{Coded, trajectory};
 use taskc_sim::scene::Scene;
 
 use crate::output::{Format, emit, seconds, stdout};
@@ -120,7 +120,7 @@ pub fn run(options: &Options) -> Result<(), Failure> {
     check_horizon(horizon, lowered, &program)?;
     check_frames_cover(&situation, horizon, options)?;
     let reproduction = skill::reproduce(&program, &skill.hsmm, &situation, horizon)
-        .map_err(|error| compiled.fail(&error, options.format))?;
+        .map_err(|error| fail(&compiled, &error, options, requested.or(demo_length).is_some()))?;
     if let Some(path) = &options.gains {
         emit(Some(path), &trajectory::gains_json(&program, &reproduction))?;
     }
@@ -147,6 +147,24 @@ fn check_run_outputs(options: &Options, inputs: &[PathBuf], model: &Path) -> Res
         outputs.push(("--gains", path));
     }
     check_outputs(&read, &outputs)
+}
+
+/// A runtime error, located on the task file unless the setting it is about was given on
+/// the command line (`--solver`), or the horizon was not the task's (`--horizon`, or the
+/// length of `--demo N`).
+fn fail(compiled: &Compiled, error: &dyn Coded, options: &Options, other_horizon: bool) -> Failure {
+    let flag = match error.subject().key {
+        Some("solver") if options.solver.is_some() => Some("--solver"),
+        Some("horizon") if other_horizon => Some(match options.horizon {
+            Some(_) => "--horizon",
+            None => "--demo (its length is the horizon)",
+        }),
+        _ => None,
+    };
+    match flag {
+        Some(flag) => compiled.fail_flag(error, flag, options.format),
+        None => compiled.fail(error, options.format),
+    }
 }
 
 /// A frames file with one row per step must cover the horizon, unless `--hold-last` says
@@ -209,7 +227,7 @@ fn run_in_scene(
     check_horizon(horizon, lowered, program)?;
     let arm = taskc_sim::Arm::baxter_right();
     let run = taskc_eval::run_scene(program, hsmm, &scene, &arm, horizon)
-        .map_err(|error| compiled.fail(&error, options.format))?;
+        .map_err(|error| fail(compiled, &error, options, requested.is_some()))?;
     if let Some(path) = &options.gains {
         emit(
             Some(path),
