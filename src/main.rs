@@ -1,6 +1,8 @@
 //! `taskc`: check, format and compile robot manipulation task files; train skills from
 //! their demonstrations and reproduce them.
 
+#![forbid(unsafe_code)]
+
 mod check_cmd;
 mod compile_cmd;
 mod eval_cmd;

@@ -4,6 +4,8 @@
 //! the controller accept, and reports each problem as a located diagnostic. It is the only
 //! crate that knows both the task language and the runtime.
 
+#![forbid(unsafe_code)]
+
 pub mod check;
 pub mod errors;
 pub mod lift;

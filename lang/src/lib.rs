@@ -12,6 +12,8 @@
 //! assert!(parsed.ast.get("dt").is_some());
 //! ```
 
+#![forbid(unsafe_code)]
+
 pub mod ast;
 pub mod diagnostic;
 pub mod dsl;

@@ -186,6 +186,8 @@ fn factorise_batch(a: &mut [f64], n: usize, lanes: usize) -> bool {
 
 /// [`factorise_batch`] for a number of matrices known at compile time: each entry of all
 /// of them is one fixed-size array, so the loops over the matrices unroll completely.
+// multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
+// CPU check; the `unsafe` it generates is the macro's, none is written here.
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 fn factorise_lanes<const L: usize>(a: &mut [f64], n: usize) -> bool {
     let entries = a.as_chunks_mut::<L>().0;
@@ -215,6 +217,8 @@ fn factorise_lanes<const L: usize>(a: &mut [f64], n: usize) -> bool {
 }
 
 /// [`factorise_batch`] for any number of matrices, with the same operations.
+// multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
+// CPU check; the `unsafe` it generates is the macro's, none is written here.
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 fn factorise_any(a: &mut [f64], n: usize, lanes: usize) -> bool {
     let mut sum = vec![0.0; lanes];

@@ -98,8 +98,8 @@ pub enum SettingsError {
 pub enum PlanError {
     #[error(transparent)]
     Settings(#[from] SettingsError),
-    #[error("the plan is of format {0}, and this taskc reads format {ours}", ours = crate::plan::FORMAT_VERSION)]
-    Version(u32),
+    #[error("the plan is of format {found}, and this taskc reads format {expected}")]
+    Version { found: u32, expected: u32 },
     #[error("the time step must be a positive number of seconds, not {0}")]
     TimeStep(f64),
     #[error("the plan has {0} frames, more than the {max} taskc takes", max = crate::caps::MAX_FRAMES)]
@@ -252,7 +252,7 @@ impl Coded for PlanError {
                 Subject::key("controller", "r")
             }
             PlanError::Coordinates { .. } => Subject::section("controller"),
-            PlanError::Version(_) => Subject::section("task"),
+            PlanError::Version { .. } => Subject::section("task"),
         }
     }
 }

@@ -83,6 +83,8 @@ pub(crate) use dispatch_dim;
 
 /// The weighted mean of the datapoints `(t, h)` of `weights` (columns of `points`) over
 /// `total`, into `mean`, and their rows `sqrt(h) (x_t - mean)`, into `rows`, in order.
+// multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
+// CPU check; the `unsafe` it generates is the macro's, none is written here.
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 pub fn centred_rows<const D: usize>(
     mean: &mut [f64],
@@ -112,6 +114,8 @@ pub fn centred_rows<const D: usize>(
 }
 
 /// [`centred_rows`] for any dimension, adding in the same order.
+// multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
+// CPU check; the `unsafe` it generates is the macro's, none is written here.
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 pub fn centred_rows_any(
     mean: &mut [f64],
@@ -147,6 +151,8 @@ pub fn centred_rows_any(
 /// every row streams past; summing row by row into a D x D block in memory instead costs a
 /// load and a store per multiply-add. Only rows from the column's aligned block of four
 /// down are summed (the lower triangle, with a few entries above it), then mirrored.
+// multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
+// CPU check; the `unsafe` it generates is the macro's, none is written here.
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 pub fn gram<const D: usize>(gram: &mut [f64], w: &[f64]) {
     let rows: &[[f64; D]] = w.as_chunks::<D>().0;
@@ -180,6 +186,8 @@ pub fn gram<const D: usize>(gram: &mut [f64], w: &[f64]) {
 }
 
 /// [`gram`] for any dimension, adding in the same order.
+// multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
+// CPU check; the `unsafe` it generates is the macro's, none is written here.
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 pub fn gram_any(gram: &mut [f64], w: &[f64], dim: usize) {
     let mut out = vec![0.0; dim * dim];
@@ -261,6 +269,8 @@ struct Group<'a> {
     inverses: &'a [f64],
 }
 
+// multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
+// CPU check; the `unsafe` it generates is the macro's, none is written here.
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 fn distance_group<const G: usize>(out: &mut [f64], z_by_dim: &[f64], n: usize, group: &Group) {
     let (dim, k, first) = (group.dim, group.k, group.first);
@@ -312,6 +322,8 @@ fn distance_group<const G: usize>(out: &mut [f64], z_by_dim: &[f64], n: usize, g
 /// The loops run over blocks of [`LANES`] datapoints, keeping the block's D sums in
 /// registers while the columns of B stream past, so that every store writes one whole
 /// register of a coordinate's row.
+// multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
+// CPU check; the `unsafe` it generates is the macro's, none is written here.
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 pub fn project<const D: usize>(z: &mut [f64], b: &[f64], points: &[f64]) {
     let n = points.len() / D;
@@ -344,6 +356,8 @@ pub fn project<const D: usize>(z: &mut [f64], b: &[f64], points: &[f64]) {
 }
 
 /// [`project`] for any dimension, adding in the same order.
+// multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
+// CPU check; the `unsafe` it generates is the macro's, none is written here.
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 pub fn project_any(z: &mut [f64], b: &[f64], points: &[f64], dim: usize) {
     let n = points.len() / dim;
@@ -369,6 +383,8 @@ pub fn project_any(z: &mut [f64], b: &[f64], points: &[f64], dim: usize) {
 /// microseconds: one 14 x 98 product before the valve model's E-step made it 29 us slower,
 /// in an EM iteration of 210 us. Keeping to 256-bit vectors took the valve training from
 /// 11.5 to 10.1 ms.
+// multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
+// CPU check; the `unsafe` it generates is the macro's, none is written here.
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 pub fn narrow_product<const M: usize>(
     out: &mut [f64],
@@ -390,6 +406,8 @@ pub fn narrow_product<const M: usize>(
 }
 
 /// [`narrow_product`] for any number of rows, adding in the same order.
+// multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
+// CPU check; the `unsafe` it generates is the macro's, none is written here.
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 pub fn narrow_product_any(
     out: &mut [f64],

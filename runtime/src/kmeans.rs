@@ -111,6 +111,8 @@ fn seed_centres(points: &DMatrix<f64>, k: usize, rng: &mut ChaCha8Rng) -> DMatri
 }
 
 /// Gives each point its nearest centroid; returns whether any label changed.
+// multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
+// CPU check; the `unsafe` it generates is the macro's, none is written here.
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 fn assign(points: &DMatrix<f64>, centroids: &DMatrix<f64>, labels: &mut [usize]) -> bool {
     let mut changed = false;

@@ -18,6 +18,8 @@
 //! - [`dance`]: the whole-body motion generator of Sec. IV-A's experiment;
 //! - [`path`]: minimum-jerk segments and resampling; [`report`]: success reports.
 
+#![forbid(unsafe_code)]
+
 pub mod arm;
 pub mod dance;
 pub mod demo;

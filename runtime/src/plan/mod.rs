@@ -110,7 +110,10 @@ impl TaskSpec {
     /// coordinate of every block.
     pub fn check(&self) -> Result<(), PlanError> {
         if self.version != FORMAT_VERSION {
-            return Err(PlanError::Version(self.version));
+            return Err(PlanError::Version {
+                found: self.version,
+                expected: FORMAT_VERSION,
+            });
         }
         if !(self.dt.is_finite() && self.dt > 0.0) {
             return Err(PlanError::TimeStep(self.dt));

@@ -90,6 +90,8 @@ fn target<const N: usize>(problem: &Tracking, index: usize) -> Target<N> {
 
 /// The recursion of [`super`]'s module comment, step by step from the last target back;
 /// `None` when `S_t` is not positive definite (R is not).
+// multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
+// CPU check; the `unsafe` it generates is the macro's, none is written here.
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 fn backward<const N: usize>(
     targets: &[Target<N>],
@@ -159,6 +161,8 @@ fn backward<const N: usize>(
 
 /// The forward pass `x_t+1 = A x_t + B u_t` under the gains, and the cost of Eq. 17 of the
 /// motion, from the targets' blocks: `e^T Q e = e1^T q11 e1 + 2 e1^T q12 e2 + e2^T q22 e2`.
+// multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
+// CPU check; the `unsafe` it generates is the macro's, none is written here.
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 fn rollout<const N: usize>(
     targets: &[Target<N>],
