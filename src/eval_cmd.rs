@@ -48,7 +48,10 @@ pub fn parse_alphas(text: &str) -> Result<Vec<f64>, String> {
     if alphas.is_empty() {
         return Err("--alphas names no tying factor; write for example 0,0.5,1".to_string());
     }
-    if let Some(alpha) = alphas.iter().find(|alpha| !(0.0..=1.0).contains(*alpha)) {
+    if let Some(alpha) = alphas
+        .iter()
+        .find(|alpha| !taskc_runtime::plan::ALPHA_RANGE.contains(*alpha))
+    {
         return Err(format!(
             "--alphas has {alpha}, but a tying factor is between 0 and 1"
         ));

@@ -9,13 +9,27 @@ use taskc_lang::Syntax;
 use crate::SyntaxArg;
 use crate::output::{Format, emit, print_json, print_json_error, print_text, stdout};
 
+#[derive(clap::Args)]
 pub struct Options {
+    /// `.task` or `.toml` files; several with --check or --in-place.
+    #[arg(required = true)]
     pub files: Vec<PathBuf>,
+    /// The syntax to write; default the file's own.
+    #[arg(long, value_enum)]
     pub to: Option<SyntaxArg>,
+    /// Only check that the files are formatted: print a unified diff of each that is not
+    /// to standard output, and exit 1 if any is not.
+    #[arg(long, conflicts_with_all = ["output", "in_place"])]
     pub check: bool,
+    /// Write to this file (atomically) instead of standard output; one FILE only.
+    #[arg(short, long, conflicts_with = "in_place")]
     pub output: Option<PathBuf>,
+    /// Rewrite the file itself (atomically).
+    #[arg(short, long)]
     pub in_place: bool,
-    /// How diagnostics, errors and `--check`'s findings are reported.
+    /// How diagnostics and `--check`'s findings are reported: `text`, or `json` (a line
+    /// `{"file", "formatted", "diff"}` per file with `--check`).
+    #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
 }
 

@@ -46,28 +46,7 @@ enum Command {
         format: output::Format,
     },
     /// Print a task file in canonical form, in either syntax.
-    Fmt {
-        /// `.task` or `.toml` files; several with --check or --in-place.
-        #[arg(required = true)]
-        files: Vec<PathBuf>,
-        /// The syntax to write; default the file's own.
-        #[arg(long, value_enum)]
-        to: Option<SyntaxArg>,
-        /// Only check that the files are formatted: print a unified diff of each that is not
-        /// to standard output, and exit 1 if any is not.
-        #[arg(long, conflicts_with_all = ["output", "in_place"])]
-        check: bool,
-        /// Write to this file (atomically) instead of standard output; one FILE only.
-        #[arg(short, long, conflicts_with = "in_place")]
-        output: Option<PathBuf>,
-        /// Rewrite the file itself (atomically).
-        #[arg(short, long)]
-        in_place: bool,
-        /// How diagnostics and `--check`'s findings are reported: `text`, or `json` (a line
-        /// `{"file", "formatted", "diff"}` per file with `--check`).
-        #[arg(long, value_enum, default_value_t = output::Format::Text)]
-        format: output::Format,
-    },
+    Fmt(fmt_cmd::Options),
     /// Lower a task and its demonstrations to the training plan and reproduction program.
     Compile {
         task: PathBuf,
@@ -79,18 +58,7 @@ enum Command {
         output: Option<PathBuf>,
     },
     /// Train the task's skill on its training demonstrations and write the model file.
-    Train {
-        task: PathBuf,
-        /// Tying factor to use instead of the task's, between 0 and 1.
-        #[arg(long, allow_negative_numbers = true)]
-        alpha: Option<f64>,
-        /// The model file; default `<task stem>.model.json` in the current folder.
-        #[arg(short, long)]
-        output: Option<PathBuf>,
-        /// The report's format (diagnostics as JSON lines with `json`).
-        #[arg(long, value_enum, default_value_t = output::Format::Text)]
-        format: output::Format,
-    },
+    Train(train_cmd::Options),
     /// Reproduce the skill in a situation and write the trajectory (CSV, standard output by default).
     Run(run_cmd::Options),
     /// Table I: train for each tying factor and report train and test MSE.
@@ -123,46 +91,10 @@ enum Command {
 #[derive(Subcommand)]
 enum SimCommand {
     /// Write demonstrations of a scene by the scripted teacher (demo_1.csv, ...) into DIR.
-    Demos {
-        scene: sim_cmd::SceneArg,
-        /// How many demonstrations.
-        #[arg(short = 'n', default_value_t = 8)]
-        count: usize,
-        /// The folder to write them into (created if missing).
-        #[arg(short, long)]
-        output: PathBuf,
-        /// Seed of the teacher's variability (and of the situations without --preset).
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// A protocol of the paper's; without it the situations are drawn at random.
-        #[arg(long, value_enum)]
-        preset: Option<sim_cmd::PresetArg>,
-        /// Rows per demonstration.
-        #[arg(long, default_value_t = 200)]
-        steps: usize,
-        /// Seconds between rows.
-        #[arg(long, default_value_t = 0.1)]
-        dt: f64,
-        /// `text` (one path a line) or `json` (`{"files": [...]}`).
-        #[arg(long, value_enum, default_value_t = output::Format::Text)]
-        format: output::Format,
-    },
+    Demos(sim_cmd::DemosOptions),
     /// Write the whole-body motion of two subjects dancing (time + 31 joints x 3, D = 94)
     /// into DIR as subject_1.csv and subject_2.csv.
-    Dance {
-        /// The folder to write them into (created if missing).
-        #[arg(short, long)]
-        output: PathBuf,
-        /// Seed of the dance (its synergies) and of the noise.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Rows per subject.
-        #[arg(long, default_value_t = 500)]
-        steps: usize,
-        /// `text` (one path a line) or `json` (`{"files": [...]}`).
-        #[arg(long, value_enum, default_value_t = output::Format::Text)]
-        format: output::Format,
-    },
+    Dance(sim_cmd::DanceOptions),
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -193,83 +125,20 @@ fn main() -> ExitCode {
     output::set_color(cli.color);
     let result = match cli.command {
         Command::Check { files, format } => check_cmd::run(&files, format),
-        Command::Fmt {
-            files,
-            to,
-            check,
-            output,
-            in_place,
-            format,
-        } => fmt_cmd::run(fmt_cmd::Options {
-            files,
-            to,
-            check,
-            output,
-            in_place,
-            format,
-        }),
+        Command::Fmt(options) => fmt_cmd::run(options),
         Command::Compile {
             task,
             format,
             output,
         } => pipeline_result(compile_cmd::run(&task, format, output.as_deref()), format),
-        Command::Train {
-            task,
-            alpha,
-            output,
-            format,
-        } => pipeline_result(
-            train_cmd::run(&train_cmd::Options {
-                task,
-                alpha,
-                output,
-                format,
-            }),
-            format,
-        ),
+        Command::Train(options) => pipeline_result(train_cmd::run(&options), options.format),
         Command::Run(options) => pipeline_result(run_cmd::run(&options), options.format),
         Command::Sim {
-            command:
-                SimCommand::Demos {
-                    scene,
-                    count,
-                    output,
-                    seed,
-                    preset,
-                    steps,
-                    dt,
-                    format,
-                },
-        } => pipeline_result(
-            sim_cmd::demos(&sim_cmd::DemosOptions {
-                scene,
-                count,
-                output,
-                seed,
-                preset,
-                steps,
-                dt,
-                format,
-            }),
-            format,
-        ),
+            command: SimCommand::Demos(options),
+        } => pipeline_result(sim_cmd::demos(&options), options.format),
         Command::Sim {
-            command:
-                SimCommand::Dance {
-                    output,
-                    seed,
-                    steps,
-                    format,
-                },
-        } => pipeline_result(
-            sim_cmd::dance(&sim_cmd::DanceOptions {
-                output,
-                seed,
-                steps,
-                format,
-            }),
-            format,
-        ),
+            command: SimCommand::Dance(options),
+        } => pipeline_result(sim_cmd::dance(&options), options.format),
         Command::Eval {
             task,
             alphas,

@@ -189,15 +189,15 @@ pub fn frame_names(lowered: &Lowered) -> Vec<String> {
     lowered.plan.spec.frame_names()
 }
 
-
 /// Reads a model file and checks it against the task.
 pub fn read_model(path: &Path, lowered: &Lowered) -> Result<Skill, Failure> {
-    let text = taskc_runtime::input::read_text(path, taskc_runtime::caps::MAX_MODEL_FILE_BYTES).map_err(|error| {
-        format!(
-            "cannot read the model {}: {error} (train one with `taskc train`)",
-            path.display()
-        )
-    })?;
+    let text = taskc_runtime::input::read_text(path, taskc_runtime::caps::MAX_MODEL_FILE_BYTES)
+        .map_err(|error| {
+            format!(
+                "cannot read the model {}: {error} (train one with `taskc train`)",
+                path.display()
+            )
+        })?;
     check_model_text(&text, lowered)
         .map_err(|error| Failure::Message(format!("{}: {error}", path.display())))
 }

@@ -119,8 +119,15 @@ pub fn run(options: &Options) -> Result<(), Failure> {
         .unwrap_or(program.controller.horizon);
     check_horizon(horizon, lowered, &program)?;
     check_frames_cover(&situation, horizon, options)?;
-    let reproduction = skill::reproduce(&program, &skill.hsmm, &situation, horizon)
-        .map_err(|error| fail(&compiled, &error, options, requested.or(demo_length).is_some()))?;
+    let reproduction =
+        skill::reproduce(&program, &skill.hsmm, &situation, horizon).map_err(|error| {
+            fail(
+                &compiled,
+                &error,
+                options,
+                requested.or(demo_length).is_some(),
+            )
+        })?;
     if let Some(path) = &options.gains {
         emit(Some(path), &trajectory::gains_json(&program, &reproduction))?;
     }
@@ -266,7 +273,13 @@ fn check_horizon(horizon: usize, lowered: &Lowered, program: &Program) -> Result
         .max()
         .unwrap_or(0);
     let n = program.spec.layout.value_dim();
-    match horizon_problem(horizon, program.controller.solver, n, longest, program.spec.dt) {
+    match horizon_problem(
+        horizon,
+        program.controller.solver,
+        n,
+        longest,
+        program.spec.dt,
+    ) {
         None => Ok(()),
         Some(HorizonProblem::Absurd { reason, help }) => {
             Err(format!("the horizon {reason}: {help}").into())
@@ -294,10 +307,9 @@ fn situation(
     let (frames, demo) = match (options.demo, &options.frames) {
         (Some(number), None) => {
             let count = lowered.demonstrations.len();
-            let demo = lowered.demonstrations.get(&number)
-                .ok_or_else(|| {
-                    format!("--demo {number}: the task has demonstrations 1 to {count}")
-                })?;
+            let demo = lowered.demonstrations.get(&number).ok_or_else(|| {
+                format!("--demo {number}: the task has demonstrations 1 to {count}")
+            })?;
             (demo.frames.clone(), Some(demo))
         }
         (None, Some(path)) => (
@@ -311,8 +323,9 @@ fn situation(
         }
     };
     let observed = match (&options.start, demo) {
-        (Some(path), _) => states_of(&read(path)?, &program.spec)
-            .map_err(|error| error.to_string())?,
+        (Some(path), _) => {
+            states_of(&read(path)?, &program.spec).map_err(|error| error.to_string())?
+        }
         (None, Some(demo)) => {
             let steps = options.takeover.unwrap_or(1);
             let length = demo.trajectory.ncols();

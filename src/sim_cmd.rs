@@ -27,14 +27,29 @@ pub enum PresetArg {
     Paper,
 }
 
+#[derive(clap::Args)]
 pub struct DemosOptions {
     pub scene: SceneArg,
+    /// How many demonstrations.
+    #[arg(short = 'n', default_value_t = 8)]
     pub count: usize,
+    /// The folder to write them into (created if missing).
+    #[arg(short, long)]
     pub output: PathBuf,
+    /// Seed of the teacher's variability (and of the situations without --preset).
+    #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// A protocol of the paper's; without it the situations are drawn at random.
+    #[arg(long, value_enum)]
     pub preset: Option<PresetArg>,
+    /// Rows per demonstration.
+    #[arg(long, default_value_t = 200)]
     pub steps: usize,
+    /// Seconds between rows.
+    #[arg(long, default_value_t = 0.1)]
     pub dt: f64,
+    /// `text` (one path a line) or `json` (`{"files": [...]}`).
+    #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
 }
 
@@ -65,24 +80,18 @@ pub fn demos(options: &DemosOptions) -> Result<(), Failure> {
         .into());
     }
     let paper = options.preset == Some(PresetArg::Paper);
-    let files = match options.scene {
-        SceneArg::Valve => write_valve_demos(
-            &options.output,
-            options.count,
-            paper,
-            options.seed,
-            options.steps,
-            options.dt,
-        ),
-        SceneArg::PickPlace => write_pick_place_demos(
-            &options.output,
-            options.count,
-            paper,
-            options.seed,
-            options.steps,
-            options.dt,
-        ),
-    }
+    let write = match options.scene {
+        SceneArg::Valve => write_valve_demos,
+        SceneArg::PickPlace => write_pick_place_demos,
+    };
+    let files = write(
+        &options.output,
+        options.count,
+        paper,
+        options.seed,
+        options.steps,
+        options.dt,
+    )
     .map_err(|error| Failure::Message(error.to_string()))?;
     print_files(&files, options.format);
     Ok(())
@@ -105,10 +114,19 @@ fn print_files(files: &[PathBuf], format: Format) {
     }
 }
 
+#[derive(clap::Args)]
 pub struct DanceOptions {
+    /// The folder to write them into (created if missing).
+    #[arg(short, long)]
     pub output: PathBuf,
+    /// Seed of the dance (its synergies) and of the noise.
+    #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Rows per subject.
+    #[arg(long, default_value_t = 500)]
     pub steps: usize,
+    /// `text` (one path a line) or `json` (`{"files": [...]}`).
+    #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
 }
 

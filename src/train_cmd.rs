@@ -11,16 +11,23 @@ use taskc_runtime::skill;
 use crate::output::{Format, emit, stdout};
 use crate::pipeline::{Failure, check_outputs, default_model_path, frame_names, lower};
 
+#[derive(clap::Args)]
 pub struct Options {
     pub task: PathBuf,
+    /// Tying factor to use instead of the task's, between 0 and 1.
+    #[arg(long, allow_negative_numbers = true)]
     pub alpha: Option<f64>,
+    /// The model file; default `<task stem>.model.json` in the current folder.
+    #[arg(short, long)]
     pub output: Option<PathBuf>,
+    /// The report's format (diagnostics as JSON lines with `json`).
+    #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
 }
 
 pub fn run(options: &Options) -> Result<(), Failure> {
     if let Some(alpha) = options.alpha
-        && !(0.0..=1.0).contains(&alpha)
+        && !taskc_runtime::plan::ALPHA_RANGE.contains(&alpha)
     {
         return Err(
             format!("--alpha is {alpha}, but the tying factor must be between 0 and 1").into(),

@@ -28,7 +28,15 @@ fn quoted(text: &str) -> Vec<String> {
 /// workspace's top-level folders.
 fn is_path(item: &str) -> bool {
     let roots = [
-        "src/", "lang/", "compiler/", "runtime/", "sim/", "eval/", "tests/", "docs/", "fuzz/",
+        "src/",
+        "lang/",
+        "compiler/",
+        "runtime/",
+        "sim/",
+        "eval/",
+        "tests/",
+        "docs/",
+        "fuzz/",
     ];
     roots.iter().any(|root| item.starts_with(root)) && !item.contains(' ')
 }
@@ -51,13 +59,17 @@ fn every_path_and_function_the_document_names_exists() {
         if let Some(function) = function {
             let text = std::fs::read_to_string(&path).unwrap();
             assert!(
-                text.contains(&format!("fn {function}(")) || text.contains(&format!("fn {function}<")),
+                text.contains(&format!("fn {function}("))
+                    || text.contains(&format!("fn {function}<")),
                 "docs/architecture.md names {path}::{function}, which is not a function there"
             );
         }
         checked += 1;
     }
-    assert!(checked > 60, "only {checked} paths found: is the document's form changed?");
+    assert!(
+        checked > 60,
+        "only {checked} paths found: is the document's form changed?"
+    );
 }
 
 #[test]
@@ -192,7 +204,11 @@ fn cycle(graph: &BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>> {
 fn the_runtime_modules_import_each_other_without_a_cycle() {
     let graph = runtime_imports();
     assert!(graph.contains_key("skill") && graph["skill"].contains("hsmm"));
-    assert_eq!(cycle(&graph), None, "an import cycle between runtime modules");
+    assert_eq!(
+        cycle(&graph),
+        None,
+        "an import cycle between runtime modules"
+    );
     // The search finds a cycle when there is one.
     let mut looped = graph.clone();
     looped
@@ -208,7 +224,15 @@ fn the_plan_imports_nothing_numerical() {
     let numerical = [
         "dense", "em", "gmm", "hmm", "hsmm", "kernels", "kmeans", "lqt", "pog", "skill",
     ];
-    for module in ["plan", "layout", "frames", "error", "caps", "data", "observations"] {
+    for module in [
+        "plan",
+        "layout",
+        "frames",
+        "error",
+        "caps",
+        "data",
+        "observations",
+    ] {
         let imports = graph.get(module).cloned().unwrap_or_default();
         for name in numerical {
             assert!(
@@ -233,7 +257,10 @@ fn skill_knows_nothing_of_the_simulator_and_the_simulator_nothing_of_evaluation(
     assert!(!sim.contains("taskc_eval"));
     for manifest in ["runtime/Cargo.toml", "sim/Cargo.toml"] {
         let text = std::fs::read_to_string(manifest).unwrap();
-        assert!(!text.contains("taskc-eval"), "{manifest} depends on taskc-eval");
+        assert!(
+            !text.contains("taskc-eval"),
+            "{manifest} depends on taskc-eval"
+        );
     }
     let sim_manifest: String = std::fs::read_to_string("sim/Cargo.toml")
         .unwrap()
@@ -250,6 +277,9 @@ fn skill_knows_nothing_of_the_simulator_and_the_simulator_nothing_of_evaluation(
     }
     // The scenes do not import their teacher.
     for scene in ["sim/src/valve.rs", "sim/src/pick_place.rs"] {
-        assert!(!code(Path::new(scene)).contains("crate::teacher"), "{scene}");
+        assert!(
+            !code(Path::new(scene)).contains("crate::teacher"),
+            "{scene}"
+        );
     }
 }

@@ -184,7 +184,10 @@ fn every_runtime_fixture_reports_its_code_at_its_key() {
     let missing: Vec<_> = all.difference(&seen).collect();
     assert!(missing.is_empty(), "codes without a fixture: {missing:?}");
     let unknown: Vec<_> = seen.difference(&all).collect();
-    assert!(unknown.is_empty(), "fixtures of unlisted codes: {unknown:?}");
+    assert!(
+        unknown.is_empty(),
+        "fixtures of unlisted codes: {unknown:?}"
+    );
 }
 
 #[test]

@@ -29,12 +29,15 @@ pub fn diagnostic(error: &dyn Coded, ast: &Table) -> Diagnostic {
         Place::Written(span) => base.with_label(span, written_label(subject)),
         Place::Section(span) => {
             let key = subject.key.unwrap_or(subject.section);
-            base.with_label(span, format!("`{key}` is not written here, so it has its default"))
-                .with_help(format!(
-                    "write `{key}` in `{}` to set it (see docs/errors.md, {})",
-                    subject.section,
-                    error.code()
-                ))
+            base.with_label(
+                span,
+                format!("`{key}` is not written here, so it has its default"),
+            )
+            .with_help(format!(
+                "write `{key}` in `{}` to set it (see docs/errors.md, {})",
+                subject.section,
+                error.code()
+            ))
         }
         Place::Task(span) => base.with_label(span, format!("in this task's `{}`", subject.section)),
     }

@@ -6,7 +6,6 @@ use std::path::{Component, Path, PathBuf};
 use taskc_lang::{Diagnostic, Parsed, Syntax};
 pub use taskc_runtime::input::InputError;
 
-
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct FileId(pub usize);
 

@@ -8,13 +8,13 @@ use taskc_runtime::hsmm::Hsmm;
 use taskc_runtime::observations::Demonstration;
 use taskc_runtime::plan::{Program, ScenePlan};
 use taskc_runtime::skill::{self, Reproduction, Situation};
+use taskc_sim::SimError;
 use taskc_sim::arm::Arm;
 use taskc_sim::execute::{Execution, execute};
 use taskc_sim::pick_place::ObjectRanges;
 use taskc_sim::report::Report;
 use taskc_sim::scene::{Scene, tool_poses, tool_segments};
 use taskc_sim::valve::ValveScene;
-use taskc_sim::SimError;
 
 use crate::EvalError;
 
@@ -179,10 +179,7 @@ pub fn success_rates(
 /// The situation a demonstration shows, read from its frames' first poses: the varied
 /// quantity (the valve's initial angle, or the obstacle's height above the table) and the
 /// object's offset `[x, y, yaw]` from the scene's (zero for the valve).
-fn demonstrated(
-    scene: &Scene,
-    demo: &Demonstration,
-) -> Option<(f64, [f64; 3])> {
+fn demonstrated(scene: &Scene, demo: &Demonstration) -> Option<(f64, [f64; 3])> {
     let pose = |i: usize| demo.frames.get(i).map(|frame| frame.at(0).pose);
     match scene {
         Scene::Valve(valve) => {

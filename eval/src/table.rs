@@ -3,12 +3,12 @@
 //! the covariance parameter counts, the training times, and with `trials` the success rates
 //! in the task's scene.
 
+use taskc_runtime::error::PlanError;
 use taskc_runtime::error::TrainError;
 use taskc_runtime::frames::align_point;
 use taskc_runtime::layout::Layout;
 use taskc_runtime::model_file::{ModelFile, ModelFileError};
 use taskc_runtime::observations::Demonstration;
-use taskc_runtime::error::PlanError;
 use taskc_runtime::plan::{Demonstrations, Program, Role, TrainingPlan};
 use taskc_runtime::skill::{self, Reproduction, RunError, Skill, situation_of};
 use taskc_sim::SimError;
@@ -183,7 +183,12 @@ pub fn evaluate_alpha(
 /// checked with the same checks, so that an evaluation never measures a model that `run`
 /// would refuse. The file keeps every bit, so the skill is the same.
 fn as_written(plan: &TrainingPlan, skill: &Skill) -> Result<Skill, ModelFileError> {
-    let frames: Vec<String> = plan.spec.frames.iter().map(|frame| frame.name.clone()).collect();
+    let frames: Vec<String> = plan
+        .spec
+        .frames
+        .iter()
+        .map(|frame| frame.name.clone())
+        .collect();
     let file = ModelFile::from_skill(&plan.spec.task, &plan.spec.layout, &frames, skill);
     ModelFile::read(&file.to_json(), &plan.spec.task, &plan.spec.layout, &frames)
 }

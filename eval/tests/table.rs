@@ -27,8 +27,14 @@ fn table_one_on_the_valve_data() {
     assert_eq!(counts, [1470, 1470, 588]);
     // The errors `taskc eval tasks/valve.task` prints (README, EXPERIMENTS.md), to the
     // printed digits: each reproduction starts from its demonstration's first state.
-    let train: Vec<String> = rows.iter().map(|row| format!("{:.4}", row.train_mse)).collect();
-    let test: Vec<String> = rows.iter().map(|row| format!("{:.4}", row.test_mse)).collect();
+    let train: Vec<String> = rows
+        .iter()
+        .map(|row| format!("{:.4}", row.train_mse))
+        .collect();
+    let test: Vec<String> = rows
+        .iter()
+        .map(|row| format!("{:.4}", row.test_mse))
+        .collect();
     assert_eq!(train, ["0.0015", "0.0028", "0.0027"]);
     assert_eq!(test, ["0.0073", "0.0050", "0.0051"]);
 }

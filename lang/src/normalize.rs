@@ -59,14 +59,21 @@ struct Normalizer<'a> {
 }
 
 impl Normalizer<'_> {
-    fn section(&mut self, raw: Table, fields: &'static [Field], within: &str) -> Table {
-        let mut table = Table {
+    /// An empty table to fill from `raw`'s entries, keeping its trailing comments and
+    /// whether an earlier error dropped entries from it.
+    fn begin(&self, raw: Table) -> (Table, Vec<Entry>) {
+        let table = Table {
             entries: Vec::with_capacity(raw.entries.len()),
             trailing_comments: raw.trailing_comments,
             recovered: raw.recovered || self.broken,
         };
+        (table, raw.entries)
+    }
+
+    fn section(&mut self, raw: Table, fields: &'static [Field], within: &str) -> Table {
+        let (mut table, entries) = self.begin(raw);
         let mut seen = Seen::default();
-        for entry in raw.entries {
+        for entry in entries {
             let Some(field) = fields.iter().find(|field| field.key == entry.key.node) else {
                 let known: Vec<&'static str> = fields.iter().map(|field| field.key).collect();
                 self.errors.push(SyntaxError::UnknownKey {
@@ -100,13 +107,9 @@ impl Normalizer<'_> {
     }
 
     fn map(&mut self, raw: Table, item: &'static Shape, what: &str) -> Table {
-        let mut table = Table {
-            entries: Vec::with_capacity(raw.entries.len()),
-            trailing_comments: raw.trailing_comments,
-            recovered: raw.recovered || self.broken,
-        };
+        let (mut table, entries) = self.begin(raw);
         let mut seen = Seen::default();
-        for entry in raw.entries {
+        for entry in entries {
             if !is_identifier(&entry.key.node) {
                 self.errors.push(SyntaxError::InvalidName {
                     span: entry.key.span,

@@ -19,8 +19,8 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use taskc_runtime::gmm::{em_iteration, initial_model, train};
-use taskc_runtime::plan::{EmSettings, Init};
 use taskc_runtime::observations::Observations;
+use taskc_runtime::plan::{EmSettings, Init};
 
 fn valve_settings(parallel: bool) -> EmSettings {
     let mut settings = EmSettings::new(7);

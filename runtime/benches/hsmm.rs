@@ -14,8 +14,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::DMatrix;
 use taskc_runtime::gmm::TpGmm;
 use taskc_runtime::hmm::{self, Hmm};
-use taskc_runtime::plan::{EmSettings, Init, Topology};
 use taskc_runtime::hsmm::{Duration, Hsmm, plan_from_emissions};
+use taskc_runtime::plan::{EmSettings, Init, Topology};
 
 fn valve_like_hsmm() -> Hsmm {
     let k = 7;

@@ -23,8 +23,8 @@ fn bench(c: &mut Criterion) {
     });
     #[cfg(feature = "qp")]
     {
-        use taskc_runtime::lqt::{Bound, Limits};
         use taskc_runtime::lqt::qp::{QpTracker, solve};
+        use taskc_runtime::lqt::{Bound, Limits};
         let (free, _) = riccati::solve(&problem, &start).unwrap();
         let fastest = free.states.rows(7, 7).amax();
         let mut limits = Limits::none(7);

@@ -1,8 +1,8 @@
 //! Times the parts of one EM iteration at the whole-body size (development aid).
 use std::time::Instant;
 use taskc_runtime::gmm::{Evaluator, mstep, responsibilities, train};
-use taskc_runtime::plan::EmSettings;
 use taskc_runtime::observations::Observations;
+use taskc_runtime::plan::EmSettings;
 
 fn main() {
     let alpha: f64 = std::env::args()

@@ -96,15 +96,16 @@ impl CsvTable {
     /// Reads a CSV file through the bounded reader: a regular file of at most
     /// [`MAX_DEMO_FILE_BYTES`].
     pub fn read(path: &Path) -> Result<CsvTable, DataError> {
-        let text = crate::input::read_text(path, MAX_DEMO_FILE_BYTES).map_err(|error| match error {
-            crate::input::InputError::TooLarge { .. } => DataError::TooLarge {
-                path: path.to_path_buf(),
-            },
-            other => DataError::Unreadable {
-                path: path.to_path_buf(),
-                reason: other.to_string(),
-            },
-        })?;
+        let text =
+            crate::input::read_text(path, MAX_DEMO_FILE_BYTES).map_err(|error| match error {
+                crate::input::InputError::TooLarge { .. } => DataError::TooLarge {
+                    path: path.to_path_buf(),
+                },
+                other => DataError::Unreadable {
+                    path: path.to_path_buf(),
+                    reason: other.to_string(),
+                },
+            })?;
         CsvTable::parse(path, &text)
     }
 
@@ -563,8 +564,7 @@ mod tests {
 
     #[test]
     fn errors_name_the_file_row_and_column() {
-        let missing =
-            demonstration(&parse("p.x\n1\n").unwrap(), &spec(0.1)).unwrap_err();
+        let missing = demonstration(&parse("p.x\n1\n").unwrap(), &spec(0.1)).unwrap_err();
         assert_eq!(missing.to_string(), "d.csv: column `p.y` is missing");
         assert_eq!(
             parse("a,b\n1,2\n3\n").unwrap_err().to_string(),

@@ -236,9 +236,7 @@ impl Coded for PlanError {
         match self {
             PlanError::Settings(error) => error.subject(),
             PlanError::TimeStep(_) => Subject::key("task", "dt"),
-            PlanError::TooManyFrames(_) | PlanError::DuplicateFrame(_) => {
-                Subject::section("frame")
-            }
+            PlanError::TooManyFrames(_) | PlanError::DuplicateFrame(_) => Subject::section("frame"),
             PlanError::Columns { .. } => Subject::section("state"),
             PlanError::UnknownDemonstration(_)
             | PlanError::MissingDemonstration(_)

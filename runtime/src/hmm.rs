@@ -12,11 +12,11 @@ use std::time::Instant;
 
 use nalgebra::{DMatrix, DMatrixView, DVector};
 
-use crate::error::TrainError;
 use crate::em::{self, Measured, Step, Termination, TrainingReport};
+use crate::error::TrainError;
 use crate::gmm::{Evaluator, TpGmm, initial_model, m_step};
-use crate::plan::{EmSettings, Topology};
 use crate::observations::Observations;
+use crate::plan::{EmSettings, Topology};
 
 /// A trained HMM: emissions, initial state probabilities and transitions.
 #[derive(Clone, Debug, PartialEq)]
@@ -26,7 +26,6 @@ pub struct Hmm {
     /// `a_ij`, row i to column j; rows sum to 1.
     pub transitions: DMatrix<f64>,
 }
-
 
 /// The initial state probabilities and transitions of a topology for K states and
 /// demonstrations of mean length `mean_length`.
@@ -63,6 +62,28 @@ struct Posteriors {
     /// `sum_n gamma_1(i)` over the demonstrations.
     starts: Vec<f64>,
     log_likelihood: f64,
+}
+
+impl Posteriors {
+    fn zeros(k: usize, n: usize) -> Posteriors {
+        Posteriors {
+            states: DMatrix::zeros(k, n),
+            transitions: DMatrix::zeros(k, k),
+            starts: vec![0.0; k],
+            log_likelihood: 0.0,
+        }
+    }
+
+    /// Adds the first step of the demonstration starting at `offset` to the start counts.
+    fn count_starts(&mut self, offset: usize) {
+        for (start, value) in self
+            .starts
+            .iter_mut()
+            .zip(self.states.column(offset).iter())
+        {
+            *start += value;
+        }
+    }
 }
 
 /// One demonstration's scaled forward pass: emissions scaled per step,
@@ -124,49 +145,61 @@ fn forward(
     })
 }
 
+/// The log emissions (K x N) of every demonstration, their lengths, and the chain's
+/// initial and transition probabilities: what the forward-backward passes and Viterbi read.
+#[derive(Clone, Copy)]
+pub struct Chain<'a> {
+    pub log_emissions: &'a DMatrix<f64>,
+    pub lengths: &'a [usize],
+    pub initial: &'a [f64],
+    pub transitions: &'a DMatrix<f64>,
+}
+
+impl<'a> Chain<'a> {
+    fn of(model: &'a Hmm, data: &'a Observations, log_emissions: &'a DMatrix<f64>) -> Chain<'a> {
+        Chain {
+            log_emissions,
+            lengths: data.lengths(),
+            initial: &model.initial,
+            transitions: &model.transitions,
+        }
+    }
+}
+
 /// The log-likelihood of every demonstration together, from the scaled forward pass alone.
-fn forward_log_likelihood(
-    log_emissions: &DMatrix<f64>,
-    lengths: &[usize],
-    initial: &[f64],
-    transitions: &DMatrix<f64>,
-) -> Option<f64> {
+fn forward_log_likelihood(chain: &Chain<'_>) -> Option<f64> {
     let mut total = 0.0;
     let mut offset = 0;
-    for &length in lengths {
-        let part = log_emissions.columns(offset, length);
-        total += forward(part, initial, transitions)?.log_likelihood;
+    for &length in chain.lengths {
+        let part = chain.log_emissions.columns(offset, length);
+        total += forward(part, chain.initial, chain.transitions)?.log_likelihood;
         offset += length;
     }
     Some(total)
 }
 
 /// Scaled forward-backward on the log emissions (K x N) of every demonstration.
-fn forward_backward(
-    log_emissions: &DMatrix<f64>,
-    lengths: &[usize],
-    initial: &[f64],
-    transitions: &DMatrix<f64>,
-) -> Option<Posteriors> {
-    let (k, n) = log_emissions.shape();
-    let mut states = DMatrix::zeros(k, n);
-    let mut transition_sums = DMatrix::zeros(k, k);
-    let mut starts = vec![0.0; k];
-    let mut log_likelihood = 0.0;
+fn forward_backward(chain: &Chain<'_>) -> Option<Posteriors> {
+    let (k, n) = chain.log_emissions.shape();
+    let mut out = Posteriors::zeros(k, n);
     let mut offset = 0;
-    for &length in lengths {
+    for &length in chain.lengths {
         let Forward {
             emissions,
             alpha,
             scales,
             log_likelihood: part,
-        } = forward(log_emissions.columns(offset, length), initial, transitions)?;
-        log_likelihood += part;
+        } = forward(
+            chain.log_emissions.columns(offset, length),
+            chain.initial,
+            chain.transitions,
+        )?;
+        out.log_likelihood += part;
         let mut beta = DMatrix::from_element(k, length, 1.0);
         for t in (0..length.saturating_sub(1)).rev() {
             for i in 0..k {
                 let value: f64 = (0..k)
-                    .map(|j| transitions[(i, j)] * emissions[(j, t + 1)] * beta[(j, t + 1)])
+                    .map(|j| chain.transitions[(i, j)] * emissions[(j, t + 1)] * beta[(j, t + 1)])
                     .sum();
                 beta[(i, t)] = value / scales[t + 1];
             }
@@ -175,12 +208,12 @@ fn forward_backward(
             let mut column: DVector<f64> = alpha.column(t).component_mul(&beta.column(t));
             let total = column.sum();
             column /= total;
-            states.set_column(offset + t, &column);
+            out.states.set_column(offset + t, &column);
             if t + 1 < length {
                 for i in 0..k {
                     for j in 0..k {
-                        transition_sums[(i, j)] += alpha[(i, t)]
-                            * transitions[(i, j)]
+                        out.transitions[(i, j)] += alpha[(i, t)]
+                            * chain.transitions[(i, j)]
                             * emissions[(j, t + 1)]
                             * beta[(j, t + 1)]
                             / scales[t + 1];
@@ -188,43 +221,28 @@ fn forward_backward(
                 }
             }
         }
-        for (start, value) in starts.iter_mut().zip(states.column(offset).iter()) {
-            *start += value;
-        }
+        out.count_starts(offset);
         offset += length;
     }
-    Some(Posteriors {
-        states,
-        transitions: transition_sums,
-        starts,
-        log_likelihood,
-    })
+    Some(out)
 }
 
 /// Forward-backward in the log domain. It is slower than the scaled recursion but cannot
 /// underflow: it is the fallback when the states the topology allows at a step are all
 /// far less likely than one it forbids (a left-right HMM over a mixture visited out of
 /// order), and the independent form the scaled recursion is tested against.
-fn forward_backward_log(
-    log_emissions: &DMatrix<f64>,
-    lengths: &[usize],
-    initial: &[f64],
-    transitions: &DMatrix<f64>,
-) -> Option<Posteriors> {
-    let (k, n) = log_emissions.shape();
-    let log_a = transitions.map(f64::ln);
-    let mut states = DMatrix::zeros(k, n);
-    let mut transition_sums = DMatrix::zeros(k, k);
-    let mut starts = vec![0.0; k];
-    let mut log_likelihood = 0.0;
+fn forward_backward_log(chain: &Chain<'_>) -> Option<Posteriors> {
+    let (k, n) = chain.log_emissions.shape();
+    let log_a = chain.transitions.map(f64::ln);
+    let mut out = Posteriors::zeros(k, n);
     let mut offset = 0;
-    for &length in lengths {
-        let e = |i: usize, t: usize| log_emissions[(i, offset + t)];
+    for &length in chain.lengths {
+        let e = |i: usize, t: usize| chain.log_emissions[(i, offset + t)];
         let mut alpha = DMatrix::from_element(k, length, f64::NEG_INFINITY);
         for t in 0..length {
             for j in 0..k {
                 let incoming = if t == 0 {
-                    initial[j].ln()
+                    chain.initial[j].ln()
                 } else {
                     log_sum_exp((0..k).map(|i| alpha[(i, t - 1)] + log_a[(i, j)]))
                 };
@@ -242,15 +260,15 @@ fn forward_backward_log(
         if !total.is_finite() {
             return None;
         }
-        log_likelihood += total;
+        out.log_likelihood += total;
         for t in 0..length {
             for i in 0..k {
-                states[(i, offset + t)] = (alpha[(i, t)] + beta[(i, t)] - total).exp();
+                out.states[(i, offset + t)] = (alpha[(i, t)] + beta[(i, t)] - total).exp();
             }
             if t + 1 < length {
                 for i in 0..k {
                     for j in 0..k {
-                        transition_sums[(i, j)] +=
+                        out.transitions[(i, j)] +=
                             (alpha[(i, t)] + log_a[(i, j)] + e(j, t + 1) + beta[(j, t + 1)]
                                 - total)
                                 .exp();
@@ -258,17 +276,10 @@ fn forward_backward_log(
                 }
             }
         }
-        for (start, value) in starts.iter_mut().zip(states.column(offset).iter()) {
-            *start += value;
-        }
+        out.count_starts(offset);
         offset += length;
     }
-    Some(Posteriors {
-        states,
-        transitions: transition_sums,
-        starts,
-        log_likelihood,
-    })
+    Some(out)
 }
 
 /// `ln sum exp(values)`, `-inf` for no mass.
@@ -336,24 +347,14 @@ fn expectation(
     iteration: usize,
 ) -> Result<(Posteriors, f64, f64), TrainError> {
     let n = data.points() as f64;
-    let evaluator =
-        Evaluator::new(&model.emissions, settings.parallel).map_err(|error| match error {
-            TrainError::NotPositiveDefinite {
-                component, frame, ..
-            } => TrainError::NotPositiveDefinite {
-                component,
-                frame,
-                cov_reg: settings.cov_reg,
-            },
-            other => other,
-        })?;
+    let evaluator = Evaluator::new(&model.emissions, settings.parallel)
+        .map_err(|error| crate::gmm::with_regulariser(error, settings))?;
     let mut log_emissions = evaluator.log_densities(data);
-    let (lengths, initial, transitions) = (data.lengths(), &model.initial, &model.transitions);
     let unpenalised = settings.cov_reg > 0.0;
     let log_likelihood = if unpenalised {
-        forward_log_likelihood(&log_emissions, lengths, initial, transitions)
+        forward_log_likelihood(&Chain::of(model, data, &log_emissions))
             .or_else(|| {
-                forward_backward_log(&log_emissions, lengths, initial, transitions)
+                forward_backward_log(&Chain::of(model, data, &log_emissions))
                     .map(|posteriors| posteriors.log_likelihood)
             })
             .ok_or(TrainError::NonFiniteLikelihood { iteration })?
@@ -364,8 +365,9 @@ fn expectation(
     for (i, penalty) in evaluator.penalties(settings.cov_reg).iter().enumerate() {
         log_emissions.row_mut(i).add_scalar_mut(*penalty);
     }
-    let posteriors = forward_backward(&log_emissions, lengths, initial, transitions)
-        .or_else(|| forward_backward_log(&log_emissions, lengths, initial, transitions))
+    let chained = Chain::of(model, data, &log_emissions);
+    let posteriors = forward_backward(&chained)
+        .or_else(|| forward_backward_log(&chained))
         .ok_or(TrainError::NonFiniteLikelihood { iteration })?;
     let objective = posteriors.log_likelihood / n;
     let log_likelihood = if unpenalised {
@@ -461,7 +463,9 @@ pub fn train_from_reporting(
         },
         // A state the data stop visiting has nothing to re-estimate from: Baum-Welch stops
         // with the last model in which every state was used, and says so.
-        |model, posterior, iteration| match maximisation(data, model, posterior, settings, iteration) {
+        |model, posterior, iteration| match maximisation(
+            data, model, posterior, settings, iteration,
+        ) {
             Ok(next) => Ok(Step::Next(next)),
             Err(TrainError::EmptyComponent { component, .. }) => {
                 Ok(Step::Stop(Termination::LostSupport { component }))
@@ -490,33 +494,28 @@ fn normalise_rows(counts: &DMatrix<f64>, previous: &DMatrix<f64>) -> DMatrix<f64
 
 /// The most likely state sequence of each demonstration (Viterbi, in the log domain), one
 /// label per datapoint.
-pub fn viterbi(
-    log_emissions: &DMatrix<f64>,
-    lengths: &[usize],
-    initial: &[f64],
-    transitions: &DMatrix<f64>,
-) -> Vec<usize> {
-    let k = log_emissions.nrows();
-    let log_transitions = transitions.map(f64::ln);
-    let mut labels = Vec::with_capacity(log_emissions.ncols());
+pub fn viterbi(chain: &Chain<'_>) -> Vec<usize> {
+    let k = chain.log_emissions.nrows();
+    let log_transitions = chain.transitions.map(f64::ln);
+    let mut labels = Vec::with_capacity(chain.log_emissions.ncols());
     let mut offset = 0;
-    for &length in lengths {
+    for &length in chain.lengths {
         let mut delta: Vec<f64> = (0..k)
-            .map(|i| initial[i].ln() + log_emissions[(i, offset)])
+            .map(|i| chain.initial[i].ln() + chain.log_emissions[(i, offset)])
             .collect();
         let mut back = vec![vec![0usize; k]; length];
-        for t in 1..length {
+        for (t, back_t) in back.iter_mut().enumerate().skip(1) {
             let next: Vec<(f64, usize)> = (0..k)
                 .map(|j| {
                     let (best, from) = (0..k)
                         .map(|i| (delta[i] + log_transitions[(i, j)], i))
                         .fold((f64::NEG_INFINITY, 0), |a, b| if b.0 > a.0 { b } else { a });
-                    (best + log_emissions[(j, offset + t)], from)
+                    (best + chain.log_emissions[(j, offset + t)], from)
                 })
                 .collect();
             for (j, (value, from)) in next.into_iter().enumerate() {
                 delta[j] = value;
-                back[t][j] = from;
+                back_t[j] = from;
             }
         }
         let mut state = (0..k).fold(0, |best, i| if delta[i] > delta[best] { i } else { best });
@@ -560,12 +559,28 @@ mod tests {
         let log_emissions =
             DMatrix::from_fn(k, 15, |i, t| -(((i * 5 + t * 7) % 11) as f64) * 0.9 - 3.0);
         let (initial, transitions) = initial_structure(Topology::LeftRight, k, 4.0);
-        let scaled = forward_backward(&log_emissions, &lengths, &initial, &transitions).unwrap();
-        let logged =
-            forward_backward_log(&log_emissions, &lengths, &initial, &transitions).unwrap();
+        let scaled = forward_backward(&Chain {
+            log_emissions: &log_emissions,
+            lengths: &lengths,
+            initial: &initial,
+            transitions: &transitions,
+        })
+        .unwrap();
+        let logged = forward_backward_log(&Chain {
+            log_emissions: &log_emissions,
+            lengths: &lengths,
+            initial: &initial,
+            transitions: &transitions,
+        })
+        .unwrap();
         assert!((scaled.log_likelihood - logged.log_likelihood).abs() < 1e-10);
-        let forward_only =
-            forward_log_likelihood(&log_emissions, &lengths, &initial, &transitions).unwrap();
+        let forward_only = forward_log_likelihood(&Chain {
+            log_emissions: &log_emissions,
+            lengths: &lengths,
+            initial: &initial,
+            transitions: &transitions,
+        })
+        .unwrap();
         assert_eq!(forward_only, scaled.log_likelihood);
         assert!((&scaled.states - &logged.states).amax() < 1e-12);
         assert!((&scaled.transitions - &logged.transitions).amax() < 1e-10);
@@ -579,8 +594,22 @@ mod tests {
         let log_emissions =
             DMatrix::from_fn(k, 6, |i, t| if i == 2 - t / 2 { 0.0 } else { -2000.0 });
         let (initial, transitions) = initial_structure(Topology::LeftRight, k, 2.0);
-        assert!(forward_backward(&log_emissions, &[6], &initial, &transitions).is_none());
-        let logged = forward_backward_log(&log_emissions, &[6], &initial, &transitions).unwrap();
+        assert!(
+            forward_backward(&Chain {
+                log_emissions: &log_emissions,
+                lengths: &[6],
+                initial: &initial,
+                transitions: &transitions
+            })
+            .is_none()
+        );
+        let logged = forward_backward_log(&Chain {
+            log_emissions: &log_emissions,
+            lengths: &[6],
+            initial: &initial,
+            transitions: &transitions,
+        })
+        .unwrap();
         assert!(logged.log_likelihood.is_finite());
         for column in logged.states.column_iter() {
             assert!((column.sum() - 1.0).abs() < 1e-12);
@@ -596,8 +625,13 @@ mod tests {
         let initial = [0.5, 0.3, 0.2];
         let transitions =
             DMatrix::from_row_slice(3, 3, &[0.6, 0.3, 0.1, 0.2, 0.5, 0.3, 0.1, 0.2, 0.7]);
-        let posteriors =
-            forward_backward(&log_emissions, &[length], &initial, &transitions).unwrap();
+        let posteriors = forward_backward(&Chain {
+            log_emissions: &log_emissions,
+            lengths: &[length],
+            initial: &initial,
+            transitions: &transitions,
+        })
+        .unwrap();
         let mut total = 0.0;
         let mut occupancy = DMatrix::zeros(k, length);
         for path in 0..k.pow(length as u32) {
@@ -622,13 +656,23 @@ mod tests {
             DMatrix::from_row_slice(2, 4, &[0.0, 0.0, -5.0, -5.0, -5.0, -5.0, 0.0, 0.0]);
         let transitions = DMatrix::from_row_slice(2, 2, &[0.5, 0.5, 0.0, 1.0]);
         assert_eq!(
-            viterbi(&log_emissions, &[4], &[1.0, 0.0], &transitions),
+            viterbi(&Chain {
+                log_emissions: &log_emissions,
+                lengths: &[4],
+                initial: &[1.0, 0.0],
+                transitions: &transitions
+            }),
             [0, 0, 1, 1]
         );
         // Two demonstrations are decoded separately.
         let twice = DMatrix::from_fn(2, 8, |i, t| log_emissions[(i, t % 4)]);
         assert_eq!(
-            viterbi(&twice, &[4, 4], &[1.0, 0.0], &transitions),
+            viterbi(&Chain {
+                log_emissions: &twice,
+                lengths: &[4, 4],
+                initial: &[1.0, 0.0],
+                transitions: &transitions
+            }),
             [0, 0, 1, 1, 0, 0, 1, 1]
         );
     }

@@ -154,12 +154,12 @@ impl Hsmm {
     ) -> Result<Hsmm, crate::error::TrainError> {
         let evaluator = crate::gmm::Evaluator::new(&hmm.emissions, false)?;
         let log_emissions = evaluator.log_densities(data);
-        let labels = viterbi(
-            &log_emissions,
-            data.lengths(),
-            &hmm.initial,
-            &hmm.transitions,
-        );
+        let labels = viterbi(&crate::hmm::Chain {
+            log_emissions: &log_emissions,
+            lengths: data.lengths(),
+            initial: &hmm.initial,
+            transitions: &hmm.transitions,
+        });
         let k = hmm.initial.len();
         let runs = run_lengths(&labels, data.lengths(), k);
         let self_transitions: Vec<f64> = (0..k).map(|i| hmm.transitions[(i, i)]).collect();

@@ -538,7 +538,7 @@ fn is_distribution(values: &[f64]) -> bool {
 /// when it is above 0: training fits them then, in every frame, and only then.
 fn check_alpha(file: &ModelFile) -> Result<(), ModelFileError> {
     let alpha = file.alpha;
-    if !(0.0..=1.0).contains(&alpha) {
+    if !crate::plan::ALPHA_RANGE.contains(&alpha) {
         return Err(ModelFileError::Shape(format!(
             "`alpha` is {alpha}, outside [0, 1]: the tying factor of Eq. 10 lies in [0, 1]"
         )));
@@ -861,9 +861,9 @@ impl<'de> serde::de::Visitor<'de> for Node<'_> {
 mod tests {
     use super::*;
     use crate::hmm;
-    use crate::plan::{EmSettings, Init, Topology};
     use crate::layout::{Block, Space};
     use crate::observations::Observations;
+    use crate::plan::{EmSettings, Init, Topology};
 
     const TASK: &str = "synthetic";
 

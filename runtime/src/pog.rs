@@ -200,7 +200,11 @@ mod tests {
                     + nalgebra::Vector3::from(motion.pose.position()))
                 .into();
                 Frame::new(
-                    Pose::new(position, quat::multiply(motion.pose.quat(), frame.pose.quat())).unwrap(),
+                    Pose::new(
+                        position,
+                        quat::multiply(motion.pose.quat(), frame.pose.quat()),
+                    )
+                    .unwrap(),
                 )
             })
             .collect();

@@ -11,10 +11,10 @@
 use nalgebra::{DMatrix, DVector};
 use thiserror::Error;
 
+use crate::em::TrainingReport;
 use crate::error::{Coded, PlanError, Subject, TrainError};
 use crate::frames::{Frame, FramePoses, align_gaussian, align_point};
 use crate::gaussian::Gaussian;
-use crate::em::TrainingReport;
 use crate::gmm;
 use crate::hmm;
 use crate::hsmm::{self, Hsmm, PlanningError, StatePlan};

@@ -139,7 +139,14 @@ pub fn gains_json(program: &Program, reproduction: &Reproduction) -> String {
         version: 1,
         task: &program.spec.task,
         dt: program.spec.dt,
-        columns: program.spec.columns.values.iter().flatten().cloned().collect(),
+        columns: program
+            .spec
+            .columns
+            .values
+            .iter()
+            .flatten()
+            .cloned()
+            .collect(),
         steps,
     };
     serde_json::to_string_pretty(&file).expect("gains are plain data") + "\n"

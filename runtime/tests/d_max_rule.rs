@@ -3,14 +3,14 @@
 //! training writes is one the model-file reader accepts (issue 13).
 
 use nalgebra::DMatrix;
+use taskc_runtime::caps::MAX_D_MAX;
 use taskc_runtime::error::TrainError;
 use taskc_runtime::hmm;
-use taskc_runtime::plan::{EmSettings, Init, Topology};
-use taskc_runtime::caps::MAX_D_MAX;
 use taskc_runtime::hsmm::{Hsmm, d_max_limit};
 use taskc_runtime::layout::{Block, Layout, Space};
 use taskc_runtime::model_file::ModelFile;
 use taskc_runtime::observations::{Observations, concatenate};
+use taskc_runtime::plan::{EmSettings, Init, Topology};
 use taskc_runtime::skill::Skill;
 
 /// Demonstrations of 30, 45 and 38 points in D = 2, one frame.

@@ -9,9 +9,9 @@ use taskc_runtime::error::TrainError;
 use taskc_runtime::frames::{Frame, FramePoses, Pose};
 use taskc_runtime::gaussian::{Gaussian, log_sum_exp};
 use taskc_runtime::gmm::{Evaluator, TpGmm, train};
-use taskc_runtime::plan::{EmSettings, Init};
 use taskc_runtime::layout::{Block, Layout, Space};
 use taskc_runtime::observations::{Demonstration, Observations};
+use taskc_runtime::plan::{EmSettings, Init};
 use taskc_runtime::quat;
 
 /// Three noisy clusters in D dimensions seen from two frames (the second a fixed offset of
@@ -181,7 +181,8 @@ fn moving_data_and_frames_together_leaves_the_local_model_unchanged() {
                         * nalgebra::Vector3::from(frame.pose.position())
                         + nalgebra::Vector3::from(motion.position());
                     FramePoses::Constant(Frame::new(
-                        Pose::new(p.into(), quat::multiply(motion.quat(), frame.pose.quat())).unwrap(),
+                        Pose::new(p.into(), quat::multiply(motion.quat(), frame.pose.quat()))
+                            .unwrap(),
                     ))
                 })
                 .collect();

@@ -6,9 +6,9 @@ mod common;
 use nalgebra::{DMatrix, DVector};
 use taskc_runtime::em::Termination;
 use taskc_runtime::hmm;
-use taskc_runtime::plan::{EmSettings, Init, Topology};
 use taskc_runtime::hsmm::{Forward, Hsmm, log_emissions, plan, run_lengths};
 use taskc_runtime::observations::Observations;
+use taskc_runtime::plan::{EmSettings, Init, Topology};
 use taskc_runtime::pog;
 
 fn non_decreasing(values: &[f64]) -> bool {

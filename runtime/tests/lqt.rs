@@ -214,8 +214,8 @@ fn quaternions_are_renormalised_with_their_rates() {
 #[cfg(feature = "qp")]
 mod qp {
     use super::*;
-    use taskc_runtime::lqt::{Bound, Limits};
     use taskc_runtime::lqt::qp::{QpTracker, TOLERANCE, solve};
+    use taskc_runtime::lqt::{Bound, Limits};
 
     #[test]
     fn limits_that_never_bind_give_the_unconstrained_solution() {
@@ -263,7 +263,10 @@ mod qp {
     fn infeasible_limits_are_errors() {
         let (problem, start) = random_problem(13, 2, 20, 2, false);
         let mut limits = Limits::none(2);
-        limits.position = vec![Bound::between(start[0] + 1.0, start[0] + 2.0), Bound::between(-10.0, 10.0)];
+        limits.position = vec![
+            Bound::between(start[0] + 1.0, start[0] + 2.0),
+            Bound::between(-10.0, 10.0),
+        ];
         assert!(matches!(
             solve(&problem, &start, &limits),
             Err(LqtError::StartOutsideLimits {

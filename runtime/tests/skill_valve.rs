@@ -42,12 +42,19 @@ fn demonstrations_are_matched_to_the_plan_by_number() {
     assert_eq!(error, TrainError::Plan(PlanError::UnknownDemonstration(9)));
     let mut swapped = demos.clone();
     swapped.insert(2, demos[&5].clone());
-    let rows = (plan.spec.dt, demos[&2].trajectory.ncols(), demos[&5].trajectory.ncols());
+    let rows = (
+        plan.spec.dt,
+        demos[&2].trajectory.ncols(),
+        demos[&5].trajectory.ncols(),
+    );
     let result = skill::train(&plan, &swapped, None);
     if rows.1 != rows.2 {
         assert!(matches!(
             result,
-            Err(TrainError::Plan(PlanError::DemonstrationLength { number: 2, .. }))
+            Err(TrainError::Plan(PlanError::DemonstrationLength {
+                number: 2,
+                ..
+            }))
         ));
     }
     // The roles come from the plan, by number.

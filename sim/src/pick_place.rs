@@ -16,14 +16,14 @@ use nalgebra::{UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use taskc_runtime::quat::{self, Quat};
 use crate::SimError;
 use crate::arm::{Arm, IkSettings, Joints, Pose};
 use crate::demo::FramePose;
 use crate::execute::Execution;
+use crate::path::Move;
 use crate::path::Segment;
 use crate::report::{Criterion, Report};
-use crate::path::Move;
+use taskc_runtime::quat::{self, Quat};
 
 /// How long the teacher keeps the tool still on the object and on the target (s): the
 /// suction cup needs the time to seal and to let go, and a learned skill needs the pause

@@ -19,14 +19,14 @@ use nalgebra::{UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use taskc_runtime::quat::{self, Quat};
 use crate::SimError;
 use crate::arm::{Arm, IkSettings, Joints, Pose};
 use crate::demo::FramePose;
 use crate::execute::Execution;
+use crate::path::Move;
 use crate::path::Segment;
 use crate::report::{Criterion, Report};
-use crate::path::Move;
+use taskc_runtime::quat::{self, Quat};
 
 /// The wheel: its centre, axis, radius and the tool orientation that holds the handle at
 /// angle 0.

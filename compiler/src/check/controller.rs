@@ -25,7 +25,12 @@ pub(crate) fn check(
     let section = Some(table);
     let horizon = match dt {
         Some(dt) => checker.optional(section, "horizon", &mut ok, |c, e| {
-            let steps = c.count(e, Dim::Duration { dt }, 2, taskc_runtime::caps::MAX_STEPS as u64)?;
+            let steps = c.count(
+                e,
+                Dim::Duration { dt },
+                2,
+                taskc_runtime::caps::MAX_STEPS as u64,
+            )?;
             Some((steps as usize, e.value.span))
         }),
         None => None,

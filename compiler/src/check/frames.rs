@@ -10,8 +10,6 @@ use crate::errors::SemanticError;
 use crate::task::{Block, Frame, FrameSource};
 use crate::units::Kind;
 
-
-
 const POSE_KEYS: &[&str] = &["position", "quat", "rpy"];
 const COLUMN_KEYS: &[&str] = &["prefix", "varying"];
 

@@ -9,7 +9,6 @@ use crate::check::values::Checker;
 use crate::errors::SemanticError;
 use crate::task::{Block, Column, Space};
 
-
 const SPACES: &[&str] = &["R1", "R2", "R3", "R4", "R6", "R7", "quat"];
 
 pub(crate) fn check(
@@ -79,7 +78,10 @@ fn space(checker: &mut Checker<'_>, block: &Entry) -> Option<Space> {
             span: block.value.span,
             key: block.key.node.clone(),
             value: format!("`{written}`"),
-            range: format!("`R1` to `R{max_block_dim}`", max_block_dim = caps::MAX_BLOCK_DIM),
+            range: format!(
+                "`R1` to `R{max_block_dim}`",
+                max_block_dim = caps::MAX_BLOCK_DIM
+            ),
             help: None,
         });
         return None;

@@ -42,7 +42,8 @@ pub(crate) fn check(
     let mut ok = k.is_some();
     let table = Some(table);
     let alpha = checker.optional(table, "alpha", &mut ok, |c, e| {
-        c.scalar_in(e, Dim::Plain, 0.0, 1.0)
+        let range = taskc_runtime::plan::ALPHA_RANGE;
+        c.scalar_in(e, Dim::Plain, *range.start(), *range.end())
     });
     let seed = checker.optional(table, "seed", &mut ok, |c, e| {
         c.count(e, Dim::Plain, 0, caps::MAX_SEED)

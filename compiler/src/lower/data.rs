@@ -7,8 +7,8 @@ use std::path::Path;
 use taskc_lang::Span;
 use taskc_lang::errors::suggest;
 use taskc_runtime::data::{self as rt, CsvTable, pose_columns};
-use taskc_runtime::plan::TaskSpec;
 use taskc_runtime::observations::Demonstration;
+use taskc_runtime::plan::TaskSpec;
 
 use crate::errors::DataError;
 use crate::lower::Sink;

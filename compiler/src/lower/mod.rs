@@ -10,7 +10,9 @@ pub mod settings;
 
 use std::path::{Path, PathBuf};
 
-use taskc_runtime::plan::{DemoFile, Demonstrations, FORMAT_VERSION, Program, Role, TaskSpec, TrainingPlan};
+use taskc_runtime::plan::{
+    DemoFile, Demonstrations, FORMAT_VERSION, Program, Role, TaskSpec, TrainingPlan,
+};
 
 use crate::check::{Compilation, LoadError, check_path};
 use crate::errors::DataError;

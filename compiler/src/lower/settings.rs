@@ -4,7 +4,9 @@
 
 use taskc_runtime::caps;
 use taskc_runtime::layout::{self, Layout};
-use taskc_runtime::plan::{Bound, Columns, ControllerPlan, FramePlan, Init, Limits, ModelPlan, Solver};
+use taskc_runtime::plan::{
+    Bound, Columns, ControllerPlan, FramePlan, Init, Limits, ModelPlan, Solver,
+};
 
 use crate::errors::DataError;
 use crate::task::{self, ControlWeight, LimitTarget, Task};
@@ -300,7 +302,8 @@ pub fn horizon_problem(
     if horizon > caps::MAX_STEPS {
         return Some(HorizonProblem::Resource {
             what: format!(
-                "a horizon of {horizon} steps, more than the {max_steps} taskc plans over", max_steps = caps::MAX_STEPS
+                "a horizon of {horizon} steps, more than the {max_steps} taskc plans over",
+                max_steps = caps::MAX_STEPS
             ),
             help: "give a shorter horizon with --horizon".to_string(),
         });

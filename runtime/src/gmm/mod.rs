@@ -264,7 +264,8 @@ fn initial_labels(data: &Observations, settings: &EmSettings) -> Result<Vec<usiz
     }
 }
 
-fn with_regulariser(error: TrainError, settings: &EmSettings) -> TrainError {
+/// A covariance error of the E-step with the regulariser that was added, for its message.
+pub(crate) fn with_regulariser(error: TrainError, settings: &EmSettings) -> TrainError {
     match error {
         TrainError::NotPositiveDefinite {
             component, frame, ..

@@ -77,7 +77,9 @@ impl Limits {
     }
 
     pub fn is_empty(&self) -> bool {
-        self.kinds().iter().all(|(_, bounds)| bounds.iter().all(|b| *b == Bound::FREE))
+        self.kinds()
+            .iter()
+            .all(|(_, bounds)| bounds.iter().all(|b| *b == Bound::FREE))
     }
 
     /// The three kinds of limit with their names.

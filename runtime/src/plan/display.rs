@@ -34,13 +34,13 @@ impl fmt::Display for TrainingPlan {
             self.spec.layout.derivatives(),
             self.spec.layout.dim()
         )?;
-        for (block, (values, rates)) in self
-            .spec
-            .layout
-            .blocks()
-            .iter()
-            .zip(self.spec.columns.values.iter().zip(&self.spec.columns.rates))
-        {
+        for (block, (values, rates)) in self.spec.layout.blocks().iter().zip(
+            self.spec
+                .columns
+                .values
+                .iter()
+                .zip(&self.spec.columns.rates),
+        ) {
             // Without derivatives in the state there are no rates to read or compute.
             let rates = match rates {
                 _ if self.spec.layout.derivatives() == 0 => String::new(),

@@ -69,9 +69,14 @@ pub struct DemoFile {
 pub enum FrameSource {
     /// The columns `PREFIX.p.x` .. `PREFIX.q.z` of every demonstration; `varying` allows the
     /// pose to change from row to row.
-    Columns { prefix: String, varying: bool },
+    Columns {
+        prefix: String,
+        varying: bool,
+    },
     /// A constant pose.
-    Pose { pose: Pose },
+    Pose {
+        pose: Pose,
+    },
     Identity,
 }
 
@@ -126,8 +131,7 @@ impl TaskSpec {
             return Err(PlanError::DuplicateFrame(frame.name.clone()));
         }
         let blocks = self.layout.blocks();
-        if self.columns.values.len() != blocks.len() || self.columns.rates.len() != blocks.len()
-        {
+        if self.columns.values.len() != blocks.len() || self.columns.rates.len() != blocks.len() {
             return Err(PlanError::Columns {
                 block: String::new(),
                 found: self.columns.values.len(),

@@ -5,12 +5,12 @@
 use std::path::PathBuf;
 
 use taskc_runtime::data::{CsvTable, demonstration};
-use taskc_runtime::plan::{
-    Columns, ControllerPlan, DemoFile, Demonstrations, FORMAT_VERSION, FramePlan, FrameSource, Init,
-    ModelPlan, Program, Role, TaskSpec, TrainingPlan,
-};
 use taskc_runtime::layout::{Block, Layout, Space};
 use taskc_runtime::observations::{Demonstration, Observations};
+use taskc_runtime::plan::{
+    Columns, ControllerPlan, DemoFile, Demonstrations, FORMAT_VERSION, FramePlan, FrameSource,
+    Init, ModelPlan, Program, Role, TaskSpec, TrainingPlan,
+};
 
 pub fn valve_layout() -> Layout {
     Layout::new(
@@ -68,9 +68,7 @@ pub fn valve_file(number: usize) -> PathBuf {
 pub fn valve_demos(numbers: &[usize]) -> Vec<Demonstration> {
     numbers
         .iter()
-        .map(|&n| {
-            demonstration(&CsvTable::read(&valve_file(n)).unwrap(), &valve_spec()).unwrap()
-        })
+        .map(|&n| demonstration(&CsvTable::read(&valve_file(n)).unwrap(), &valve_spec()).unwrap())
         .collect()
 }
 
