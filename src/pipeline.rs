@@ -47,13 +47,19 @@ impl Compiled {
     /// A runtime error about a setting the command line gave (`--solver`, `--horizon`):
     /// printed with its code and the flag, since the task file is not where it was set.
     pub fn fail_flag(&self, error: &dyn Coded, flag: &str, format: Format) -> Failure {
-        let message = format!("{flag}: {error}");
-        match format {
-            Format::Text => eprintln!("error[{}]: {message}", error.code()),
-            Format::Json => print_json_coded(Some(error.code()), &message, None),
-        }
-        Failure::Reported
+        unlocated(error, &format!("{flag}: "), format)
     }
+}
+
+/// A runtime error with its code and no place in a file (the simulator's teacher, or a
+/// setting from the command line), as text or as a JSON line.
+pub fn unlocated(error: &dyn Coded, prefix: &str, format: Format) -> Failure {
+    let message = format!("{prefix}{error}");
+    match format {
+        Format::Text => eprintln!("error[{}]: {message}", error.code()),
+        Format::Json => print_json_coded(Some(error.code()), &message, None),
+    }
+    Failure::Reported
 }
 
 /// Compiles the task at `path` and reads its demonstrations, printing every diagnostic.

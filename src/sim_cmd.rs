@@ -4,10 +4,10 @@
 use std::path::PathBuf;
 
 use clap::ValueEnum;
-use taskc_sim::teacher::{write_pick_place_demos, write_valve_demos};
+use taskc_sim::teacher::{WriteError, write_pick_place_demos, write_valve_demos};
 
 use crate::output::{Format, stdout};
-use crate::pipeline::Failure;
+use crate::pipeline::{Failure, unlocated};
 
 /// The bundled scenes the teacher can demonstrate.
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -92,7 +92,10 @@ pub fn demos(options: &DemosOptions) -> Result<(), Failure> {
         options.steps,
         options.dt,
     )
-    .map_err(|error| Failure::Message(error.to_string()))?;
+    .map_err(|error| match error {
+        WriteError::Sim(error) => unlocated(&error, "", options.format),
+        other => Failure::Message(other.to_string()),
+    })?;
     print_files(&files, options.format);
     Ok(())
 }
