@@ -191,10 +191,6 @@ pub fn default_model_path(task: &Path) -> PathBuf {
     PathBuf::from(format!("{stem}.model.json"))
 }
 
-pub fn frame_names(lowered: &Lowered) -> Vec<String> {
-    lowered.plan.spec.frame_names()
-}
-
 /// Reads a model file and checks it against the task.
 pub fn read_model(path: &Path, lowered: &Lowered) -> Result<Skill, Failure> {
     let text = taskc_runtime::input::read_text(path, taskc_runtime::caps::MAX_MODEL_FILE_BYTES)
@@ -219,6 +215,6 @@ pub fn check_model_text(
         text,
         &lowered.plan.spec.task,
         &lowered.program.spec.layout,
-        &frame_names(lowered),
+        &lowered.plan.spec.frame_names(),
     )
 }

@@ -9,7 +9,7 @@ use taskc_runtime::model_file::{ModelFile, ReportFile};
 use taskc_runtime::skill;
 
 use crate::output::{Format, emit, stdout};
-use crate::pipeline::{Failure, check_outputs, default_model_path, frame_names, lower};
+use crate::pipeline::{Failure, check_outputs, default_model_path, lower};
 
 #[derive(clap::Args)]
 pub struct Options {
@@ -64,7 +64,7 @@ pub fn run(options: &Options) -> Result<(), Failure> {
     let file = ModelFile::from_skill(
         &lowered.plan.spec.task,
         &lowered.plan.spec.layout,
-        &frame_names(lowered),
+        &lowered.plan.spec.frame_names(),
         &trained,
     );
     let text = file.to_json();

@@ -208,26 +208,24 @@ fn train_points_at_cov_reg_when_it_is_too_small_for_the_data() {
     let task = Path::new(FIXTURES).join("E0309_not_positive_definite.task");
     let dir = tempfile::tempdir().unwrap();
     let model = dir.path().join("m.json");
-    let output = std::process::Command::new(env!("CARGO_BIN_EXE_taskc"))
-        .args(["--color", "never", "train"])
-        .arg(&task)
-        .arg("-o")
-        .arg(&model)
-        .output()
-        .unwrap();
+    let train = |flags: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_taskc"))
+            .args(["--color", "never", "train"])
+            .args(flags)
+            .arg(&task)
+            .arg("-o")
+            .arg(&model)
+            .output()
+            .unwrap()
+    };
+    let output = train(&[]);
     assert_eq!(output.status.code(), Some(1));
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(stderr.contains("E0309"), "{stderr}");
     assert!(stderr.contains("22 │   cov_reg = 0"), "{stderr}");
     assert!(stderr.contains("this `cov_reg`"), "{stderr}");
     assert!(!model.exists(), "no model is written");
-    let output = std::process::Command::new(env!("CARGO_BIN_EXE_taskc"))
-        .args(["train", "--format", "json"])
-        .arg(&task)
-        .arg("-o")
-        .arg(&model)
-        .output()
-        .unwrap();
+    let output = train(&["--format", "json"]);
     assert_eq!(output.status.code(), Some(1));
     let line: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
     assert_eq!(line["code"], "E0309");

@@ -120,11 +120,9 @@ pub fn evaluate_alpha(
     let skill = as_written(plan, &skill)?;
     progress(&format!("alpha {alpha}: trained"));
     let mut errors = [Vec::new(), Vec::new()];
-    let used = plan
-        .with_role(demonstrations, Role::Train)?
-        .into_iter()
-        .chain(plan.with_role(demonstrations, Role::Test)?);
-    for (file, demo) in used {
+    let training = plan.with_role(demonstrations, Role::Train)?;
+    let testing = plan.with_role(demonstrations, Role::Test)?;
+    for &(file, demo) in training.iter().chain(&testing) {
         let reproduction = skill::reproduce(
             program,
             &skill.hsmm,
@@ -143,11 +141,7 @@ pub fn evaluate_alpha(
     };
     let rates = match (&program.scene, trials) {
         (Some(scene), 1..) => {
-            let training: Vec<&Demonstration> = plan
-                .with_role(demonstrations, Role::Train)?
-                .into_iter()
-                .map(|(_, demo)| demo)
-                .collect();
+            let training: Vec<&Demonstration> = training.iter().map(|&(_, demo)| demo).collect();
             let seed = scene.seed();
             Some(scene_run::success_rates(
                 program,
@@ -183,12 +177,7 @@ pub fn evaluate_alpha(
 /// checked with the same checks, so that an evaluation never measures a model that `run`
 /// would refuse. The file keeps every bit, so the skill is the same.
 fn as_written(plan: &TrainingPlan, skill: &Skill) -> Result<Skill, ModelFileError> {
-    let frames: Vec<String> = plan
-        .spec
-        .frames
-        .iter()
-        .map(|frame| frame.name.clone())
-        .collect();
+    let frames = plan.spec.frame_names();
     let file = ModelFile::from_skill(&plan.spec.task, &plan.spec.layout, &frames, skill);
     ModelFile::read(&file.to_json(), &plan.spec.task, &plan.spec.layout, &frames)
 }

@@ -168,13 +168,15 @@ fn pose(checker: &mut Checker<'_>, frame: &Entry, table: &Table) -> Option<Frame
             .map(|[roll, pitch, yaw]| quat::from_rpy(roll, pitch, yaw)),
         (None, None) => Some([1.0, 0.0, 0.0, 0.0]),
     };
+    // Both parts are checked above (finite values, a unit quaternion within the one
+    // tolerance Pose::new applies), so the pose exists; `ok()` only avoids a panic path.
     let pose = Pose::new(position?, quat?).ok()?;
     Some(FrameSource::Pose { pose })
 }
 
 fn unit_quaternion(checker: &mut Checker<'_>, entry: &Entry) -> Option<[f64; 4]> {
     let quat = checker.vector::<4>(entry, Dim::Plain)?;
-    let norm = quat.iter().map(|c| c * c).sum::<f64>().sqrt();
+    let norm = quat::norm(quat);
     if (norm - 1.0).abs() > quat::UNIT_TOLERANCE {
         let normalised = if norm > 0.0 {
             let parts: Vec<String> = quat.iter().map(|c| format!("{:.6}", c / norm)).collect();
