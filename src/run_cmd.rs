@@ -313,7 +313,7 @@ fn situation(
             (demo.frames.clone(), Some(demo))
         }
         (None, Some(path)) => (
-            frames_of(&read(path)?, &program.spec.frames).map_err(|error| error.to_string())?,
+            frames_of(&read(path)?, &program.spec).map_err(|error| error.to_string())?,
             None,
         ),
         _ => {

@@ -227,6 +227,7 @@ fn the_committed_schema_is_what_taskc_schema_prints() {
         "tasks/valve.toml",
         "tasks/valve_sim.toml",
         "tasks/valve_joints.toml",
+        "tasks/tp_affine.toml",
         "tasks/pick_place.toml",
     ] {
         let first = std::fs::read_to_string(file).unwrap();

@@ -93,7 +93,7 @@ fn messages(dir: &Path) -> Vec<(String, String)> {
 /// The same error in several files is one diagnostic that names them.
 #[test]
 fn an_error_shared_by_six_files_is_reported_once() {
-    let found = messages(&Path::new(FIXTURES).join("E0203_missing_in_six"));
+    let found = messages(&Path::new(FIXTURES).join("E0217_missing_in_six"));
     assert_eq!(found.len(), 1, "{found:?}");
     let (message, help) = &found[0];
     assert!(
@@ -101,7 +101,7 @@ fn an_error_shared_by_six_files_is_reported_once() {
         "{message}"
     );
     assert!(
-        help.starts_with("there is a column `goal.qw`: did you mean it?"),
+        help.starts_with("there is a column `goal.qw` for `goal.q.w`: did you mean it?"),
         "{help}"
     );
 }

@@ -21,7 +21,13 @@ fn snapshot(name: &str, value: &str) {
 /// diagnostics of a task whose data are not bundled yet.
 #[test]
 fn compile_snapshots_of_every_bundled_task() {
-    for task in ["valve", "valve_sim", "valve_joints", "pick_place"] {
+    for task in [
+        "valve",
+        "valve_sim",
+        "valve_joints",
+        "pick_place",
+        "tp_affine",
+    ] {
         for (format, suffix) in [("text", "txt"), ("json", "json")] {
             let path = format!("tasks/{task}.task");
             let output = taskc(&["compile", &path, "--format", format]);
@@ -36,7 +42,13 @@ fn compile_snapshots_of_every_bundled_task() {
 
 #[test]
 fn task_and_toml_twins_lower_to_identical_plans() {
-    for task in ["valve", "valve_sim", "valve_joints", "pick_place"] {
+    for task in [
+        "valve",
+        "valve_sim",
+        "valve_joints",
+        "pick_place",
+        "tp_affine",
+    ] {
         let dsl = taskc(&["compile", &format!("tasks/{task}.task"), "--format", "json"]);
         let toml = taskc(&["compile", &format!("tasks/{task}.toml"), "--format", "json"]);
         assert_eq!(dsl.status.code(), toml.status.code(), "{task}");

@@ -267,6 +267,8 @@ const MUTATED: &[(&str, Syntax)] = &[
     ("tasks/valve_sim.toml", Syntax::Toml),
     ("tasks/valve_joints.task", Syntax::Dsl),
     ("tasks/valve_joints.toml", Syntax::Toml),
+    ("tasks/tp_affine.task", Syntax::Dsl),
+    ("tasks/tp_affine.toml", Syntax::Toml),
 ];
 
 fn other(syntax: Syntax) -> Syntax {

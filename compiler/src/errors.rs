@@ -10,7 +10,8 @@ use taskc_lang::errors::quote_list;
 /// Codes of this crate, in order.
 pub const CODES: &[&str] = &[
     "E0101", "E0102", "E0103", "E0104", "E0105", "E0106", "E0107", "E0108", "E0109", "E0110",
-    "E0111", "E0112", "E0113", "E0114", "E0115", "E0116", "E0117", "E0118",
+    "E0111", "E0112", "E0113", "E0114", "E0115", "E0116", "E0117", "E0118", "E0119", "E0120",
+    "E0121",
 ];
 
 #[derive(Clone, Debug)]
@@ -139,6 +140,30 @@ pub enum SemanticError {
         help: String,
     },
     /// A 65th frame, or `use` nested 9 files deep.
+    /// `kind = pose` with `acts_on = [position]` where `position = R2`.
+    CannotActOn {
+        span: Span,
+        frame: String,
+        kind: &'static str,
+        what: &'static str,
+        block: String,
+        space: String,
+        help: String,
+    },
+    /// A frame whose kind acts on none of the state's blocks, or `acts_on = []`.
+    ActsOnNothing {
+        span: Span,
+        frame: String,
+        kind: &'static str,
+        what: &'static str,
+        help: String,
+    },
+    /// An affine frame whose `A` is not invertible.
+    Singular {
+        span: Span,
+        frame: String,
+        condition: f64,
+    },
     OverLimit {
         span: Span,
         what: String,
@@ -356,6 +381,46 @@ impl SemanticError {
             } => Diagnostic::error("E0117", format!("`{key}` does not apply here: {because}"))
                 .with_label(span, "has no effect")
                 .with_help(help),
+            SemanticError::CannotActOn {
+                span,
+                frame,
+                kind,
+                what,
+                block,
+                space,
+                help,
+            } => Diagnostic::error(
+                "E0119",
+                format!("frame `{frame}` cannot act on block `{block}`: a {kind} frame acts on {what}, and `{block}` is {space}"),
+            )
+            .with_label(span, format!("`{block}` is {space}"))
+            .with_help(help),
+            SemanticError::ActsOnNothing {
+                span,
+                frame,
+                kind,
+                what,
+                help,
+            } => Diagnostic::error(
+                "E0120",
+                format!("frame `{frame}` acts on no block: a {kind} frame acts on {what}, and the state has none it is asked to act on"),
+            )
+            .with_label(span, "acts on nothing")
+            .with_help(help),
+            SemanticError::Singular {
+                span,
+                frame,
+                condition,
+            } => Diagnostic::error(
+                "E0121",
+                if condition.is_finite() {
+                    format!("the A of frame `{frame}` is not invertible: its condition number is {condition:.3e}, above {:.0e}", taskc_runtime::caps::MAX_CONDITION)
+                } else {
+                    format!("the A of frame `{frame}` is singular")
+                },
+            )
+            .with_label(span, "not invertible")
+            .with_help("an affine frame maps local coordinates to the world and back, so A must be invertible: check the matrix (it is written row by row)"),
             SemanticError::OverLimit { span, what, help } => {
                 Diagnostic::error("E0118", format!("this is over taskc's limit: {what}"))
                     .with_label(span, "over the limit")
@@ -368,7 +433,7 @@ impl SemanticError {
 /// Codes of the data-dependent checks of the lowering, in order.
 pub const DATA_CODES: &[&str] = &[
     "E0201", "E0202", "E0203", "E0204", "E0205", "E0206", "E0207", "E0208", "E0209", "E0210",
-    "E0211", "E0212", "E0213", "E0214", "E0215", "E0216",
+    "E0211", "E0212", "E0213", "E0214", "E0215", "E0216", "E0217", "E0218",
 ];
 
 /// What the lowering finds wrong once it reads the demonstrations. Errors inside a
@@ -396,6 +461,24 @@ pub enum DataError {
         column: String,
         needed_by: String,
         help: String,
+    },
+    /// A frame read from columns, and files without some of them: all of them named.
+    MissingFrameColumns {
+        span: Span,
+        paths: Vec<String>,
+        /// `1 of the 7 columns of frame `goal`: `goal.q.w``.
+        what: String,
+        /// `a pose frame read from columns needs 7`.
+        label: String,
+        help: String,
+    },
+    /// A frame value in a row that is not one (an affine A that is not invertible).
+    FrameValue {
+        span: Span,
+        path: String,
+        frame: String,
+        row: usize,
+        reason: String,
     },
     /// A row with fewer values than the header.
     Ragged {
@@ -537,6 +620,27 @@ impl DataError {
                     .with_label(span, format!("{needed_by} needs `{column}`"))
                     .with_help(help)
             }
+            DataError::MissingFrameColumns {
+                span,
+                paths,
+                what,
+                label,
+                help,
+            } => {
+                let has = if paths.len() == 1 { "lacks" } else { "lack" };
+                Diagnostic::error("E0217", format!("{} {has} {what}", name_files(&paths)))
+                    .with_label(span, label)
+                    .with_help(help)
+            }
+            DataError::FrameValue {
+                span,
+                path,
+                frame,
+                row,
+                reason,
+            } => Diagnostic::error("E0218", format!("`{path}`, row {row}: frame `{frame}`: {reason}"))
+                .with_label(span, "this row")
+                .with_help("an affine frame's A must be invertible at every row: check the columns `NAME.A.r.c` (row r, column c)"),
             DataError::Ragged {
                 span,
                 path,

@@ -9,6 +9,7 @@
 use std::path::PathBuf;
 
 use taskc_lang::Span;
+pub use taskc_runtime::frames::FrameKind;
 pub use taskc_runtime::layout::Space;
 pub use taskc_runtime::plan::{FrameSource, Init, Solver, Topology};
 
@@ -66,6 +67,9 @@ pub struct Column {
 pub struct Frame {
     pub name: String,
     pub span: Span,
+    pub kind: FrameKind,
+    /// The blocks the frame acts on, in layout order (empty for the identity).
+    pub acts_on: Vec<String>,
     pub source: FrameSource,
 }
 

@@ -180,7 +180,7 @@ pub fn success_rates(
 /// quantity (the valve's initial angle, or the obstacle's height above the table) and the
 /// object's offset `[x, y, yaw]` from the scene's (zero for the valve).
 fn demonstrated(scene: &Scene, demo: &Demonstration) -> Option<(f64, [f64; 3])> {
-    let pose = |i: usize| demo.frames.get(i).map(|frame| frame.at(0).pose);
+    let pose = |i: usize| demo.frames.get(i).and_then(|frame| frame.at(0).pose());
     match scene {
         Scene::Valve(valve) => {
             let handle = Vector3::from(pose(0)?.position());

@@ -111,6 +111,8 @@ fn csv_spec() -> TaskSpec {
         layout,
         frames: vec![FramePlan {
             name: "goal".into(),
+            kind: taskc_runtime::frames::FrameKind::Pose,
+            acts_on: vec![],
             source: FrameSource::Columns {
                 prefix: "goal".into(),
                 varying: false,
@@ -134,7 +136,7 @@ pub fn csv(data: &[u8]) {
     };
     let spec = csv_spec();
     let _ = demonstration(&table, &spec);
-    let _ = frames_of(&table, &spec.frames);
+    let _ = frames_of(&table, &spec);
     let _ = states_of(&table, &spec);
 }
 

@@ -58,7 +58,8 @@ const fn field(key: &'static str, shape: Shape, doc: &'static str) -> Field {
 pub const INIT_OPTIONS: &[&str] = &["kmeans", "kbins"];
 pub const TOPOLOGY_OPTIONS: &[&str] = &["left_right", "ergodic"];
 pub const SOLVER_OPTIONS: &[&str] = &["riccati", "batch", "qp"];
-pub const FRAME_SOURCES: &[&str] = &["columns", "pose", "identity"];
+pub const FRAME_SOURCES: &[&str] = &["columns", "constant", "pose", "identity"];
+pub const FRAME_KINDS: &[&str] = &["pose", "pose2", "affine"];
 
 /// The root of a task file, in the order the formatter writes it.
 pub const ROOT: &[Field] = &[
@@ -111,7 +112,7 @@ pub const ROOT: &[Field] = &[
             what: "frame",
             named: true,
         },
-        "Task frames (Sec. III): each is a pose read from demonstration columns, a constant pose, or the identity; at most 64.",
+        "Task frames (Sec. III): each is a pose, a planar pose or an affine map, read from demonstration columns or written as a constant, or the identity; at most 64.",
     ),
     field(
         "demos",
@@ -137,14 +138,24 @@ pub const ROOT: &[Field] = &[
 
 const FRAME: &[Field] = &[
     field(
+        "kind",
+        Shape::Choice(FRAME_KINDS),
+        "What the frame is: `pose` (position and unit quaternion; acts on R3 and quat blocks), `pose2` (planar position and angle; acts on R2 blocks) or `affine` (any invertible A and b over the Rn blocks it acts on). Default `pose`.",
+    ),
+    field(
         "from",
         Shape::Choice(FRAME_SOURCES),
-        "Where the pose comes from: `columns` of every demonstration, a constant `pose`, or `identity`.",
+        "Where the value comes from: `columns` of every demonstration, a `constant` written here (`pose` is the same), or `identity`.",
+    ),
+    field(
+        "acts_on",
+        Shape::Names,
+        "The state blocks the frame acts on; the others pass through it unchanged. Default: every block its kind can act on.",
     ),
     field(
         "prefix",
         Shape::Str,
-        "Column prefix for `from = columns`; default the frame's name (`NAME.p.x` .. `NAME.q.z`).",
+        "Column prefix for `from = columns`; default the frame's name. A pose has columns `NAME.p.x`, `NAME.p.y`, `NAME.p.z`, `NAME.q.w` .. `NAME.q.z`; a pose2 `NAME.p.x`, `NAME.p.y`, `NAME.theta` (rad); an affine frame over d values `NAME.b.1` .. `NAME.b.d` and `NAME.A.1.1` .. `NAME.A.d.d` (row by row).",
     ),
     field(
         "varying",
@@ -154,17 +165,32 @@ const FRAME: &[Field] = &[
     field(
         "position",
         Shape::Quantity,
-        "For `from = pose`: the origin, e.g. `[0.6, -0.2, 0] m`.",
+        "For a constant pose: the origin, e.g. `[0.6, -0.2, 0] m` (a pose2: `[0.6, -0.2] m`).",
+    ),
+    field(
+        "theta",
+        Shape::Quantity,
+        "For a constant pose2: the angle, counter-clockwise, e.g. `90 deg`. Default 0.",
+    ),
+    field(
+        "b",
+        Shape::Quantity,
+        "For a constant affine frame: the offset, d plain numbers in the blocks' SI units.",
+    ),
+    field(
+        "A",
+        Shape::Quantity,
+        "For a constant affine frame: the d x d matrix row by row, d^2 plain numbers; invertible.",
     ),
     field(
         "quat",
         Shape::Quantity,
-        "For `from = pose`: the orientation as a unit quaternion `[w, x, y, z]`.",
+        "For a constant pose: the orientation as a unit quaternion `[w, x, y, z]`.",
     ),
     field(
         "rpy",
         Shape::Quantity,
-        "For `from = pose`: the orientation as roll, pitch, yaw about fixed x, y, z axes, e.g. `[0, 0, 90] deg`.",
+        "For a constant pose: the orientation as roll, pitch, yaw about fixed x, y, z axes, e.g. `[0, 0, 90] deg`.",
     ),
 ];
 

@@ -18,6 +18,9 @@ pub const MAX_SEED: u64 = (1 << 53) - 1;
 /// The most frames a task may have. Training and reproduction cost grows with the number
 /// of frames (a product of P Gaussians per component and step); the paper's tasks have two.
 pub const MAX_FRAMES: usize = 64;
+/// The largest condition number an affine frame's `A` may have: beyond it `A^-1 (x - b)`
+/// keeps fewer than four significant digits of a datapoint.
+pub const MAX_CONDITION: f64 = 1e12;
 /// The largest `Rn` block.
 pub const MAX_BLOCK_DIM: usize = 256;
 /// Largest dimension D of a datapoint: the covariance matrices are D x D per component and

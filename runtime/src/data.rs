@@ -4,10 +4,11 @@
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 use thiserror::Error;
 
-use crate::frames::{Frame, FramePoses, Pose};
+use crate::error::FrameError;
+use crate::frames::{Frame, FrameKind, FramePoses, Pose, Transform};
 use crate::layout::Layout;
 use crate::observations::Demonstration;
 
@@ -78,6 +79,22 @@ pub enum DataError {
         path: PathBuf,
         frame: String,
         row: usize,
+    },
+    #[error("{}: frame `{frame}` ({} frame) needs the {} columns {}, and {} missing", path.display(), kind.name(), needed.len(), needed.join(", "), if missing.len() == 1 { format!("`{}` is", missing[0]) } else { format!("{} are", missing.join(", ")) })]
+    MissingFrameColumns {
+        path: PathBuf,
+        frame: String,
+        kind: FrameKind,
+        needed: Vec<String>,
+        missing: Vec<String>,
+    },
+    /// A frame's value that is not one (row 0: the value written in the task).
+    #[error("{}, row {row}, frame `{frame}`: {error}", path.display())]
+    Frame {
+        path: PathBuf,
+        frame: String,
+        row: usize,
+        error: FrameError,
     },
     #[error("{}: {rows} rows are too few to compute derivatives", path.display())]
     TooShort { path: PathBuf, rows: usize },
@@ -248,14 +265,11 @@ fn check_magnitudes<'a>(
     Ok(())
 }
 
-/// The pose columns of the frames read from columns.
-fn frame_columns(frames: &[FramePlan]) -> Vec<String> {
+/// The columns of the frames read from columns.
+fn frame_columns(frames: &[FramePlan], layout: &Layout) -> Vec<String> {
     frames
         .iter()
-        .filter_map(|frame| match &frame.source {
-            FrameSource::Columns { prefix, .. } => Some(pose_columns(prefix)),
-            _ => None,
-        })
+        .filter_map(|frame| frame.columns(layout))
         .flatten()
         .collect()
 }
@@ -266,6 +280,7 @@ fn frame_columns(frames: &[FramePlan]) -> Vec<String> {
 /// ```
 /// use std::path::Path;
 /// use taskc_runtime::data::{CsvTable, DataError, demonstration};
+/// use taskc_runtime::frames::FrameKind;
 /// use taskc_runtime::layout::{Block, Layout, Space};
 /// use taskc_runtime::plan::{Columns, FORMAT_VERSION, FramePlan, FrameSource, TaskSpec};
 ///
@@ -275,7 +290,7 @@ fn frame_columns(frames: &[FramePlan]) -> Vec<String> {
 ///     task: "line".into(),
 ///     dt: 0.5,
 ///     layout,
-///     frames: vec![FramePlan { name: "world".into(), source: FrameSource::Identity }],
+///     frames: vec![FramePlan { name: "world".into(), kind: FrameKind::Pose, acts_on: vec![], source: FrameSource::Identity }],
 ///     columns: Columns { values: vec![vec!["x".into()]], rates: vec![None] },
 /// };
 /// let table = CsvTable::parse(Path::new("demo_1.csv"), "t,x\n0,0\n0.5,1\n1,2\n")?;
@@ -299,7 +314,7 @@ fn read(
     dt: f64,
 ) -> Result<Demonstration, DataError> {
     let rows = table.rows.len();
-    let frame_names = frame_columns(frame_plans);
+    let frame_names = frame_columns(frame_plans, layout);
     let read = columns.values.iter().flatten();
     let rates = columns.rates.iter().flatten().flatten();
     check_magnitudes(table, read.chain(rates).chain(&frame_names))?;
@@ -349,7 +364,7 @@ fn read(
     }
     let frames = frame_plans
         .iter()
-        .map(|frame| frame_poses(table, frame))
+        .map(|frame| frame_poses(table, frame, layout))
         .collect::<Result<_, _>>()?;
     Ok(Demonstration { trajectory, frames })
 }
@@ -393,11 +408,11 @@ pub fn pose_columns(prefix: &str) -> Vec<String> {
 
 /// The frames' poses from a file that holds them (`taskc run --frames`): one row, or one
 /// row per step for frames declared varying.
-pub fn frames_of(table: &CsvTable, frames: &[FramePlan]) -> Result<Vec<FramePoses>, DataError> {
-    check_magnitudes(table, &frame_columns(frames))?;
-    frames
+pub fn frames_of(table: &CsvTable, spec: &TaskSpec) -> Result<Vec<FramePoses>, DataError> {
+    check_magnitudes(table, &frame_columns(&spec.frames, &spec.layout))?;
+    spec.frames
         .iter()
-        .map(|frame| frame_poses(table, frame))
+        .map(|frame| frame_poses(table, frame, &spec.layout))
         .collect()
 }
 
@@ -432,33 +447,90 @@ pub fn states_of(
         .collect())
 }
 
-fn frame_poses(table: &CsvTable, frame: &FramePlan) -> Result<FramePoses, DataError> {
-    let (name, prefix, varying) = match &frame.source {
+fn frame_poses(
+    table: &CsvTable,
+    frame: &FramePlan,
+    layout: &Layout,
+) -> Result<FramePoses, DataError> {
+    // The plan was checked (`TaskSpec::check`), so its blocks exist; a hand-built one that
+    // names others falls back to the kind's default rather than panicking.
+    let acts_on = frame.block_indices(layout).unwrap_or(None);
+    let varying = match &frame.source {
         FrameSource::Identity => return Ok(FramePoses::Constant(Frame::identity())),
-        FrameSource::Pose { pose } => return Ok(FramePoses::Constant(Frame::new(*pose))),
-        FrameSource::Columns { prefix, varying } => (&frame.name, prefix, *varying),
+        FrameSource::Columns { varying, .. } => *varying,
+        _ => {
+            let transform = frame
+                .constant()
+                .expect("a constant source")
+                .map_err(|error| frame_error(table, frame, 0, error))?;
+            return Ok(FramePoses::Constant(Frame::with(transform, acts_on)));
+        }
     };
-    let names = pose_columns(prefix);
+    let names = frame.columns(layout).expect("a source of columns");
+    let missing: Vec<String> = names
+        .iter()
+        .filter(|name| !table.header.contains(name))
+        .cloned()
+        .collect();
+    if !missing.is_empty() {
+        return Err(DataError::MissingFrameColumns {
+            path: table.path.clone(),
+            frame: frame.name.clone(),
+            kind: frame.kind,
+            needed: names,
+            missing,
+        });
+    }
     let values = table.columns(&names)?;
     let mut frames = Vec::with_capacity(values.len());
     for (t, row) in values.iter().enumerate() {
-        check_unit(table, t + 1, &names[3..], &row[3..])?;
         if !varying && row != &values[0] {
             return Err(DataError::VaryingFrame {
                 path: table.path.clone(),
-                frame: name.clone(),
+                frame: frame.name.clone(),
                 row: t + 1,
             });
         }
-        let pose = Pose::new([row[0], row[1], row[2]], [row[3], row[4], row[5], row[6]])
-            .expect("checked finite and unit above");
-        frames.push(Frame::new(pose));
+        if t > 0 && !varying {
+            continue;
+        }
+        if frame.kind == FrameKind::Pose {
+            check_unit(table, t + 1, &names[3..], &row[3..])?;
+        }
+        let transform = transform_of(frame.kind, row)
+            .map_err(|error| frame_error(table, frame, t + 1, error))?;
+        frames.push(Frame::with(transform, acts_on.clone()));
     }
     Ok(if varying {
         FramePoses::Varying(frames)
     } else {
         FramePoses::Constant(frames.swap_remove(0))
     })
+}
+
+/// A frame's value from its columns in one row of a file.
+fn transform_of(kind: FrameKind, row: &[f64]) -> Result<Transform, FrameError> {
+    match kind {
+        FrameKind::Pose => Pose::new([row[0], row[1], row[2]], [row[3], row[4], row[5], row[6]])
+            .map(Transform::Pose),
+        FrameKind::Pose2 => Transform::pose2([row[0], row[1]], row[2]),
+        FrameKind::Affine => {
+            // `d + d^2` values: b first, then A row by row.
+            let d = ((((4 * row.len() + 1) as f64).sqrt() - 1.0) / 2.0).round() as usize;
+            let b = DVector::from_column_slice(&row[..d]);
+            let a = DMatrix::from_row_slice(d, d, &row[d..]);
+            Transform::affine(a, b)
+        }
+    }
+}
+
+fn frame_error(table: &CsvTable, frame: &FramePlan, row: usize, error: FrameError) -> DataError {
+    DataError::Frame {
+        path: table.path.clone(),
+        frame: frame.name.clone(),
+        row,
+        error,
+    }
 }
 
 #[cfg(test)]
@@ -506,7 +578,7 @@ mod tests {
         let bound = format!("t,p.x,p.y,{FRAME}\n1e200,0,1e12,1,2,3,1,0,0,0\n0,0,0,1,2,3,1,0,0,0\n");
         assert!(demonstration(&parse(&bound).unwrap(), &spec(0.1)).is_ok());
         let frame = format!("p.x,p.y,{FRAME}\n0,0,1e13,2,3,1,0,0,0\n");
-        let error = frames_of(&parse(&frame).unwrap(), &spec(0.1).frames).unwrap_err();
+        let error = frames_of(&parse(&frame).unwrap(), &spec(0.1)).unwrap_err();
         assert!(
             matches!(&error, DataError::Huge { column, .. } if column == "f.p.x"),
             "{error}"
@@ -532,6 +604,8 @@ mod tests {
             layout: layout(),
             frames: vec![FramePlan {
                 name: "f".into(),
+                kind: FrameKind::Pose,
+                acts_on: vec![],
                 source: FrameSource::Columns {
                     prefix: "f".into(),
                     varying: false,
@@ -559,7 +633,7 @@ mod tests {
         let FramePoses::Constant(frame) = &demo.frames[0] else {
             panic!()
         };
-        assert_eq!(frame.pose.position(), [1.0, 2.0, 3.0]);
+        assert_eq!(frame.pose().unwrap().position(), [1.0, 2.0, 3.0]);
     }
 
     #[test]

@@ -7,6 +7,9 @@
 
 use thiserror::Error;
 
+pub use crate::frames::FrameError;
+pub use crate::layout::LayoutError;
+
 /// The setting of a task an error is about, as `section.key` of the task file (`key` is
 /// `None` for the section as a whole). The compiler finds where the file writes it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -42,28 +45,6 @@ pub trait Coded: std::error::Error {
     fn code(&self) -> &'static str;
     /// The setting of the task the error is about.
     fn subject(&self) -> Subject;
-}
-
-#[derive(Clone, Debug, PartialEq, Eq, Error)]
-pub enum LayoutError {
-    #[error("a state layout needs at least one block")]
-    NoBlocks,
-    #[error("the derivative order must be 0 or 1, not {0}")]
-    DerivativeOrder(usize),
-    #[error("block `{0}` has no coordinates")]
-    EmptyBlock(String),
-    #[error("block `{0}` appears twice in the layout")]
-    DuplicateBlock(String),
-    #[error("the layout has more than {} coordinates", crate::caps::MAX_DIM)]
-    TooLarge,
-}
-
-#[derive(Clone, Debug, PartialEq, Error)]
-pub enum FrameError {
-    #[error("the frame quaternion [{0}, {1}, {2}, {3}] has norm {4:.6}, not 1: normalise it")]
-    NotUnit(f64, f64, f64, f64, f64),
-    #[error("the frame pose contains a value that is not finite")]
-    NonFinite,
 }
 
 /// Settings a model cannot be trained with.
@@ -106,6 +87,16 @@ pub enum PlanError {
     TooManyFrames(usize),
     #[error("frame `{0}` appears twice")]
     DuplicateFrame(String),
+    #[error("frame `{frame}`: {error}")]
+    Frame { frame: String, error: FrameError },
+    #[error("frame `{frame}` is of kind {}, but its constant value is a {}", kind.name(), written.name())]
+    FrameSourceKind {
+        frame: String,
+        kind: crate::frames::FrameKind,
+        written: crate::frames::FrameKind,
+    },
+    #[error("frame `{frame}` acts on block `{block}`, which the state does not have")]
+    FrameBlock { frame: String, block: String },
     #[error("block `{block}` has {found} columns, but its space has {expected} coordinates")]
     Columns {
         block: String,
@@ -236,7 +227,11 @@ impl Coded for PlanError {
         match self {
             PlanError::Settings(error) => error.subject(),
             PlanError::TimeStep(_) => Subject::key("task", "dt"),
-            PlanError::TooManyFrames(_) | PlanError::DuplicateFrame(_) => Subject::section("frame"),
+            PlanError::TooManyFrames(_)
+            | PlanError::DuplicateFrame(_)
+            | PlanError::Frame { .. }
+            | PlanError::FrameSourceKind { .. }
+            | PlanError::FrameBlock { .. } => Subject::section("frame"),
             PlanError::Columns { .. } => Subject::section("state"),
             PlanError::UnknownDemonstration(_)
             | PlanError::MissingDemonstration(_)

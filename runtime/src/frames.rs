@@ -1,18 +1,24 @@
-//! Task frames (Sec. III, Eq. 20): a pose turned into `A` and `b` for a state layout, and
-//! data seen from a frame, `A^-1 (xi - b)`.
+//! Task frames (Sec. III, Eq. 20): the affine map `(A, b)` a frame applies to a state
+//! layout, and data seen from a frame, `A^-1 (xi - b)`.
 //!
-//! `A` is block diagonal: the rotation matrix R on every `R3` block and on its derivative,
-//! the quaternion left-multiplication matrix E on every quaternion block and on its
-//! derivative, the identity on any other block. `b` holds the frame's origin on every `R3`
-//! value block and zero elsewhere: offsets apply to positions, never to rates or
-//! orientations. For a unit quaternion both R and E are orthogonal, so `A^-1 = A^T`, which
-//! is what `to_local` applies, block by block.
+//! A frame has a kind, which says what it can act on, and acts on a set of blocks (by
+//! default every block its kind can act on); every other block passes through with
+//! `A = I`, `b = 0`:
+//! - `pose` (a position and a unit quaternion): the rotation matrix R on `R3` blocks and the
+//!   quaternion left-multiplication matrix E on quaternion blocks;
+//! - `pose2` (a planar position and an angle): the 2-D rotation on `R2` blocks;
+//! - `affine` (any invertible A and b): over the concatenation of the `Rn` blocks it acts
+//!   on, scale and reflection included.
+//!
+//! `b` applies to values, never to rates: a derivative row gets A without b (Eq. 20). For
+//! the pose kinds R and E are orthogonal, so `A^-1 = A^T`, which is what `to_local` applies
+//! block by block; an affine frame keeps its inverse.
 
-use nalgebra::{DMatrix, DVector, Matrix3, Matrix4, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, Matrix4, Vector2, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
+use thiserror::Error;
 
-use crate::error::FrameError;
-use crate::layout::{Layout, Space};
+use crate::layout::{Layout, Segment, Space};
 use crate::quat::{self, Quat};
 
 /// A position in metres and an orientation as a unit quaternion (w, x, y, z). The fields
@@ -91,20 +97,217 @@ impl Pose {
     }
 }
 
-/// A frame ready to transform datapoints of any layout.
+#[derive(Clone, Debug, PartialEq, Error)]
+pub enum FrameError {
+    #[error("the frame quaternion [{0}, {1}, {2}, {3}] has norm {4:.6}, not 1: normalise it")]
+    NotUnit(f64, f64, f64, f64, f64),
+    #[error("the frame pose contains a value that is not finite")]
+    NonFinite,
+    #[error(
+        "an affine frame needs a square A with b of its size, not A {rows} x {cols} and b of {offsets}"
+    )]
+    AffineShape {
+        rows: usize,
+        cols: usize,
+        offsets: usize,
+    },
+    #[error("A is not invertible: {}", if condition.is_finite() { format!("its condition number is {condition:.3e}, above {:.0e}", crate::caps::MAX_CONDITION) } else { "it is singular".to_string() })]
+    Singular { condition: f64 },
+    #[error("a {} frame acts on {}, not on block `{block}` ({})", kind.name(), kind.acts_on_what(), String::from(*space))]
+    CannotActOn {
+        kind: FrameKind,
+        block: String,
+        space: Space,
+    },
+    #[error("the frame acts on no block: a {} frame acts on {}, and the state has none", kind.name(), kind.acts_on_what())]
+    ActsOnNothing { kind: FrameKind },
+    #[error("the frame acts on block {0}, which the layout does not have")]
+    NoSuchBlock(usize),
+    #[error(
+        "the affine frame's A is {dim} x {dim}, but the blocks it acts on have {expected} values"
+    )]
+    AffineSize { dim: usize, expected: usize },
+}
+
+/// What a frame can be: which blocks it can act on, and which columns give it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FrameKind {
+    /// A position and a unit quaternion: acts on `R3` and quaternion blocks.
+    #[default]
+    Pose,
+    /// A planar position and an angle in radians: acts on `R2` blocks.
+    Pose2,
+    /// Any invertible `A` and `b` over the concatenation of the `Rn` blocks it acts on.
+    Affine,
+}
+
+impl FrameKind {
+    pub const ALL: [FrameKind; 3] = [FrameKind::Pose, FrameKind::Pose2, FrameKind::Affine];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            FrameKind::Pose => "pose",
+            FrameKind::Pose2 => "pose2",
+            FrameKind::Affine => "affine",
+        }
+    }
+
+    /// Whether a frame of this kind can act on a block of `space`.
+    pub fn can_act_on(self, space: Space) -> bool {
+        match self {
+            FrameKind::Pose => matches!(space, Space::Euclidean(3) | Space::Quaternion),
+            FrameKind::Pose2 => space == Space::Euclidean(2),
+            FrameKind::Affine => matches!(space, Space::Euclidean(_)),
+        }
+    }
+
+    /// The spaces this kind acts on, as a user reads them.
+    pub fn acts_on_what(self) -> &'static str {
+        match self {
+            FrameKind::Pose => "R3 and quat blocks",
+            FrameKind::Pose2 => "R2 blocks",
+            FrameKind::Affine => "Rn blocks",
+        }
+    }
+
+    /// The kind that acts on a block of `space`, for a suggestion.
+    pub fn for_space(space: Space) -> FrameKind {
+        match space {
+            Space::Euclidean(3) | Space::Quaternion => FrameKind::Pose,
+            Space::Euclidean(2) => FrameKind::Pose2,
+            Space::Euclidean(_) => FrameKind::Affine,
+        }
+    }
+
+    /// The columns that give a frame of this kind with column prefix `prefix`, over `dim`
+    /// coordinates (used by `affine` only): `pose` has 7, `pose2` 3, `affine` `d + d^2`.
+    pub fn columns(self, prefix: &str, dim: usize) -> Vec<String> {
+        match self {
+            FrameKind::Pose => ["p.x", "p.y", "p.z", "q.w", "q.x", "q.y", "q.z"]
+                .iter()
+                .map(|suffix| format!("{prefix}.{suffix}"))
+                .collect(),
+            FrameKind::Pose2 => ["p.x", "p.y", "theta"]
+                .iter()
+                .map(|suffix| format!("{prefix}.{suffix}"))
+                .collect(),
+            FrameKind::Affine => {
+                let offsets = (1..=dim).map(|i| format!("{prefix}.b.{i}"));
+                let matrix =
+                    (1..=dim).flat_map(|r| (1..=dim).map(move |c| format!("{prefix}.A.{r}.{c}")));
+                offsets.chain(matrix).collect()
+            }
+        }
+    }
+}
+
+/// The value of a frame at one moment, before it is given a layout.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Transform {
+    Pose(Pose),
+    /// A planar position and a counter-clockwise angle in radians.
+    Pose2 {
+        position: [f64; 2],
+        theta: f64,
+    },
+    /// `A` (d x d, invertible) and `b` (d) over the concatenated values of the blocks acted on.
+    Affine {
+        a: DMatrix<f64>,
+        b: DVector<f64>,
+        inverse: DMatrix<f64>,
+    },
+}
+
+impl Transform {
+    pub fn kind(&self) -> FrameKind {
+        match self {
+            Transform::Pose(_) => FrameKind::Pose,
+            Transform::Pose2 { .. } => FrameKind::Pose2,
+            Transform::Affine { .. } => FrameKind::Affine,
+        }
+    }
+
+    /// A planar pose; its values must be finite.
+    pub fn pose2(position: [f64; 2], theta: f64) -> Result<Transform, FrameError> {
+        if position.iter().any(|v| !v.is_finite()) || !theta.is_finite() {
+            return Err(FrameError::NonFinite);
+        }
+        Ok(Transform::Pose2 { position, theta })
+    }
+
+    /// An affine map `x -> A x + b`: `A` square with `b`'s length, finite, and invertible
+    /// with a condition number of at most [`crate::caps::MAX_CONDITION`].
+    pub fn affine(a: DMatrix<f64>, b: DVector<f64>) -> Result<Transform, FrameError> {
+        if !a.is_square() || a.nrows() != b.len() || b.is_empty() {
+            return Err(FrameError::AffineShape {
+                rows: a.nrows(),
+                cols: a.ncols(),
+                offsets: b.len(),
+            });
+        }
+        if a.iter().chain(b.iter()).any(|v| !v.is_finite()) {
+            return Err(FrameError::NonFinite);
+        }
+        let condition = condition_number(&a);
+        if condition.is_nan() || condition > crate::caps::MAX_CONDITION {
+            return Err(FrameError::Singular { condition });
+        }
+        let inverse = a.clone().try_inverse().ok_or(FrameError::Singular {
+            condition: f64::INFINITY,
+        })?;
+        Ok(Transform::Affine { a, b, inverse })
+    }
+}
+
+/// The 2-norm condition number `s_max / s_min` of a square matrix (infinite when singular).
+pub fn condition_number(a: &DMatrix<f64>) -> f64 {
+    let singular = a.clone().singular_values();
+    let max = singular.max();
+    let min = singular.min();
+    if min > 0.0 { max / min } else { f64::INFINITY }
+}
+
+/// A frame ready to transform datapoints of a layout: its transform and the blocks it acts
+/// on (`None`: every block its kind can act on).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Frame {
-    pub pose: Pose,
+    transform: Transform,
+    acts_on: Option<Vec<usize>>,
     rotation: Matrix3<f64>,
     quat_matrix: Matrix4<f64>,
+    rotation2: Matrix2<f64>,
 }
 
 impl Frame {
+    /// A pose frame acting on every `R3` and quaternion block.
     pub fn new(pose: Pose) -> Frame {
+        Frame::with(Transform::Pose(pose), None)
+    }
+
+    /// A frame of any transform, acting on the blocks `acts_on` (indices into the layout's
+    /// blocks) or, with `None`, on every block its kind can act on. [`Frame::check`] says
+    /// whether it fits a layout.
+    pub fn with(transform: Transform, acts_on: Option<Vec<usize>>) -> Frame {
+        let (rotation, quat_matrix) = match &transform {
+            Transform::Pose(pose) => (
+                quat::rotation_matrix(pose.quat),
+                quat::left_matrix(pose.quat),
+            ),
+            _ => (Matrix3::identity(), Matrix4::identity()),
+        };
+        let rotation2 = match &transform {
+            Transform::Pose2 { theta, .. } => {
+                Matrix2::new(theta.cos(), -theta.sin(), theta.sin(), theta.cos())
+            }
+            _ => Matrix2::identity(),
+        };
         Frame {
-            rotation: quat::rotation_matrix(pose.quat),
-            quat_matrix: quat::left_matrix(pose.quat),
-            pose,
+            transform,
+            acts_on,
+            rotation,
+            quat_matrix,
+            rotation2,
         }
     }
 
@@ -112,14 +315,102 @@ impl Frame {
         Frame::new(Pose::IDENTITY)
     }
 
+    pub fn transform(&self) -> &Transform {
+        &self.transform
+    }
+
+    pub fn kind(&self) -> FrameKind {
+        self.transform.kind()
+    }
+
+    /// The pose of a pose frame.
+    pub fn pose(&self) -> Option<Pose> {
+        match &self.transform {
+            Transform::Pose(pose) => Some(*pose),
+            _ => None,
+        }
+    }
+
+    /// Whether the frame acts on block `block` of `layout`.
+    fn acts(&self, layout: &Layout, block: usize) -> bool {
+        match &self.acts_on {
+            Some(list) => list.contains(&block),
+            None => self.kind().can_act_on(layout.blocks()[block].space),
+        }
+    }
+
+    /// The blocks of `layout` the frame acts on, in layout order.
+    pub fn blocks_acted_on(&self, layout: &Layout) -> Vec<usize> {
+        (0..layout.blocks().len())
+            .filter(|&block| self.acts(layout, block))
+            .collect()
+    }
+
+    /// The frame fits `layout`: it acts on at least one block, on no block its kind cannot
+    /// act on, and an affine frame's `A` has the size of the values it acts on.
+    pub fn check(&self, layout: &Layout) -> Result<(), FrameError> {
+        let blocks = layout.blocks();
+        if let Some(list) = &self.acts_on {
+            if let Some(&index) = list.iter().find(|&&index| index >= blocks.len()) {
+                return Err(FrameError::NoSuchBlock(index));
+            }
+            if let Some(&index) = list
+                .iter()
+                .find(|&&index| !self.kind().can_act_on(blocks[index].space))
+            {
+                return Err(FrameError::CannotActOn {
+                    kind: self.kind(),
+                    block: blocks[index].name.clone(),
+                    space: blocks[index].space,
+                });
+            }
+        }
+        let acted = self.blocks_acted_on(layout);
+        if acted.is_empty() {
+            return Err(FrameError::ActsOnNothing { kind: self.kind() });
+        }
+        if let Transform::Affine { b, .. } = &self.transform {
+            let dim: usize = acted.iter().map(|&i| blocks[i].space.dim()).sum();
+            if dim != b.len() {
+                return Err(FrameError::AffineSize {
+                    dim: b.len(),
+                    expected: dim,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The coordinates of the acted-on blocks' values (`order` 0) or rates (1), in order.
+    fn coordinates(&self, layout: &Layout, order: usize) -> Vec<usize> {
+        layout
+            .segments()
+            .into_iter()
+            .filter(|segment| segment.order == order && self.acts(layout, segment.block))
+            .flat_map(|segment| segment.offset..segment.offset + segment.space.dim())
+            .collect()
+    }
+
     /// `A` of Eq. 20 for `layout`.
     pub fn a_matrix(&self, layout: &Layout) -> DMatrix<f64> {
         let dim = layout.dim();
         let mut a = DMatrix::identity(dim, dim);
-        for segment in layout.segments() {
+        if let Transform::Affine { a: map, .. } = &self.transform {
+            for order in 0..=layout.derivatives() {
+                let at = self.coordinates(layout, order);
+                for (r, &row) in at.iter().enumerate() {
+                    for (c, &column) in at.iter().enumerate() {
+                        a[(row, column)] = map[(r, c)];
+                    }
+                }
+            }
+            return a;
+        }
+        for segment in self.segments(layout) {
             let o = segment.offset;
             match segment.space {
                 Space::Euclidean(3) => a.view_mut((o, o), (3, 3)).copy_from(&self.rotation),
+                Space::Euclidean(2) => a.view_mut((o, o), (2, 2)).copy_from(&self.rotation2),
                 Space::Quaternion => a.view_mut((o, o), (4, 4)).copy_from(&self.quat_matrix),
                 Space::Euclidean(_) => {}
             }
@@ -130,40 +421,86 @@ impl Frame {
     /// `b` of Eq. 20 for `layout`.
     pub fn b_vector(&self, layout: &Layout) -> DVector<f64> {
         let mut b = DVector::zeros(layout.dim());
-        for segment in layout.segments() {
-            if segment.space == Space::Euclidean(3) && segment.order == 0 {
-                b.rows_mut(segment.offset, 3)
-                    .copy_from_slice(&self.pose.position);
+        match &self.transform {
+            Transform::Affine { b: offset, .. } => {
+                for (i, at) in self.coordinates(layout, 0).into_iter().enumerate() {
+                    b[at] = offset[i];
+                }
+            }
+            Transform::Pose(pose) => {
+                for segment in self.segments(layout) {
+                    if segment.space == Space::Euclidean(3) && segment.order == 0 {
+                        b.rows_mut(segment.offset, 3)
+                            .copy_from_slice(&pose.position);
+                    }
+                }
+            }
+            Transform::Pose2 { position, .. } => {
+                for segment in self.segments(layout) {
+                    if segment.space == Space::Euclidean(2) && segment.order == 0 {
+                        b.rows_mut(segment.offset, 2).copy_from_slice(position);
+                    }
+                }
             }
         }
         b
     }
 
-    /// The datapoint `global` seen from this frame: `A^T (global - b)`.
+    /// The segments of the blocks the frame acts on.
+    fn segments(&self, layout: &Layout) -> Vec<Segment> {
+        layout
+            .segments()
+            .into_iter()
+            .filter(|segment| self.acts(layout, segment.block))
+            .collect()
+    }
+
+    /// The datapoint `global` seen from this frame: `A^-1 (global - b)`.
     pub fn to_local(&self, layout: &Layout, global: &[f64], local: &mut [f64]) {
         local.copy_from_slice(global);
-        for segment in layout.segments() {
-            let o = segment.offset;
-            match segment.space {
-                Space::Euclidean(3) => {
-                    let mut v = Vector3::new(global[o], global[o + 1], global[o + 2]);
-                    if segment.order == 0 {
-                        v -= Vector3::from(self.pose.position);
+        match &self.transform {
+            Transform::Affine { b, inverse, .. } => {
+                self.apply_affine(layout, inverse, b, -1.0, global, local)
+            }
+            Transform::Pose(pose) => {
+                for segment in self.segments(layout) {
+                    let o = segment.offset;
+                    match segment.space {
+                        Space::Euclidean(3) => {
+                            let mut v = Vector3::new(global[o], global[o + 1], global[o + 2]);
+                            if segment.order == 0 {
+                                v -= Vector3::from(pose.position);
+                            }
+                            let seen = self.rotation.transpose() * v;
+                            local[o..o + 3].copy_from_slice(seen.as_slice());
+                        }
+                        Space::Quaternion => {
+                            let q = Vector4::new(
+                                global[o],
+                                global[o + 1],
+                                global[o + 2],
+                                global[o + 3],
+                            );
+                            let seen = self.quat_matrix.transpose() * q;
+                            local[o..o + 4].copy_from_slice(seen.as_slice());
+                        }
+                        Space::Euclidean(_) => {}
                     }
-                    let seen = self.rotation.transpose() * v;
-                    local[o..o + 3].copy_from_slice(seen.as_slice());
                 }
-                Space::Quaternion => {
-                    let q = nalgebra::Vector4::new(
-                        global[o],
-                        global[o + 1],
-                        global[o + 2],
-                        global[o + 3],
-                    );
-                    let seen = self.quat_matrix.transpose() * q;
-                    local[o..o + 4].copy_from_slice(seen.as_slice());
+            }
+            Transform::Pose2 { position, .. } => {
+                for segment in self.segments(layout) {
+                    let o = segment.offset;
+                    if segment.space != Space::Euclidean(2) {
+                        continue;
+                    }
+                    let mut v = Vector2::new(global[o], global[o + 1]);
+                    if segment.order == 0 {
+                        v -= Vector2::from(*position);
+                    }
+                    let seen = self.rotation2.transpose() * v;
+                    local[o..o + 2].copy_from_slice(seen.as_slice());
                 }
-                Space::Euclidean(_) => {}
             }
         }
     }
@@ -171,23 +508,70 @@ impl Frame {
     /// The inverse of `to_local`: `A local + b`.
     pub fn to_global(&self, layout: &Layout, local: &[f64], global: &mut [f64]) {
         global.copy_from_slice(local);
-        for segment in layout.segments() {
-            let o = segment.offset;
-            match segment.space {
-                Space::Euclidean(3) => {
-                    let mut v = self.rotation * Vector3::new(local[o], local[o + 1], local[o + 2]);
-                    if segment.order == 0 {
-                        v += Vector3::from(self.pose.position);
+        match &self.transform {
+            Transform::Affine { a, b, .. } => self.apply_affine(layout, a, b, 1.0, local, global),
+            Transform::Pose(pose) => {
+                for segment in self.segments(layout) {
+                    let o = segment.offset;
+                    match segment.space {
+                        Space::Euclidean(3) => {
+                            let mut v =
+                                self.rotation * Vector3::new(local[o], local[o + 1], local[o + 2]);
+                            if segment.order == 0 {
+                                v += Vector3::from(pose.position);
+                            }
+                            global[o..o + 3].copy_from_slice(v.as_slice());
+                        }
+                        Space::Quaternion => {
+                            let q =
+                                Vector4::new(local[o], local[o + 1], local[o + 2], local[o + 3]);
+                            let moved = self.quat_matrix * q;
+                            global[o..o + 4].copy_from_slice(moved.as_slice());
+                        }
+                        Space::Euclidean(_) => {}
                     }
-                    global[o..o + 3].copy_from_slice(v.as_slice());
                 }
-                Space::Quaternion => {
-                    let q =
-                        nalgebra::Vector4::new(local[o], local[o + 1], local[o + 2], local[o + 3]);
-                    let moved = self.quat_matrix * q;
-                    global[o..o + 4].copy_from_slice(moved.as_slice());
+            }
+            Transform::Pose2 { position, .. } => {
+                for segment in self.segments(layout) {
+                    let o = segment.offset;
+                    if segment.space != Space::Euclidean(2) {
+                        continue;
+                    }
+                    let mut v = self.rotation2 * Vector2::new(local[o], local[o + 1]);
+                    if segment.order == 0 {
+                        v += Vector2::from(*position);
+                    }
+                    global[o..o + 2].copy_from_slice(v.as_slice());
                 }
-                Space::Euclidean(_) => {}
+            }
+        }
+    }
+
+    /// `to = matrix (from + sign_in b)` on the values and `matrix from` on the rates, for the
+    /// local view (`sign = -1`, the inverse, `b` subtracted first) or the global one
+    /// (`sign = 1`, `A`, `b` added after).
+    fn apply_affine(
+        &self,
+        layout: &Layout,
+        matrix: &DMatrix<f64>,
+        b: &DVector<f64>,
+        sign: f64,
+        from: &[f64],
+        to: &mut [f64],
+    ) {
+        for order in 0..=layout.derivatives() {
+            let at = self.coordinates(layout, order);
+            let mut x = DVector::from_iterator(at.len(), at.iter().map(|&i| from[i]));
+            if order == 0 && sign < 0.0 {
+                x -= b;
+            }
+            let mut y = matrix * x;
+            if order == 0 && sign > 0.0 {
+                y += b;
+            }
+            for (i, &index) in at.iter().enumerate() {
+                to[index] = y[i];
             }
         }
     }
@@ -399,6 +783,89 @@ mod tests {
                 prop_assert!((local[3 + i] - expected[i]).abs() < 1e-12);
             }
         }
+    }
+
+    fn planar_and_orientation() -> Layout {
+        Layout::new(
+            vec![
+                Block {
+                    name: "p".into(),
+                    space: Space::Euclidean(2),
+                },
+                Block {
+                    name: "q".into(),
+                    space: Space::Quaternion,
+                },
+            ],
+            1,
+        )
+        .unwrap()
+    }
+
+    proptest! {
+        #[test]
+        fn an_affine_frame_is_its_dense_a_and_b_and_passes_the_rest_through(
+            m in proptest::array::uniform4(-2.0..2.0f64),
+            b in proptest::array::uniform2(-2.0..2.0f64),
+            x in proptest::collection::vec(-2.0..2.0f64, 12),
+        ) {
+            let a = DMatrix::from_row_slice(2, 2, &m);
+            prop_assume!(a.determinant().abs() > 0.1);
+            let layout = planar_and_orientation();
+            let frame = Frame::with(
+                Transform::affine(a.clone(), DVector::from_column_slice(&b)).unwrap(),
+                None,
+            );
+            prop_assert_eq!(frame.blocks_acted_on(&layout), vec![0]);
+            let dense_a = frame.a_matrix(&layout);
+            let dense_b = frame.b_vector(&layout);
+            // A on the values and on the rates, b on the values only, I elsewhere.
+            prop_assert_eq!(dense_a.view((6, 6), (2, 2)).into_owned(), a);
+            prop_assert_eq!(dense_b[6], 0.0);
+            prop_assert_eq!(dense_a.view((2, 2), (4, 4)).into_owned(), DMatrix::identity(4, 4));
+            let mut local = vec![0.0; 12];
+            frame.to_local(&layout, &x, &mut local);
+            let solved = dense_a.lu().solve(&(DVector::from_vec(x.clone()) - &dense_b)).unwrap();
+            let mut back = vec![0.0; 12];
+            frame.to_global(&layout, &local, &mut back);
+            for i in 0..12 {
+                prop_assert!((local[i] - solved[i]).abs() < 1e-9);
+                prop_assert!((back[i] - x[i]).abs() < 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn frames_that_do_not_fit_a_layout_are_refused() {
+        let layout = planar_and_orientation();
+        let pose_on_planar = Frame::with(Transform::Pose(Pose::IDENTITY), Some(vec![0]));
+        assert!(matches!(
+            pose_on_planar.check(&layout),
+            Err(FrameError::CannotActOn { .. })
+        ));
+        let planar = Frame::with(Transform::pose2([0.0; 2], 0.5).unwrap(), None);
+        assert_eq!(planar.check(&layout), Ok(()));
+        let three = Transform::affine(DMatrix::identity(3, 3), DVector::zeros(3)).unwrap();
+        assert!(matches!(
+            Frame::with(three, None).check(&layout),
+            Err(FrameError::AffineSize {
+                dim: 3,
+                expected: 2
+            })
+        ));
+        let singular = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 4.0]);
+        assert!(matches!(
+            Transform::affine(singular, DVector::zeros(2)),
+            Err(FrameError::Singular { .. })
+        ));
+        // The condition number is the ratio of the singular values: 1e6 for diag(1, 1e-6).
+        let skewed = DMatrix::from_diagonal(&DVector::from_vec(vec![1.0, 1e-6]));
+        assert!((condition_number(&skewed) - 1e6).abs() < 1e-3);
+        let orientation_only = Frame::with(Transform::pose2([0.0; 2], 0.0).unwrap(), Some(vec![]));
+        assert!(matches!(
+            orientation_only.check(&layout),
+            Err(FrameError::ActsOnNothing { .. })
+        ));
     }
 
     #[test]

@@ -6,9 +6,23 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::LayoutError;
+use thiserror::Error;
 
 use crate::caps::MAX_DIM;
+
+#[derive(Clone, Debug, PartialEq, Eq, Error)]
+pub enum LayoutError {
+    #[error("a state layout needs at least one block")]
+    NoBlocks,
+    #[error("the derivative order must be 0 or 1, not {0}")]
+    DerivativeOrder(usize),
+    #[error("block `{0}` has no coordinates")]
+    EmptyBlock(String),
+    #[error("block `{0}` appears twice in the layout")]
+    DuplicateBlock(String),
+    #[error("the layout has more than {} coordinates", crate::caps::MAX_DIM)]
+    TooLarge,
+}
 
 /// Written `"R3"` or `"quat"` in plans and model files.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

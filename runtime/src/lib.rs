@@ -9,7 +9,7 @@
 //!
 //! ```
 //! use nalgebra::{DMatrix, DVector};
-//! use taskc_runtime::frames::{Frame, FramePoses, Pose};
+//! use taskc_runtime::frames::{Frame, FrameKind, FramePoses, Pose};
 //! use taskc_runtime::layout::{Block, Layout, Space};
 //! use taskc_runtime::plan::*;
 //! use taskc_runtime::{Demonstration, Situation, skill};
@@ -22,7 +22,7 @@
 //!     task: "rise".into(),
 //!     dt: 0.1,
 //!     layout,
-//!     frames: vec![FramePlan { name: "origin".into(), source: FrameSource::Identity }],
+//!     frames: vec![FramePlan { name: "origin".into(), kind: FrameKind::Pose, acts_on: vec![], source: FrameSource::Identity }],
 //!     columns: Columns { values: vec![vec!["x".into()]], rates: vec![None] },
 //! };
 //! let mut demonstrations = Demonstrations::new();

@@ -195,14 +195,14 @@ mod tests {
         let moved: Vec<Frame> = frames
             .iter()
             .map(|frame| {
-                let position = (quat::rotation_matrix(motion.pose.quat())
-                    * nalgebra::Vector3::from(frame.pose.position())
-                    + nalgebra::Vector3::from(motion.pose.position()))
+                let position = (quat::rotation_matrix(motion.pose().unwrap().quat())
+                    * nalgebra::Vector3::from(frame.pose().unwrap().position())
+                    + nalgebra::Vector3::from(motion.pose().unwrap().position()))
                 .into();
                 Frame::new(
                     Pose::new(
                         position,
-                        quat::multiply(motion.pose.quat(), frame.pose.quat()),
+                        quat::multiply(motion.pose().unwrap().quat(), frame.pose().unwrap().quat()),
                     )
                     .unwrap(),
                 )

@@ -178,11 +178,14 @@ fn moving_data_and_frames_together_leaves_the_local_model_unchanged() {
                         panic!("valve frames are constant")
                     };
                     let p = quat::rotation_matrix(motion.quat())
-                        * nalgebra::Vector3::from(frame.pose.position())
+                        * nalgebra::Vector3::from(frame.pose().unwrap().position())
                         + nalgebra::Vector3::from(motion.position());
                     FramePoses::Constant(Frame::new(
-                        Pose::new(p.into(), quat::multiply(motion.quat(), frame.pose.quat()))
-                            .unwrap(),
+                        Pose::new(
+                            p.into(),
+                            quat::multiply(motion.quat(), frame.pose().unwrap().quat()),
+                        )
+                        .unwrap(),
                     ))
                 })
                 .collect();

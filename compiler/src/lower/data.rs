@@ -6,7 +6,7 @@ use std::path::Path;
 
 use taskc_lang::Span;
 use taskc_lang::errors::suggest;
-use taskc_runtime::data::{self as rt, CsvTable, pose_columns};
+use taskc_runtime::data::{self as rt, CsvTable};
 use taskc_runtime::observations::Demonstration;
 use taskc_runtime::plan::TaskSpec;
 
@@ -48,17 +48,29 @@ fn needs(task: &Task) -> Vec<Need> {
     }
     for frame in &task.frames {
         if let FrameSource::Columns { prefix, .. } = &frame.source {
-            for column in pose_columns(prefix) {
+            for column in frame.kind.columns(prefix, values_acted_on(task, frame)) {
                 out.push(Need {
                     column,
                     span: frame.span,
                     needed_by: format!("frame `{}`", frame.name),
-                    rename: format!("the pose columns are `PREFIX.p.x` .. `PREFIX.q.z`: rename the file's columns, or set `prefix` in frame `{}`", frame.name),
+                    rename: format!(
+                        "rename the file's columns, or set `prefix` in frame `{}`",
+                        frame.name
+                    ),
                 });
             }
         }
     }
     out
+}
+
+/// The number of values a frame acts on: an affine frame's d.
+fn values_acted_on(task: &Task, frame: &crate::task::Frame) -> usize {
+    task.blocks
+        .iter()
+        .filter(|block| frame.acts_on.contains(&block.name))
+        .map(|block| block.space.dim())
+        .sum()
 }
 
 /// Reads every file; reports each bad file once, and an error of the task file that
@@ -139,11 +151,86 @@ fn share(shared: &mut Vec<DataError>, mut error: DataError) {
     shared.push(error);
 }
 
+/// What to do about a frame's missing columns: the prefix under which the file has columns
+/// of the same roles (as `obj.q.w` for `goal.q.w`), else a near-miss of each missing name
+/// among the columns the task does not read, of the same role only (`goal.qw` for
+/// `goal.q.w`, never `goal.q.x`), else the names to write.
+fn frame_column_help(
+    frame: &str,
+    needed: &[String],
+    missing: &[String],
+    header: &[String],
+    needs: &[Need],
+) -> String {
+    let roles: Vec<&str> = missing
+        .iter()
+        .filter_map(|name| {
+            name.strip_prefix(frame)
+                .and_then(|rest| rest.strip_prefix('.'))
+        })
+        .collect();
+    let mut prefixes: Vec<&str> = header
+        .iter()
+        .filter_map(|column| {
+            roles.iter().find_map(|role| {
+                column
+                    .strip_suffix(role)
+                    .and_then(|prefix| prefix.strip_suffix('.'))
+                    .filter(|prefix| !prefix.is_empty() && *prefix != frame)
+            })
+        })
+        .collect();
+    prefixes.sort_unstable();
+    prefixes.dedup();
+    match prefixes.as_slice() {
+        [prefix] => {
+            return format!(
+                "the file has columns of the same role under `{prefix}`: set `prefix = \"{prefix}\"` in frame `{frame}`"
+            );
+        }
+        [_, _, ..] => {
+            let listed: Vec<String> = prefixes.iter().map(|p| format!("`{p}`")).collect();
+            return format!(
+                "the file has columns of the same role under {}: set `prefix` in frame `{frame}` to one of them (a frame of its kind needs all {} columns)",
+                listed.join(", "),
+                needed.len()
+            );
+        }
+        [] => {}
+    }
+    let close: Vec<String> = missing
+        .iter()
+        .filter_map(|name| {
+            let role = bare(name.strip_prefix(frame).unwrap_or(name));
+            let same_role = unused(header, needs).filter(|column| bare(column).ends_with(&role));
+            suggest(name, same_role).map(|column| format!("`{column}` for `{name}`"))
+        })
+        .collect();
+    if close.is_empty() {
+        format!(
+            "add {} to the file, or set `prefix` in frame `{frame}` to the prefix the file uses",
+            quote_some(missing)
+        )
+    } else {
+        format!(
+            "there is a column {}: did you mean it? Rename the file's columns, or set `prefix` in frame `{frame}`",
+            close.join(", ")
+        )
+    }
+}
+
+/// A column name without separators, to compare roles: `goal.q.w` and `goal_qw` both end
+/// in `qw`.
+fn bare(name: &str) -> String {
+    name.chars().filter(|c| *c != '.' && *c != '_').collect()
+}
+
 /// The files an error names, for the errors that can name several.
 fn paths_of(error: &mut DataError) -> Option<&mut Vec<String>> {
     match error {
         DataError::Unreadable { paths, .. }
         | DataError::MissingColumn { paths, .. }
+        | DataError::MissingFrameColumns { paths, .. }
         | DataError::TimeStep { paths, .. } => Some(paths),
         _ => None,
     }
@@ -181,6 +268,20 @@ fn same_but_files(existing: &DataError, new: &DataError) -> bool {
                 ..
             },
         ) => a == b && c1 == c2 && n1 == n2 && h1 == h2,
+        (
+            D::MissingFrameColumns {
+                span: a,
+                what: m1,
+                help: h1,
+                ..
+            },
+            D::MissingFrameColumns {
+                span: b,
+                what: m2,
+                help: h2,
+                ..
+            },
+        ) => a == b && m1 == m2 && h1 == h2,
         (
             D::TimeStep {
                 span: a,
@@ -274,6 +375,54 @@ fn report(
                 },
             );
         }
+        E::MissingFrameColumns {
+            path,
+            frame,
+            kind,
+            needed,
+            missing,
+        } => {
+            let span = task
+                .frames
+                .iter()
+                .find(|f| f.name == frame)
+                .map_or(files_span, |f| f.span);
+            share(
+                shared,
+                DataError::MissingFrameColumns {
+                    span,
+                    paths: vec![shown(&path)],
+                    help: frame_column_help(&frame, &needed, &missing, header, needs),
+                    what: format!(
+                        "{} of the {} columns of frame `{frame}`: {}",
+                        missing.len(),
+                        needed.len(),
+                        missing
+                            .iter()
+                            .map(|m| format!("`{m}`"))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                    label: format!(
+                        "a {} frame read from columns needs {}",
+                        kind.name(),
+                        needed.len()
+                    ),
+                },
+            );
+        }
+        E::Frame {
+            path,
+            frame,
+            row,
+            error,
+        } => sink.in_file(&path, |text| DataError::FrameValue {
+            span: csv::line(text, row),
+            path: shown(&path),
+            frame,
+            row,
+            reason: error.to_string(),
+        }),
         E::Ragged {
             path,
             row,

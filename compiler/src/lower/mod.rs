@@ -25,6 +25,9 @@ pub struct Lowered {
     pub plan: TrainingPlan,
     pub program: Program,
     pub demonstrations: Demonstrations,
+    /// Every setting the file leaves out, with the value taken for it (`compile` prints
+    /// them): `model.init = kbins (the left-right topology's)`.
+    pub defaults: Vec<String>,
 }
 
 /// The outcome of compiling a task file: every file read and every diagnostic, and the
@@ -176,10 +179,12 @@ fn lower(task: &Task, sink: &mut Sink<'_>) -> Option<Lowered> {
     };
     // The files are numbered 1 to N in order, so the demonstrations are too.
     let demonstrations = (1..).zip(demonstrations).collect();
+    let defaults = settings::defaults(task, &plan, &program);
     Some(Lowered {
         plan,
         program,
         demonstrations,
+        defaults,
     })
 }
 

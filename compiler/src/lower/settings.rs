@@ -35,6 +35,8 @@ pub fn frames(task: &Task) -> Vec<FramePlan> {
         .iter()
         .map(|frame| FramePlan {
             name: frame.name.clone(),
+            kind: frame.kind,
+            acts_on: frame.acts_on.clone(),
             source: frame.source.clone(),
         })
         .collect()
@@ -71,8 +73,10 @@ pub fn model_plan(task: &Task, training_lengths: &[usize]) -> Result<ModelPlan, 
     set(&mut em.tol, m.tol);
     set(&mut em.b0, m.b0);
     set(&mut em.sweeps, m.sweeps);
-    set(&mut em.init, m.init);
     set(&mut plan.topology, m.topology);
+    plan.em.init = m
+        .init
+        .unwrap_or_else(|| ModelPlan::default_init(plan.topology));
     set(&mut plan.duration_floor, m.duration_floor);
     plan.d_max = m.d_max.map(|(steps, _)| steps);
     check_lengths(task, training_lengths)?;
@@ -337,4 +341,87 @@ pub fn horizon_problem(
         });
     }
     None
+}
+
+/// The settings `task` leaves out, each with the value the plans took for it.
+pub fn defaults(
+    task: &Task,
+    plan: &taskc_runtime::plan::TrainingPlan,
+    program: &taskc_runtime::plan::Program,
+) -> Vec<String> {
+    let (m, em, c) = (&task.model, &plan.model.em, &task.controller);
+    let mut out = Vec::new();
+    let mut note = |missing: bool, text: String| {
+        if missing {
+            out.push(text);
+        }
+    };
+    let topology = plan.model.topology.name();
+    note(m.alpha.is_none(), format!("model.alpha = {}", em.alpha));
+    note(
+        m.init.is_none(),
+        format!(
+            "model.init = {} (the {topology} topology's)",
+            em.init.name()
+        ),
+    );
+    note(m.seed.is_none(), format!("model.seed = {}", em.seed));
+    note(
+        m.cov_reg.is_none(),
+        format!("model.cov_reg = {:e}", em.cov_reg),
+    );
+    note(
+        m.min_iter.is_none(),
+        format!("model.em.min_iter = {}", em.min_iter),
+    );
+    note(
+        m.max_iter.is_none(),
+        format!("model.em.max_iter = {}", em.max_iter),
+    );
+    note(m.tol.is_none(), format!("model.em.tol = {:e}", em.tol));
+    note(m.b0.is_none(), format!("model.semi_tied.b0 = {}", em.b0));
+    note(
+        m.sweeps.is_none(),
+        format!("model.semi_tied.sweeps = {}", em.sweeps),
+    );
+    note(m.topology.is_none(), format!("model.topology = {topology}"));
+    note(
+        m.d_max.is_none(),
+        "model.hsmm.d_max = from the fitted durations".to_string(),
+    );
+    note(
+        m.duration_floor.is_none(),
+        format!(
+            "model.hsmm.duration_floor = {} steps",
+            plan.model.duration_floor
+        ),
+    );
+    let controller = &program.controller;
+    note(
+        c.horizon.is_none(),
+        format!(
+            "controller.horizon = {} steps (the training demonstrations' mean length)",
+            controller.horizon
+        ),
+    );
+    note(
+        c.r.is_none(),
+        format!(
+            "controller.r = {}",
+            controller
+                .control_weight
+                .first()
+                .copied()
+                .unwrap_or_default()
+        ),
+    );
+    note(
+        c.q_reg.is_none(),
+        format!("controller.q_reg = {:e}", controller.q_reg),
+    );
+    note(
+        c.solver.is_none(),
+        format!("controller.solver = {}", controller.solver.name()),
+    );
+    out
 }

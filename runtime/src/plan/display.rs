@@ -2,8 +2,8 @@
 
 use std::fmt;
 
-use crate::layout::Space;
-use crate::plan::{Bound, FrameSource, Program, Role, ScenePlan, TrainingPlan};
+use crate::layout::{Layout, Space};
+use crate::plan::{Bound, FramePlan, FrameSource, Program, Role, ScenePlan, TrainingPlan};
 
 fn space_text(space: Space) -> String {
     match space {
@@ -56,19 +56,7 @@ impl fmt::Display for TrainingPlan {
         }
         writeln!(f, "  frames: {}", self.spec.frames.len())?;
         for frame in &self.spec.frames {
-            let source = match &frame.source {
-                FrameSource::Columns { prefix, varying } => {
-                    format!(
-                        "columns {prefix}.p.x .. {prefix}.q.z{}",
-                        if *varying { ", varying per row" } else { "" }
-                    )
-                }
-                FrameSource::Pose { pose } => {
-                    format!("constant pose {:?} {:?}", pose.position(), pose.quat())
-                }
-                FrameSource::Identity => "identity".to_string(),
-            };
-            writeln!(f, "    {}: {}", frame.name, source)?;
+            writeln!(f, "{}", frame_line(frame, &self.spec.layout))?;
         }
         writeln!(
             f,
@@ -194,4 +182,60 @@ impl fmt::Display for Program {
             write!(f, "    limits on controls: {}", show(&c.limits.control))
         }
     }
+}
+
+/// A frame as `compile` prints it: its kind and value, the blocks it acts on and those that
+/// pass through it unchanged.
+fn frame_line(frame: &FramePlan, layout: &Layout) -> String {
+    let kind = frame.kind;
+    let source = match &frame.source {
+        FrameSource::Columns { varying, .. } => {
+            let columns = frame.columns(layout).unwrap_or_default();
+            let span = match (columns.first(), columns.last()) {
+                (Some(first), Some(last)) => format!("{first} .. {last}"),
+                _ => String::new(),
+            };
+            format!(
+                "{} columns {span}{}",
+                columns.len(),
+                if *varying { ", varying per row" } else { "" }
+            )
+        }
+        FrameSource::Pose { pose } => {
+            format!("constant pose {:?} {:?}", pose.position(), pose.quat())
+        }
+        FrameSource::Pose2 { position, theta } => {
+            format!("constant planar pose {position:?}, theta {theta} rad")
+        }
+        FrameSource::Affine { a, b } => format!("constant A {a:?}, b {b:?}"),
+        FrameSource::Identity => return format!("    {}: identity", frame.name),
+    };
+    let acted = match frame.block_indices(layout) {
+        Ok(Some(list)) => list,
+        _ => (0..layout.blocks().len())
+            .filter(|&i| kind.can_act_on(layout.blocks()[i].space))
+            .collect(),
+    };
+    let names = |pick: &dyn Fn(usize) -> bool| -> Vec<&str> {
+        layout
+            .blocks()
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| pick(*i))
+            .map(|(_, block)| block.name.as_str())
+            .collect()
+    };
+    let acts = names(&|i| acted.contains(&i));
+    let passes = names(&|i| !acted.contains(&i));
+    let through = if passes.is_empty() {
+        String::new()
+    } else {
+        format!("; {} pass through (A = I, b = 0)", passes.join(", "))
+    };
+    format!(
+        "    {} ({}): {source}; acts on {}{through}",
+        frame.name,
+        kind.name(),
+        acts.join(", ")
+    )
 }

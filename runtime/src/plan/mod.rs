@@ -23,8 +23,10 @@ pub use controller::{Bound, ControllerPlan, Limits, Solver};
 pub use model::{ALPHA_RANGE, EmSettings, Init, ModelPlan, Topology};
 pub use scene::ScenePlan;
 
-use crate::error::PlanError;
-use crate::frames::Pose;
+use nalgebra::{DMatrix, DVector};
+
+use crate::error::{FrameError, PlanError};
+use crate::frames::{Frame, FrameKind, Pose, Transform};
 use crate::layout::Layout;
 use crate::observations::Demonstration;
 
@@ -63,28 +65,174 @@ pub struct DemoFile {
     pub rows: usize,
 }
 
-/// Where a frame's pose comes from.
+/// Where a frame's value comes from.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "from")]
 pub enum FrameSource {
-    /// The columns `PREFIX.p.x` .. `PREFIX.q.z` of every demonstration; `varying` allows the
-    /// pose to change from row to row.
+    /// The kind's columns of every demonstration (`PREFIX.p.x` .. `PREFIX.q.z` for a pose,
+    /// see [`FrameKind::columns`]); `varying` allows the value to change from row to row.
     Columns {
         prefix: String,
         varying: bool,
     },
-    /// A constant pose.
+    /// A constant pose (kind `pose`).
     Pose {
         pose: Pose,
     },
+    /// A constant planar pose (kind `pose2`): metres and radians.
+    Pose2 {
+        position: [f64; 2],
+        theta: f64,
+    },
+    /// A constant affine map (kind `affine`): `a` row by row, and `b`.
+    Affine {
+        a: Vec<Vec<f64>>,
+        b: Vec<f64>,
+    },
     Identity,
+}
+
+impl FrameSource {
+    /// The kind a constant source is written for; `None` for columns and the identity,
+    /// which suit every kind.
+    pub fn kind(&self) -> Option<FrameKind> {
+        match self {
+            FrameSource::Pose { .. } => Some(FrameKind::Pose),
+            FrameSource::Pose2 { .. } => Some(FrameKind::Pose2),
+            FrameSource::Affine { .. } => Some(FrameKind::Affine),
+            FrameSource::Columns { .. } | FrameSource::Identity => None,
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FramePlan {
     pub name: String,
+    #[serde(default)]
+    pub kind: FrameKind,
+    /// The blocks the frame acts on, by name; empty: every block its kind can act on. The
+    /// compiler always writes them out.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub acts_on: Vec<String>,
     #[serde(flatten)]
     pub source: FrameSource,
+}
+
+impl FramePlan {
+    /// The indices of the blocks named in `acts_on` (`None` when it is empty: the kind's
+    /// default), or the first name the layout lacks.
+    pub fn block_indices(&self, layout: &Layout) -> Result<Option<Vec<usize>>, String> {
+        if self.acts_on.is_empty() {
+            return Ok(None);
+        }
+        self.acts_on
+            .iter()
+            .map(|name| {
+                layout
+                    .blocks()
+                    .iter()
+                    .position(|block| &block.name == name)
+                    .ok_or_else(|| name.clone())
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .map(Some)
+    }
+
+    /// The number of values the frame acts on in `layout` (an affine frame's `d`).
+    pub fn values_acted_on(&self, layout: &Layout) -> usize {
+        let blocks = layout.blocks();
+        match self.block_indices(layout) {
+            Ok(Some(list)) => list.iter().map(|&i| blocks[i].space.dim()).sum(),
+            _ => blocks
+                .iter()
+                .filter(|block| self.kind.can_act_on(block.space))
+                .map(|block| block.space.dim())
+                .sum(),
+        }
+    }
+
+    /// The frame's columns in a demonstration file, when it is read from columns.
+    pub fn columns(&self, layout: &Layout) -> Option<Vec<String>> {
+        match &self.source {
+            FrameSource::Columns { prefix, .. } => {
+                Some(self.kind.columns(prefix, self.values_acted_on(layout)))
+            }
+            _ => None,
+        }
+    }
+
+    /// The frame fits the layout: the blocks it names exist, its kind can act on them, it
+    /// acts on at least one, and a constant value is of its kind and size.
+    pub fn check(&self, layout: &Layout) -> Result<(), PlanError> {
+        let fail = |error: FrameError| PlanError::Frame {
+            frame: self.name.clone(),
+            error,
+        };
+        if let Some(kind) = self.source.kind()
+            && kind != self.kind
+        {
+            return Err(PlanError::FrameSourceKind {
+                frame: self.name.clone(),
+                kind: self.kind,
+                written: kind,
+            });
+        }
+        if matches!(self.source, FrameSource::Identity) {
+            return Ok(());
+        }
+        let indices = self
+            .block_indices(layout)
+            .map_err(|block| PlanError::FrameBlock {
+                frame: self.name.clone(),
+                block,
+            })?;
+        let frame = match self.constant() {
+            Some(transform) => Frame::with(transform.map_err(fail)?, indices),
+            None => Frame::with(self.placeholder(layout), indices),
+        };
+        frame.check(layout).map_err(fail)
+    }
+
+    /// The transform of a constant source; `None` for columns and the identity.
+    pub fn constant(&self) -> Option<Result<Transform, FrameError>> {
+        match &self.source {
+            FrameSource::Pose { pose } => Some(Ok(Transform::Pose(*pose))),
+            FrameSource::Pose2 { position, theta } => Some(Transform::pose2(*position, *theta)),
+            FrameSource::Affine { a, b } => Some(affine_of(a, b)),
+            FrameSource::Columns { .. } | FrameSource::Identity => None,
+        }
+    }
+
+    /// An identity of the frame's kind and size, to check a frame read from columns.
+    fn placeholder(&self, layout: &Layout) -> Transform {
+        match self.kind {
+            FrameKind::Pose => Transform::Pose(Pose::IDENTITY),
+            FrameKind::Pose2 => Transform::Pose2 {
+                position: [0.0; 2],
+                theta: 0.0,
+            },
+            FrameKind::Affine => {
+                let d = self.values_acted_on(layout).max(1);
+                Transform::affine(DMatrix::identity(d, d), DVector::zeros(d))
+                    .expect("the identity is invertible")
+            }
+        }
+    }
+}
+
+/// An affine transform from `a` written row by row and `b`.
+pub fn affine_of(a: &[Vec<f64>], b: &[f64]) -> Result<Transform, FrameError> {
+    let rows = a.len();
+    let cols = a.first().map_or(0, Vec::len);
+    if a.iter().any(|row| row.len() != cols) {
+        return Err(FrameError::AffineShape {
+            rows,
+            cols: a.iter().map(Vec::len).max().unwrap_or(0),
+            offsets: b.len(),
+        });
+    }
+    let matrix = DMatrix::from_fn(rows, cols, |r, c| a[r][c]);
+    Transform::affine(matrix, DVector::from_column_slice(b))
 }
 
 /// The demonstration columns of each block, in layout order: how a demonstration file maps
@@ -129,6 +277,9 @@ impl TaskSpec {
         let mut names = HashSet::new();
         if let Some(frame) = self.frames.iter().find(|f| !names.insert(&f.name)) {
             return Err(PlanError::DuplicateFrame(frame.name.clone()));
+        }
+        for frame in &self.frames {
+            frame.check(&self.layout)?;
         }
         let blocks = self.layout.blocks();
         if self.columns.values.len() != blocks.len() || self.columns.rates.len() != blocks.len() {

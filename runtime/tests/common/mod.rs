@@ -44,6 +44,8 @@ pub fn valve_spec() -> TaskSpec {
             .iter()
             .map(|name| FramePlan {
                 name: name.to_string(),
+                kind: taskc_runtime::frames::FrameKind::Pose,
+                acts_on: vec![],
                 source: FrameSource::Columns {
                     prefix: name.to_string(),
                     varying: false,
