@@ -10,7 +10,7 @@ use taskc_compiler::Lowered;
 use taskc_compiler::lower::settings::{HorizonProblem, horizon_problem};
 use taskc_runtime::data::{CsvTable, frames_of, states_of};
 use taskc_runtime::frames::FramePoses;
-use taskc_runtime::plan::{Program, Solver};
+use taskc_runtime::plan::{Program, Reproduce, Solver};
 use taskc_runtime::skill::{self, Reproduction, Situation};
 use taskc_runtime::{Coded, trajectory};
 use taskc_sim::scene::Scene;
@@ -111,16 +111,16 @@ pub fn run(options: &Options) -> Result<(), Failure> {
         None => None,
     };
     if options.sim {
-        return run_in_scene(options, &compiled, &program, &skill.hsmm, requested);
+        return run_in_scene(options, &compiled, &program, &skill.model, requested);
     }
-    let (situation, demo_length) = situation(options, &compiled, &program, &skill.hsmm)?;
+    let (situation, demo_length) = situation(options, &compiled, &program, &skill.model)?;
     let horizon = requested
         .or(demo_length)
         .unwrap_or(program.controller.horizon);
     check_horizon(horizon, lowered, &program)?;
     check_frames_cover(&situation, horizon, options)?;
     let reproduction =
-        skill::reproduce(&program, &skill.hsmm, &situation, horizon).map_err(|error| {
+        skill::reproduce(&program, &skill.model, &situation, horizon).map_err(|error| {
             fail(
                 &compiled,
                 &error,
@@ -207,7 +207,7 @@ fn run_in_scene(
     options: &Options,
     compiled: &Compiled,
     program: &Program,
-    hsmm: &taskc_runtime::hsmm::Hsmm,
+    model: &taskc_runtime::skill::Learned,
     requested: Option<usize>,
 ) -> Result<(), Failure> {
     let lowered = &compiled.lowered;
@@ -233,7 +233,7 @@ fn run_in_scene(
     let horizon = requested.unwrap_or(program.controller.horizon);
     check_horizon(horizon, lowered, program)?;
     let arm = taskc_sim::Arm::baxter_right();
-    let run = taskc_eval::run_scene(program, hsmm, &scene, &arm, horizon)
+    let run = taskc_eval::run_scene(program, model, &scene, &arm, horizon)
         .map_err(|error| fail(compiled, &error, options, requested.is_some()))?;
     if let Some(path) = &options.gains {
         emit(
@@ -296,7 +296,7 @@ fn situation(
     options: &Options,
     compiled: &Compiled,
     program: &Program,
-    hsmm: &taskc_runtime::hsmm::Hsmm,
+    model: &taskc_runtime::skill::Learned,
 ) -> Result<(Situation, Option<usize>), Failure> {
     let lowered = &compiled.lowered;
     if options.takeover.is_some() && (options.demo.is_none() || options.start.is_some()) {
@@ -338,7 +338,7 @@ fn situation(
         }
         (None, None) => {
             vec![
-                skill::default_start(program, hsmm, &frames)
+                skill::default_start(program, model, &frames)
                     .map_err(|error| compiled.fail(&error, options.format))?,
             ]
         }
@@ -382,13 +382,20 @@ fn report(options: &Options, lowered: &Lowered, program: &Program, reproduction:
     let mse = options
         .demo
         .and_then(|number| lowered.demonstrations.get(&number))
-        .map(|demo| taskc_eval::table::mse(&program.spec.layout, demo, reproduction));
+        .map(|demo| taskc_eval::table::mse(&program.spec, demo, reproduction));
     match options.format {
         Format::Text => {
+            let how = match program.controller.reproduce {
+                Reproduce::Gmr => "by Gaussian mixture regression".to_string(),
+                Reproduce::GmrLqt => format!(
+                    "with the {} LQT tracking the regression",
+                    program.controller.solver.name()
+                ),
+                Reproduce::Lqt => format!("with the {} LQT", program.controller.solver.name()),
+            };
             let mut line = format!(
-                "reproduced {steps} steps ({}) with the {} LQT",
+                "reproduced {steps} steps ({}) {how}",
                 seconds(steps as f64 * program.spec.dt),
-                program.controller.solver.name()
             );
             if let (Some(number), Some(mse)) = (options.demo, mse) {
                 line += &format!("; MSE against demonstration {number}: {mse:.5}");
@@ -401,6 +408,7 @@ fn report(options: &Options, lowered: &Lowered, program: &Program, reproduction:
                 "steps": steps,
                 "seconds": steps as f64 * program.spec.dt,
                 "solver": program.controller.solver.name(),
+                "reproduce": program.controller.reproduce.name(),
                 "observed": reproduction.observed,
                 "demo": options.demo,
                 "mse": mse,

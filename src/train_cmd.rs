@@ -80,6 +80,7 @@ pub fn run(options: &Options) -> Result<(), Failure> {
                 "task": file.task,
                 "model": path.display().to_string(),
                 "k": file.priors.len(),
+                "temporal": file.temporal,
                 "alpha": file.alpha,
                 "cov_params": file.training.cov_params,
                 "parameters": file.training.parameters,
@@ -158,17 +159,25 @@ fn text_report(
         training
     );
     out += &stage("mixture (EM)", &file.training.mixture);
-    out += &stage("HSMM (Baum-Welch)", &file.training.hsmm);
-    let durations: Vec<String> = file
-        .durations
-        .iter()
-        .map(|d| format!("{:.1}±{:.1}", d.mean, d.std))
-        .collect();
-    out += &format!(
-        "  durations (steps): {}; d_max {}\n",
-        durations.join(", "),
-        file.d_max
-    );
+    if let Some(report) = &file.training.hsmm {
+        let stage_name = match file.temporal {
+            taskc_runtime::plan::Temporal::Hmm => "HMM (Baum-Welch)",
+            _ => "HSMM (Baum-Welch)",
+        };
+        out += &stage(stage_name, report);
+    }
+    if !file.durations.is_empty() {
+        let durations: Vec<String> = file
+            .durations
+            .iter()
+            .map(|d| format!("{:.1}±{:.1}", d.mean, d.std))
+            .collect();
+        out += &format!(
+            "  durations (steps): {}; d_max {}\n",
+            durations.join(", "),
+            file.d_max
+        );
+    }
     out += &format!(
         "  parameters: {} covariance, {} in all\n  {seconds:.3} s in all\nwrote {}\n",
         file.training.cov_params,

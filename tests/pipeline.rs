@@ -27,6 +27,7 @@ fn compile_snapshots_of_every_bundled_task() {
         "valve_joints",
         "pick_place",
         "tp_affine",
+        "tp_gmr",
     ] {
         for (format, suffix) in [("text", "txt"), ("json", "json")] {
             let path = format!("tasks/{task}.task");
@@ -48,6 +49,7 @@ fn task_and_toml_twins_lower_to_identical_plans() {
         "valve_joints",
         "pick_place",
         "tp_affine",
+        "tp_gmr",
     ] {
         let dsl = taskc(&["compile", &format!("tasks/{task}.task"), "--format", "json"]);
         let toml = taskc(&["compile", &format!("tasks/{task}.toml"), "--format", "json"]);

@@ -108,6 +108,12 @@ fn sample(code: &str) -> Option<Box<dyn Coded>> {
             max: f64::INFINITY,
         })),
         "E0413" => Box::new(RunError::Lqt(LqtError::Infeasible)),
+        "E0415" => Box::new(RunError::Temporal {
+            model: taskc_runtime::plan::Temporal::None,
+            task: taskc_runtime::plan::Temporal::Hsmm,
+        }),
+        "E0416" => Box::new(RunError::Takeover("gmr")),
+        "E0417" => Box::new(RunError::Regression(2)),
         "E0414" => Box::new(RunError::Lqt(LqtError::Solver(
             "maximum iterations reached".into(),
         ))),

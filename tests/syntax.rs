@@ -269,6 +269,8 @@ const MUTATED: &[(&str, Syntax)] = &[
     ("tasks/valve_joints.toml", Syntax::Toml),
     ("tasks/tp_affine.task", Syntax::Dsl),
     ("tasks/tp_affine.toml", Syntax::Toml),
+    ("tasks/tp_gmr.task", Syntax::Dsl),
+    ("tasks/tp_gmr.toml", Syntax::Toml),
 ];
 
 fn other(syntax: Syntax) -> Syntax {

@@ -11,7 +11,7 @@ use taskc_lang::errors::quote_list;
 pub const CODES: &[&str] = &[
     "E0101", "E0102", "E0103", "E0104", "E0105", "E0106", "E0107", "E0108", "E0109", "E0110",
     "E0111", "E0112", "E0113", "E0114", "E0115", "E0116", "E0117", "E0118", "E0119", "E0120",
-    "E0121",
+    "E0121", "E0122", "E0123", "E0124",
 ];
 
 #[derive(Clone, Debug)]
@@ -157,6 +157,25 @@ pub enum SemanticError {
         kind: &'static str,
         what: &'static str,
         help: String,
+    },
+    /// `input = [...]` naming a block that cannot be an input, or a clock that is not one.
+    BadInput {
+        span: Span,
+        reason: String,
+        help: String,
+    },
+    /// A reproduction the task cannot make: `gmr` without inputs, `lqt` without a
+    /// temporal model.
+    Reproduction {
+        span: Span,
+        reason: String,
+        help: String,
+    },
+    /// `acts_on` naming an input.
+    InputActedOn {
+        span: Span,
+        frame: String,
+        block: String,
     },
     /// An affine frame whose `A` is not invertible.
     Singular {
@@ -407,6 +426,22 @@ impl SemanticError {
             )
             .with_label(span, "acts on nothing")
             .with_help(help),
+            SemanticError::BadInput { span, reason, help } => {
+                Diagnostic::error("E0122", format!("this cannot be an input: {reason}"))
+                    .with_label(span, "not an input")
+                    .with_help(help)
+            }
+            SemanticError::Reproduction { span, reason, help } => {
+                Diagnostic::error("E0123", format!("the task cannot be reproduced so: {reason}"))
+                    .with_label(span, "this reproduction")
+                    .with_help(help)
+            }
+            SemanticError::InputActedOn { span, frame, block } => Diagnostic::error(
+                "E0124",
+                format!("frame `{frame}` cannot act on `{block}`: it is an input, and inputs pass through every frame"),
+            )
+            .with_label(span, "an input")
+            .with_help(format!("leave `{block}` out of `acts_on`: frames act on what is reproduced, and the regression conditions on the input as it is")),
             SemanticError::Singular {
                 span,
                 frame,

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use taskc_lang::Span;
 pub use taskc_runtime::frames::FrameKind;
 pub use taskc_runtime::layout::Space;
-pub use taskc_runtime::plan::{FrameSource, Init, Solver, Topology};
+pub use taskc_runtime::plan::{FrameSource, Init, Reproduce, Solver, Temporal, Topology};
 
 use crate::source::FileId;
 
@@ -26,6 +26,9 @@ pub struct Task {
     /// 0: positions only; 1: positions and first derivatives.
     pub derivatives: usize,
     pub blocks: Vec<Block>,
+    /// The input blocks, in layout order, and where `input` is written.
+    pub inputs: Vec<String>,
+    pub inputs_span: Option<Span>,
     pub frames: Vec<Frame>,
     pub demos: Demos,
     pub model: Model,
@@ -54,6 +57,8 @@ pub struct Block {
     pub columns: Vec<Column>,
     /// The columns of its first derivative; `None` when they are to be computed.
     pub rate_columns: Option<Vec<Column>>,
+    /// Read from no column: row k is `k dt` (`demos { clock = [...] }`).
+    pub clock: bool,
 }
 
 /// A demonstration column, with where the task file names it (none for a default name).
@@ -103,6 +108,7 @@ pub struct Model {
     pub b0: Option<f64>,
     pub sweeps: Option<usize>,
     pub topology: Option<Topology>,
+    pub temporal: Option<Temporal>,
     /// Steps.
     pub d_max: Option<(usize, Span)>,
     /// Steps.
@@ -117,6 +123,7 @@ pub struct Controller {
     pub r: Option<ControlWeight>,
     pub q_reg: Option<f64>,
     pub solver: Option<Solver>,
+    pub reproduce: Option<Reproduce>,
     pub limits: Vec<Limit>,
 }
 

@@ -4,9 +4,9 @@
 
 use nalgebra::{DVector, Vector3};
 use taskc_runtime::frames::{self, Frame, FramePoses};
-use taskc_runtime::hsmm::Hsmm;
 use taskc_runtime::observations::Demonstration;
 use taskc_runtime::plan::{Program, ScenePlan};
+use taskc_runtime::skill::Learned;
 use taskc_runtime::skill::{self, Reproduction, Situation};
 use taskc_sim::SimError;
 use taskc_sim::arm::Arm;
@@ -60,13 +60,13 @@ pub fn situation(program: &Program, scene: &Scene, arm: &Arm) -> Result<Situatio
 /// Reproduces the skill in the scene over `horizon` steps, executes it and checks it.
 pub fn run_scene(
     program: &Program,
-    hsmm: &Hsmm,
+    model: &Learned,
     scene: &Scene,
     arm: &Arm,
     horizon: usize,
 ) -> Result<SceneRun, EvalError> {
     let situation = situation(program, scene, arm)?;
-    let reproduction = skill::reproduce(program, hsmm, &situation, horizon)?;
+    let reproduction = skill::reproduce(program, model, &situation, horizon)?;
     let poses = tool_poses(&program.spec.layout, &reproduction.states)?;
     let execution = execute(arm, scene.home(), &poses, program.spec.dt)?;
     let report = scene.check(&execution, arm);
@@ -101,7 +101,7 @@ pub const BEYOND_HEIGHT: f64 = 0.06;
 /// cannot even be executed counts as a failure.
 pub fn success_rates(
     program: &Program,
-    hsmm: &Hsmm,
+    model: &Learned,
     plan: &ScenePlan,
     training: &[&Demonstration],
     trials: usize,
@@ -162,7 +162,7 @@ pub fn success_rates(
                         .moved(&mut rng, &objects),
                 ),
             };
-            let run = run_scene(program, hsmm, &trial, &arm, program.controller.horizon);
+            let run = run_scene(program, model, &trial, &arm, program.controller.horizon);
             successes += usize::from(run.is_ok_and(|run| run.report.success()));
         }
         successes as f64 / trials.max(1) as f64

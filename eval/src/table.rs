@@ -9,7 +9,7 @@ use taskc_runtime::frames::align_point;
 use taskc_runtime::layout::Layout;
 use taskc_runtime::model_file::{ModelFile, ModelFileError};
 use taskc_runtime::observations::Demonstration;
-use taskc_runtime::plan::{Demonstrations, Program, Role, TrainingPlan};
+use taskc_runtime::plan::{Demonstrations, Program, Role, TaskSpec, TrainingPlan};
 use taskc_runtime::skill::{self, Reproduction, RunError, Skill, situation_of};
 use taskc_sim::SimError;
 use thiserror::Error;
@@ -37,8 +37,11 @@ pub struct EvalRow {
 /// defines it: the mean over time steps and over the layout's values (positions and
 /// quaternion coefficients, not rates). Each reproduced quaternion is compared in the
 /// demonstration's hemisphere, since `q` and `-q` are one orientation.
-pub fn mse(layout: &Layout, demonstration: &Demonstration, reproduction: &Reproduction) -> f64 {
+pub fn mse(spec: &TaskSpec, demonstration: &Demonstration, reproduction: &Reproduction) -> f64 {
+    let layout = &spec.layout;
     let n = layout.value_dim();
+    // Inputs (time) are given, not reproduced: the error is over the outputs.
+    let (inputs, _) = spec.input_coordinates();
     let steps = demonstration
         .trajectory
         .ncols()
@@ -64,10 +67,12 @@ pub fn mse(layout: &Layout, demonstration: &Demonstration, reproduction: &Reprod
         sum += demo
             .iter()
             .zip(&reproduced)
-            .map(|(a, b)| (a - b) * (a - b))
+            .enumerate()
+            .filter(|(i, _)| !inputs.contains(i))
+            .map(|(_, (a, b))| (a - b) * (a - b))
             .sum::<f64>();
     }
-    sum / (n * steps) as f64
+    sum / ((n - inputs.len()) * steps) as f64
 }
 
 /// Table I: [`evaluate_alpha`] for each tying factor. A tying factor that fails (training
@@ -125,12 +130,12 @@ pub fn evaluate_alpha(
     for &(file, demo) in training.iter().chain(&testing) {
         let reproduction = skill::reproduce(
             program,
-            &skill.hsmm,
+            &skill.model,
             &situation_of(demo, 1),
             demo.trajectory.ncols(),
         )?;
         let bucket = usize::from(file.role == Role::Test);
-        errors[bucket].push(mse(&plan.spec.layout, demo, &reproduction));
+        errors[bucket].push(mse(&plan.spec, demo, &reproduction));
     }
     let mean = |values: &[f64]| {
         if values.is_empty() {
@@ -145,7 +150,7 @@ pub fn evaluate_alpha(
             let seed = scene.seed();
             Some(scene_run::success_rates(
                 program,
-                &skill.hsmm,
+                &skill.model,
                 scene,
                 &training,
                 trials,
@@ -155,7 +160,7 @@ pub fn evaluate_alpha(
         }
         _ => None,
     };
-    let model = &skill.hsmm.hmm.emissions;
+    let model = skill.model.emissions();
     Ok(EvalRow {
         alpha,
         train_mse: mean(&errors[0]),
@@ -167,7 +172,11 @@ pub fn evaluate_alpha(
             alpha,
         ),
         train_seconds,
-        iterations: skill.mixture_report.iterations + skill.hmm_report.iterations,
+        iterations: skill.mixture_report.iterations
+            + skill
+                .hmm_report
+                .as_ref()
+                .map_or(0, |report| report.iterations),
         success_inside: rates.map(|r| r.inside),
         success_beyond: rates.map(|r| r.beyond),
     })

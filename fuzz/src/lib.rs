@@ -121,7 +121,10 @@ fn csv_spec() -> TaskSpec {
         columns: Columns {
             values: vec![names(&["x", "y", "z"]), names(&["qw", "qx", "qy", "qz"])],
             rates: vec![None, None],
+            clocks: vec![],
         },
+        inputs: vec![],
+        temporal: taskc_runtime::plan::Temporal::Hsmm,
     }
 }
 

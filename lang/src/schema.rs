@@ -57,6 +57,8 @@ const fn field(key: &'static str, shape: Shape, doc: &'static str) -> Field {
 
 pub const INIT_OPTIONS: &[&str] = &["kmeans", "kbins"];
 pub const TOPOLOGY_OPTIONS: &[&str] = &["left_right", "ergodic"];
+pub const TEMPORAL_OPTIONS: &[&str] = &["hsmm", "hmm", "none"];
+pub const REPRODUCE_OPTIONS: &[&str] = &["lqt", "gmr", "gmr_lqt"];
 pub const SOLVER_OPTIONS: &[&str] = &["riccati", "batch", "qp"];
 pub const FRAME_SOURCES: &[&str] = &["columns", "constant", "pose", "identity"];
 pub const FRAME_KINDS: &[&str] = &["pose", "pose2", "affine"];
@@ -104,6 +106,11 @@ pub const ROOT: &[Field] = &[
             named: false,
         },
         "The state layout, in order: each block is `R1`..`Rn` (Euclidean) or `quat` (unit quaternion w, x, y, z).",
+    ),
+    field(
+        "input",
+        Shape::Names,
+        "State blocks that are inputs: time-like `R1` blocks the regression conditions on (`input = [time]`), never acted on by a frame nor controlled; a reproduction advances them by `dt` a step. Needs `derivatives = 0`.",
     ),
     field(
         "frame",
@@ -228,6 +235,11 @@ const DEMOS: &[Field] = &[
         },
         "Column names of each block's first derivative; without them the rates are computed by central differences.",
     ),
+    field(
+        "clock",
+        Shape::Names,
+        "Input blocks read from no column: the value of row k is `k dt`, from 0.",
+    ),
 ];
 
 const MODEL: &[Field] = &[
@@ -266,6 +278,11 @@ const MODEL: &[Field] = &[
         "topology",
         Shape::Choice(TOPOLOGY_OPTIONS),
         "HMM transition structure: `left_right` or `ergodic`.",
+    ),
+    field(
+        "temporal",
+        Shape::Choice(TEMPORAL_OPTIONS),
+        "The temporal model over the components: `hsmm` (explicit durations, the paper's), `hmm` (Baum-Welch, no durations) or `none` (the TP semi-tied GMM alone, reproduced by regression). Default `hsmm`.",
     ),
     field("hsmm", Shape::Section(HSMM), "Explicit state durations."),
 ];
@@ -334,6 +351,11 @@ const CONTROLLER: &[Field] = &[
         "solver",
         Shape::Choice(SOLVER_OPTIONS),
         "`riccati` (recursive), `batch` (lifted) or `qp` (osqp, with limits).",
+    ),
+    field(
+        "reproduce",
+        Shape::Choice(REPRODUCE_OPTIONS),
+        "How a reproduction is made: `lqt` (LQT on the temporal model's plan, the default), `gmr` (regression of the outputs on the inputs, no controller) or `gmr_lqt` (LQT tracking the regression).",
     ),
     field(
         "limits",

@@ -291,7 +291,9 @@ fn frame_columns(frames: &[FramePlan], layout: &Layout) -> Vec<String> {
 ///     dt: 0.5,
 ///     layout,
 ///     frames: vec![FramePlan { name: "world".into(), kind: FrameKind::Pose, acts_on: vec![], source: FrameSource::Identity }],
-///     columns: Columns { values: vec![vec!["x".into()]], rates: vec![None] },
+///     columns: Columns { values: vec![vec!["x".into()]], rates: vec![None], clocks: vec![] },
+///     inputs: vec![],
+///     temporal: taskc_runtime::plan::Temporal::Hsmm,
 /// };
 /// let table = CsvTable::parse(Path::new("demo_1.csv"), "t,x\n0,0\n0.5,1\n1,2\n")?;
 /// let demo = demonstration(&table, &spec)?;
@@ -323,6 +325,13 @@ fn read(
     let segments = layout.segments();
     for segment in segments.iter().filter(|segment| segment.order == 0) {
         let names = &columns.values[segment.block];
+        let block = &layout.blocks()[segment.block].name;
+        if columns.clocks.contains(block) && names.is_empty() {
+            for t in 0..rows {
+                trajectory[(segment.offset, t)] = t as f64 * dt;
+            }
+            continue;
+        }
         let values = table.columns(names)?;
         for (t, row) in values.iter().enumerate() {
             if segment.space == crate::layout::Space::Quaternion {
@@ -614,7 +623,10 @@ mod tests {
             columns: Columns {
                 values: vec![vec!["p.x".into(), "p.y".into()]],
                 rates: vec![None],
+                clocks: vec![],
             },
+            inputs: vec![],
+            temporal: crate::plan::Temporal::Hsmm,
         }
     }
 

@@ -36,7 +36,7 @@ impl Subject {
 pub const CODES: &[&str] = &[
     "E0301", "E0302", "E0303", "E0304", "E0305", "E0306", "E0307", "E0308", "E0309", "E0310",
     "E0311", "E0312", "E0313", "E0401", "E0402", "E0403", "E0404", "E0405", "E0406", "E0407",
-    "E0408", "E0409", "E0410", "E0411", "E0412", "E0413", "E0414",
+    "E0408", "E0409", "E0410", "E0411", "E0412", "E0413", "E0414", "E0415", "E0416", "E0417",
 ];
 
 /// An error with a stable code and the setting it is about.
@@ -97,6 +97,20 @@ pub enum PlanError {
     },
     #[error("frame `{frame}` acts on block `{block}`, which the state does not have")]
     FrameBlock { frame: String, block: String },
+    #[error(
+        "frame `{frame}` acts on `{input}`, an input: frames act on outputs, and inputs pass through"
+    )]
+    FrameOnInput { frame: String, input: String },
+    #[error("input `{block}`: {reason}")]
+    Input { block: String, reason: String },
+    #[error(
+        "`reproduce = {0}` regresses the outputs on the task's inputs, and the task has none: declare one (`input = [time]`), or use `reproduce = lqt`"
+    )]
+    NoInputs(&'static str),
+    #[error(
+        "`reproduce = lqt` tracks the state sequence a temporal model plans, and `temporal = none` has none: use `reproduce = gmr` or `gmr_lqt`, or another temporal model"
+    )]
+    NoTemporalModel,
     #[error("block `{block}` has {found} columns, but its space has {expected} coordinates")]
     Columns {
         block: String,
@@ -231,7 +245,11 @@ impl Coded for PlanError {
             | PlanError::DuplicateFrame(_)
             | PlanError::Frame { .. }
             | PlanError::FrameSourceKind { .. }
-            | PlanError::FrameBlock { .. } => Subject::section("frame"),
+            | PlanError::FrameBlock { .. }
+            | PlanError::FrameOnInput { .. } => Subject::section("frame"),
+            PlanError::Input { .. } => Subject::key("task", "input"),
+            PlanError::NoInputs(_) => Subject::key("controller", "reproduce"),
+            PlanError::NoTemporalModel => Subject::key("model", "temporal"),
             PlanError::Columns { .. } => Subject::section("state"),
             PlanError::UnknownDemonstration(_)
             | PlanError::MissingDemonstration(_)

@@ -1,5 +1,7 @@
 //! Gaussian mixture regression: the distribution of some coordinates given the others,
-//! under a mixture (the paper reproduces the whole-body motion from time this way, Fig. 3).
+//! under a mixture (the paper reproduces the whole-body motion from time this way, Fig. 3;
+//! the equations are those of Calinon's TP-GMM tutorial, Eqs. 12-13 there, applied to the
+//! product of Gaussians over the frames of Eq. 14 here).
 //!
 //! For input coordinates I with value x and output coordinates O, each component gives the
 //! Gaussian conditional `N(mu_O|I(x), Sigma_O|I)` with weight `h_i(x) ∝ pi_i N(x | mu_I,
@@ -8,7 +10,89 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::gaussian::{Gaussian, log_sum_exp, symmetrize};
+use crate::gaussian::{Factor, Gaussian, log_sum_exp, symmetrize};
+
+/// The regression of `output` on `input` under a mixture, prepared once for many inputs:
+/// each component's input marginal, its gain `Sigma_OI Sigma_II^-1` and its conditional
+/// covariance, which does not depend on the input. [`regress`] is the same computation
+/// from scratch, and the tests hold this one to it.
+#[derive(Clone, Debug)]
+pub struct Regression {
+    log_priors: Vec<f64>,
+    components: Vec<Conditional>,
+}
+
+#[derive(Clone, Debug)]
+struct Conditional {
+    input_mean: DVector<f64>,
+    input: Factor,
+    output_mean: DVector<f64>,
+    gain: DMatrix<f64>,
+    covariance: DMatrix<f64>,
+}
+
+impl Regression {
+    /// `Err(i)` (1-based) when component i's input block is not positive definite.
+    pub fn new(
+        priors: &[f64],
+        components: &[Gaussian],
+        input: &[usize],
+        output: &[usize],
+    ) -> Result<Regression, usize> {
+        let mut conditionals = Vec::with_capacity(components.len());
+        for (i, component) in components.iter().enumerate() {
+            let marginal = component.marginal(input);
+            let factor = Factor::new(marginal.covariance).ok_or(i + 1)?;
+            let cross = DMatrix::from_fn(input.len(), output.len(), |r, c| {
+                component.covariance[(input[r], output[c])]
+            });
+            // Sigma_II^-1 Sigma_IO, whose transpose is the gain Sigma_OI Sigma_II^-1.
+            let solved = factor.solve_matrix(&cross);
+            let output_block = component.marginal(output);
+            let covariance = symmetrize(&output_block.covariance - solved.transpose() * &cross);
+            conditionals.push(Conditional {
+                input_mean: marginal.mean,
+                input: factor,
+                output_mean: output_block.mean,
+                gain: solved.transpose(),
+                covariance,
+            });
+        }
+        Ok(Regression {
+            log_priors: priors.iter().map(|p| p.ln()).collect(),
+            components: conditionals,
+        })
+    }
+
+    /// The regression at input `x`, and the responsibilities `h_i(x)`.
+    pub fn at(&self, x: &DVector<f64>) -> (Gaussian, Vec<f64>) {
+        let log_weights: Vec<f64> = self
+            .components
+            .iter()
+            .zip(&self.log_priors)
+            .map(|(c, log_prior)| log_prior + c.input.log_density(&c.input_mean, x))
+            .collect();
+        let total = log_sum_exp(&log_weights);
+        let dim = self.components.first().map_or(0, |c| c.output_mean.len());
+        let mut mean = DVector::zeros(dim);
+        let mut second = DMatrix::zeros(dim, dim);
+        let mut weights = Vec::with_capacity(self.components.len());
+        for (component, log_weight) in self.components.iter().zip(&log_weights) {
+            let h = if total.is_finite() {
+                (log_weight - total).exp()
+            } else {
+                0.0
+            };
+            let conditional =
+                &component.output_mean + &component.gain * (x - &component.input_mean);
+            mean.axpy(h, &conditional, 1.0);
+            second += (&component.covariance + &conditional * conditional.transpose()) * h;
+            weights.push(h);
+        }
+        let covariance = symmetrize(second - &mean * mean.transpose());
+        (Gaussian::new(mean, covariance), weights)
+    }
+}
 
 /// The conditional distribution of `output` given `input = x`; `None` when a component's
 /// input block is not positive definite.
@@ -63,6 +147,64 @@ mod tests {
         let expected = gaussian.condition(&[0], &[1, 2, 3], &x).unwrap();
         assert!((regressed.mean - expected.mean).amax() < 1e-12);
         assert!((regressed.covariance - expected.covariance).amax() < 1e-12);
+    }
+
+    #[test]
+    fn the_prepared_regression_equals_the_one_from_scratch() {
+        let mut rng = ChaCha8Rng::seed_from_u64(31);
+        let components: Vec<Gaussian> = (0..3)
+            .map(|_| {
+                Gaussian::new(
+                    DVector::from_fn(5, |_, _| rng.random_range(-1.0..1.0)),
+                    random_spd(5, &mut rng),
+                )
+            })
+            .collect();
+        let priors = [0.2, 0.5, 0.3];
+        let (input, output) = ([3, 0], [1, 2, 4]);
+        let prepared = Regression::new(&priors, &components, &input, &output).unwrap();
+        for _ in 0..5 {
+            let x = DVector::from_fn(2, |_, _| rng.random_range(-1.0..1.0));
+            let (fast, h) = prepared.at(&x);
+            let slow = regress(&priors, &components, &input, &output, &x).unwrap();
+            assert!((fast.mean - slow.mean).amax() < 1e-12);
+            assert!((fast.covariance - slow.covariance).amax() < 1e-12);
+            assert!((h.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        }
+    }
+
+    /// Two components in closed form: the responsibilities are the priors times the 1-D input
+    /// densities, normalised, and the mean is their blend of the two conditional lines.
+    #[test]
+    fn two_components_match_the_closed_form() {
+        let component = |mu: [f64; 2], var_t: f64, cov: f64, var_y: f64| {
+            Gaussian::new(
+                DVector::from_vec(mu.to_vec()),
+                DMatrix::from_row_slice(2, 2, &[var_t, cov, cov, var_y]),
+            )
+        };
+        let components = [
+            component([0.0, 1.0], 1.0, 0.5, 2.0),
+            component([2.0, -1.0], 0.5, -0.2, 1.0),
+        ];
+        let priors = [0.4, 0.6];
+        let t = 0.7;
+        let density = |mu: f64, var: f64| {
+            (-(t - mu).powi(2) / (2.0 * var)).exp() / (2.0 * std::f64::consts::PI * var).sqrt()
+        };
+        let w = [priors[0] * density(0.0, 1.0), priors[1] * density(2.0, 0.5)];
+        let h = [w[0] / (w[0] + w[1]), w[1] / (w[0] + w[1])];
+        let lines = [1.0 + 0.5 / 1.0 * (t - 0.0), -1.0 + -0.2 / 0.5 * (t - 2.0)];
+        let variances = [2.0 - 0.25 / 1.0, 1.0 - 0.04 / 0.5];
+        let mean = h[0] * lines[0] + h[1] * lines[1];
+        let variance = h[0] * (variances[0] + lines[0] * lines[0])
+            + h[1] * (variances[1] + lines[1] * lines[1])
+            - mean * mean;
+        let prepared = Regression::new(&priors, &components, &[0], &[1]).unwrap();
+        let (regressed, responsibilities) = prepared.at(&DVector::from_vec(vec![t]));
+        assert!((regressed.mean[0] - mean).abs() < 1e-12);
+        assert!((regressed.covariance[(0, 0)] - variance).abs() < 1e-12);
+        assert!((responsibilities[0] - h[0]).abs() < 1e-12);
     }
 
     #[test]

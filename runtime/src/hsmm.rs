@@ -544,6 +544,49 @@ pub fn plan(
     StatePlan { states, occupancy }
 }
 
+/// Plans `horizon` steps with the HMM forward variable, without durations (`temporal =
+/// hmm`): `alpha_1 = pi . e_1`, `alpha_t = (alpha_{t-1}^T A) . e_t` with the emissions `e_t`
+/// of the observed steps and none after, normalised at every step; the plan is the most
+/// probable state of each step. Self-transitions give each state a geometric duration.
+pub fn plan_hmm(
+    hmm: &Hmm,
+    components: &[Gaussian],
+    observed: &[DVector<f64>],
+    horizon: usize,
+) -> StatePlan {
+    let k = hmm.initial.len();
+    let mut occupancy = DMatrix::zeros(k, horizon);
+    let mut states = Vec::with_capacity(horizon);
+    let mut alpha = hmm.initial.clone();
+    for t in 0..horizon {
+        if t > 0 {
+            alpha = (0..k)
+                .map(|j| (0..k).map(|i| alpha[i] * hmm.transitions[(i, j)]).sum())
+                .collect();
+        }
+        let predicted = alpha.clone();
+        if let Some(x) = observed.get(t) {
+            let emissions = log_emissions(components, x);
+            let top = emissions.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            if top.is_finite() {
+                for (a, e) in alpha.iter_mut().zip(&emissions) {
+                    *a *= (e - top).exp();
+                }
+            }
+        }
+        let total: f64 = alpha.iter().sum();
+        // An observation no state explains leaves the prediction as it was.
+        if !(total > 0.0 && total.is_finite()) {
+            alpha = predicted;
+        }
+        let total: f64 = alpha.iter().sum();
+        alpha.iter_mut().for_each(|a| *a /= total);
+        states.push(argmax(&alpha));
+        occupancy.column_mut(t).copy_from_slice(&alpha);
+    }
+    StatePlan { states, occupancy }
+}
+
 /// The planning part of [`plan`] from given emission log-likelihoods (one slice per
 /// observed step), for tests and for callers who evaluate emissions themselves.
 pub fn plan_from_emissions(hsmm: &Hsmm, observed: &[Vec<f64>], horizon: usize) -> StatePlan {
@@ -917,5 +960,52 @@ mod tests {
         assert!((runs[2][0] as i64 - 20).abs() <= 1);
         assert!(plan.states[30..].windows(2).all(|pair| pair[1] >= pair[0]));
         assert_eq!(runs[0].len(), 0, "the plan does not go back to state 0");
+    }
+}
+
+#[cfg(test)]
+mod hmm_plan_tests {
+    use super::*;
+    use crate::gmm::TpGmm;
+
+    /// With one observed step, the HMM plan's occupancy is the normalised
+    /// `(pi . e_1)^T A^(t-1)`: the closed form by matrix powers against the step-by-step
+    /// recursion.
+    #[test]
+    fn the_hmm_plan_is_the_forward_variable_by_matrix_powers() {
+        let transitions =
+            DMatrix::from_row_slice(3, 3, &[0.8, 0.2, 0.0, 0.0, 0.7, 0.3, 0.0, 0.0, 1.0]);
+        let hmm = Hmm {
+            emissions: TpGmm {
+                alpha: 0.0,
+                priors: vec![1.0 / 3.0; 3],
+                frames: Vec::new(),
+            },
+            initial: vec![0.5, 0.3, 0.2],
+            transitions: transitions.clone(),
+        };
+        let components: Vec<Gaussian> = (0..3)
+            .map(|i| Gaussian::new(DVector::from_element(1, i as f64), DMatrix::identity(1, 1)))
+            .collect();
+        let x = DVector::from_element(1, 0.4);
+        let plan = plan_hmm(&hmm, &components, std::slice::from_ref(&x), 12);
+        let first: Vec<f64> = (0..3)
+            .map(|i| hmm.initial[i] * components[i].log_density(&x).unwrap().exp())
+            .collect();
+        let mut power = DMatrix::identity(3, 3);
+        for t in 0..12 {
+            let row = nalgebra::RowDVector::from_vec(first.clone()) * &power;
+            let total: f64 = row.iter().sum();
+            for i in 0..3 {
+                assert!((plan.occupancy[(i, t)] - row[i] / total).abs() < 1e-12);
+            }
+            assert_eq!(
+                plan.states[t],
+                argmax(&(row / total).iter().copied().collect::<Vec<_>>())
+            );
+            power *= &transitions;
+        }
+        // The absorbing last state wins in the end.
+        assert_eq!(plan.states[11], 2);
     }
 }

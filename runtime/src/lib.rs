@@ -23,7 +23,9 @@
 //!     dt: 0.1,
 //!     layout,
 //!     frames: vec![FramePlan { name: "origin".into(), kind: FrameKind::Pose, acts_on: vec![], source: FrameSource::Identity }],
-//!     columns: Columns { values: vec![vec!["x".into()]], rates: vec![None] },
+//!     columns: Columns { values: vec![vec!["x".into()]], rates: vec![None], clocks: vec![] },
+//!     inputs: vec![],
+//!     temporal: Temporal::Hsmm,
 //! };
 //! let mut demonstrations = Demonstrations::new();
 //! let mut files = Vec::new();
@@ -43,7 +45,7 @@
 //! model.em.init = Init::KBins;
 //! let plan = TrainingPlan { spec: spec.clone(), demonstrations: files, model };
 //! let trained = skill::train(&plan, &demonstrations, None)?;
-//! assert_eq!(trained.hsmm.states(), 4);
+//! assert_eq!(trained.model.states(), 4);
 //!
 //! // Reproduce from rest at 0 over 40 steps with the default controller.
 //! let program = Program { spec, controller: ControllerPlan::new(1, 40), scene: None };
@@ -51,7 +53,7 @@
 //!     frames: vec![FramePoses::Constant(Frame::new(Pose::IDENTITY))],
 //!     observed: vec![DVector::from_vec(vec![0.0, 0.0])],
 //! };
-//! let motion = skill::reproduce(&program, &trained.hsmm, &situation, 40)?;
+//! let motion = skill::reproduce(&program, &trained.model, &situation, 40)?;
 //! let end = motion.states[(0, 39)];
 //! assert!((end - 1.0).abs() < 0.05, "the motion ends near 1, at {end}");
 //! # Ok::<(), Box<dyn std::error::Error>>(())

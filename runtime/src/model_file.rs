@@ -13,7 +13,8 @@ use crate::hmm::Hmm;
 use crate::hsmm::{Duration, Hsmm};
 use crate::layout::Layout;
 use crate::metrics;
-use crate::skill::Skill;
+use crate::plan::Temporal;
+use crate::skill::{Learned, Skill};
 
 /// The `format` field of every model file.
 pub const MODEL_FORMAT: &str = "taskc-model";
@@ -31,22 +32,35 @@ pub struct ModelFile {
     pub layout: Layout,
     /// Names of the task frames, in order.
     pub frames: Vec<String>,
+    /// Which temporal model the file holds: the chain fields below are empty for `none`,
+    /// and the HSMM's (`transitions`, `durations`, `d_max`) for `hmm` too.
+    #[serde(default)]
+    pub temporal: Temporal,
     pub alpha: f64,
     /// `pi_i`.
     pub priors: Vec<f64>,
     /// The components seen from each frame, in frame order.
     pub components: Vec<FrameComponents>,
     /// The HMM's initial state probabilities.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub initial: Vec<f64>,
     /// The HMM's transitions, self-transitions included (row i to column j).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub hmm_transitions: Vec<Vec<f64>>,
     /// The HSMM's transitions, without self-transitions.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub transitions: Vec<Vec<f64>>,
     /// Steps.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub durations: Vec<Duration>,
-    /// Steps.
+    /// Steps; 0 without durations.
+    #[serde(default, skip_serializing_if = "is_zero")]
     pub d_max: usize,
     pub training: TrainingSummary,
+}
+
+fn is_zero(value: &usize) -> bool {
+    *value == 0
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -78,7 +92,9 @@ pub struct TrainingSummary {
     /// Free parameters of the mixture: priors, means, covariances.
     pub parameters: usize,
     pub mixture: ReportFile,
-    pub hsmm: ReportFile,
+    /// Baum-Welch's report; absent for `temporal = none`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hsmm: Option<ReportFile>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -204,8 +220,7 @@ impl ReportFile {
 impl ModelFile {
     /// The file of a trained skill; `frames` names the model's frames in order.
     pub fn from_skill(task: &str, layout: &Layout, frames: &[String], skill: &Skill) -> ModelFile {
-        let hsmm = &skill.hsmm;
-        let model = &hsmm.hmm.emissions;
+        let model = skill.model.emissions();
         let components = model
             .frames
             .iter()
@@ -231,25 +246,28 @@ impl ModelFile {
             })
             .collect();
         let (p, k, d) = (model.frames.len(), model.components(), model.dim());
+        let hmm = skill.model.hmm();
+        let hsmm = skill.model.hsmm();
         ModelFile {
             format: MODEL_FORMAT.to_string(),
             version: MODEL_VERSION,
             task: task.to_string(),
             layout: layout.clone(),
             frames: frames.to_vec(),
+            temporal: skill.model.temporal(),
             alpha: model.alpha,
             priors: model.priors.clone(),
             components,
-            initial: hsmm.hmm.initial.clone(),
-            hmm_transitions: rows(&hsmm.hmm.transitions),
-            transitions: rows(&hsmm.transitions),
-            durations: hsmm.durations.clone(),
-            d_max: hsmm.d_max,
+            initial: hmm.map(|hmm| hmm.initial.clone()).unwrap_or_default(),
+            hmm_transitions: hmm.map(|hmm| rows(&hmm.transitions)).unwrap_or_default(),
+            transitions: hsmm.map(|hsmm| rows(&hsmm.transitions)).unwrap_or_default(),
+            durations: hsmm.map(|hsmm| hsmm.durations.clone()).unwrap_or_default(),
+            d_max: hsmm.map_or(0, |hsmm| hsmm.d_max),
             training: TrainingSummary {
                 cov_params: metrics::covariance_parameters(p, k, d, model.alpha),
                 parameters: metrics::model_parameters(p, k, d, model.alpha),
                 mixture: ReportFile::from_report(&skill.mixture_report),
-                hsmm: ReportFile::from_report(&skill.hmm_report),
+                hsmm: skill.hmm_report.as_ref().map(ReportFile::from_report),
             },
         }
     }
@@ -383,32 +401,85 @@ impl ModelFile {
             priors: self.priors.clone(),
             frames,
         };
-        if self.initial.len() != k || self.durations.len() != k {
+        let mixture_report = self.training.mixture.to_report()?;
+        let hmm_report = self
+            .training
+            .hsmm
+            .as_ref()
+            .map(ReportFile::to_report)
+            .transpose()?;
+        if (self.temporal == Temporal::None) != hmm_report.is_none() {
+            return Err(ModelFileError::Shape(
+                "`training.hsmm` is there exactly when the temporal model is".to_string(),
+            ));
+        }
+        let model = match self.temporal {
+            Temporal::None => {
+                self.check_no_chain()?;
+                Learned::Mixture(emissions)
+            }
+            Temporal::Hmm => {
+                if !self.transitions.is_empty() || !self.durations.is_empty() || self.d_max != 0 {
+                    return Err(ModelFileError::Shape(
+                        "an HMM has no `transitions`, `durations` or `d_max`".to_string(),
+                    ));
+                }
+                Learned::Hmm(self.hmm(emissions, k)?)
+            }
+            Temporal::Hsmm => {
+                if self.durations.len() != k {
+                    return Err(ModelFileError::Shape(format!(
+                        "`durations` must have {k} entries"
+                    )));
+                }
+                if self.d_max == 0 || self.d_max > MAX_D_MAX {
+                    return Err(ModelFileError::Shape(format!(
+                        "`d_max` must be 1 to {MAX_D_MAX} steps"
+                    )));
+                }
+                Learned::Hsmm(Hsmm {
+                    hmm: self.hmm(emissions, k)?,
+                    transitions: matrix(&self.transitions, (k, k), "`transitions`")?,
+                    durations: self.durations.clone(),
+                    d_max: self.d_max,
+                })
+            }
+        };
+        Ok(Skill {
+            model,
+            mixture_report,
+            hmm_report,
+        })
+    }
+
+    /// The HMM over `emissions` from `initial` and `hmm_transitions`.
+    fn hmm(&self, emissions: TpGmm, k: usize) -> Result<Hmm, ModelFileError> {
+        if self.initial.len() != k {
             return Err(ModelFileError::Shape(format!(
-                "`initial` and `durations` must have {k} entries"
+                "`initial` must have {k} entries"
             )));
         }
-        let hmm = Hmm {
+        Ok(Hmm {
             emissions,
             initial: self.initial.clone(),
             transitions: matrix(&self.hmm_transitions, (k, k), "`hmm_transitions`")?,
-        };
-        let hsmm = Hsmm {
-            hmm,
-            transitions: matrix(&self.transitions, (k, k), "`transitions`")?,
-            durations: self.durations.clone(),
-            d_max: self.d_max,
-        };
-        if self.d_max == 0 || self.d_max > MAX_D_MAX {
-            return Err(ModelFileError::Shape(format!(
-                "`d_max` must be 1 to {MAX_D_MAX} steps"
-            )));
-        }
-        Ok(Skill {
-            hsmm,
-            mixture_report: self.training.mixture.to_report()?,
-            hmm_report: self.training.hsmm.to_report()?,
         })
+    }
+
+    /// A mixture without a temporal model has no chain fields.
+    fn check_no_chain(&self) -> Result<(), ModelFileError> {
+        let chain = !self.initial.is_empty()
+            || !self.hmm_transitions.is_empty()
+            || !self.transitions.is_empty()
+            || !self.durations.is_empty()
+            || self.d_max != 0;
+        if chain {
+            return Err(ModelFileError::Shape(
+                "a model with `temporal = none` has no `initial`, transitions, durations or `d_max`"
+                    .to_string(),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -472,7 +543,7 @@ fn check_values(file: &ModelFile) -> Result<(), ModelFileError> {
     if !is_distribution(&file.priors) {
         return bad("`priors` must be non-negative and sum to 1");
     }
-    if !is_distribution(&file.initial) {
+    if file.temporal != Temporal::None && !is_distribution(&file.initial) {
         return bad("`initial` must be non-negative and sum to 1");
     }
     if !file.hmm_transitions.iter().all(|row| is_distribution(row)) {
@@ -907,9 +978,9 @@ mod tests {
         let (trained, hmm_report) = hmm::train_from(&data, &settings, start).unwrap();
         let hsmm = Hsmm::from_hmm(trained, &data, 1.0, None).unwrap();
         let skill = Skill {
-            hsmm,
+            model: Learned::Hsmm(hsmm),
             mixture_report,
-            hmm_report,
+            hmm_report: Some(hmm_report),
         };
         ModelFile::from_skill(TASK, &layout(), &frames(), &skill)
     }
@@ -1200,28 +1271,28 @@ mod tests {
     #[test]
     fn a_decrease_is_written_and_read_as_such() {
         let mut good = trained(0.0);
-        good.training.hsmm.termination = "decreased".to_string();
-        good.training.hsmm.change = Some(-2e-3);
+        good.training.hsmm.as_mut().unwrap().termination = "decreased".to_string();
+        good.training.hsmm.as_mut().unwrap().change = Some(-2e-3);
         let skill = good.validate(TASK, &layout(), &frames()).unwrap();
         assert_eq!(
-            skill.hmm_report.termination,
+            skill.hmm_report.as_ref().unwrap().termination,
             Termination::Decreased { change: -2e-3 }
         );
         assert_eq!(
-            ReportFile::from_report(&skill.hmm_report),
+            Some(ReportFile::from_report(skill.hmm_report.as_ref().unwrap())),
             good.training.hsmm
         );
         // A rise is no decrease; a fall within the tolerance stays `converged`, as before.
         refused_with(
             &good,
-            |file| file.training.hsmm.change = Some(1e-3),
+            |file| file.training.hsmm.as_mut().unwrap().change = Some(1e-3),
             &["termination `decreased` does not fit its fields"],
         );
-        good.training.hsmm.termination = "converged".to_string();
-        good.training.hsmm.change = Some(-1.89e-5);
+        good.training.hsmm.as_mut().unwrap().termination = "converged".to_string();
+        good.training.hsmm.as_mut().unwrap().change = Some(-1.89e-5);
         let skill = good.validate(TASK, &layout(), &frames()).unwrap();
         assert_eq!(
-            skill.hmm_report.termination,
+            skill.hmm_report.as_ref().unwrap().termination,
             Termination::Converged { change: -1.89e-5 }
         );
     }

@@ -15,22 +15,75 @@ use crate::em::TrainingReport;
 use crate::error::{Coded, PlanError, Subject, TrainError};
 use crate::frames::{Frame, FramePoses, align_gaussian, align_point};
 use crate::gaussian::Gaussian;
-use crate::gmm;
-use crate::hmm;
+use crate::gmm::{self, TpGmm};
+use crate::gmr::Regression;
+use crate::hmm::{self, Hmm};
 use crate::hsmm::{self, Hsmm, PlanningError, StatePlan};
 use crate::layout::Layout;
 use crate::lqt::riccati::Gains;
 use crate::lqt::{DoubleIntegrator, LqtError, Reference, Tracking};
 use crate::observations::{Demonstration, Observations};
-use crate::plan::{Demonstrations, Program, Role, Solver, TrainingPlan};
+use crate::plan::{Demonstrations, Program, Reproduce, Role, Solver, Temporal, TrainingPlan};
 use crate::pog::{self, PogError};
 
-/// A trained skill: the HSMM and what training did.
+/// A trained skill: what training learned and what it did.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Skill {
-    pub hsmm: Hsmm,
+    pub model: Learned,
     pub mixture_report: TrainingReport,
-    pub hmm_report: TrainingReport,
+    /// Baum-Welch's report; `None` for `temporal = none`, which stops after the mixture.
+    pub hmm_report: Option<TrainingReport>,
+}
+
+/// What training learned, by the task's temporal model.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Learned {
+    /// The TP semi-tied GMM itself (`temporal = none`).
+    Mixture(TpGmm),
+    /// The HMM after Baum-Welch (`temporal = hmm`).
+    Hmm(Hmm),
+    /// The HSMM: the HMM with explicit durations (`temporal = hsmm`).
+    Hsmm(Hsmm),
+}
+
+impl Learned {
+    pub fn temporal(&self) -> Temporal {
+        match self {
+            Learned::Mixture(_) => Temporal::None,
+            Learned::Hmm(_) => Temporal::Hmm,
+            Learned::Hsmm(_) => Temporal::Hsmm,
+        }
+    }
+
+    /// The components reproductions adapt to the frames: the mixture's, or the HMM's
+    /// emissions.
+    pub fn emissions(&self) -> &TpGmm {
+        match self {
+            Learned::Mixture(mixture) => mixture,
+            Learned::Hmm(hmm) => &hmm.emissions,
+            Learned::Hsmm(hsmm) => &hsmm.hmm.emissions,
+        }
+    }
+
+    /// The HMM, of an HMM or an HSMM.
+    pub fn hmm(&self) -> Option<&Hmm> {
+        match self {
+            Learned::Mixture(_) => None,
+            Learned::Hmm(hmm) => Some(hmm),
+            Learned::Hsmm(hsmm) => Some(&hsmm.hmm),
+        }
+    }
+
+    pub fn hsmm(&self) -> Option<&Hsmm> {
+        match self {
+            Learned::Hsmm(hsmm) => Some(hsmm),
+            _ => None,
+        }
+    }
+
+    pub fn states(&self) -> usize {
+        self.emissions().components()
+    }
 }
 
 /// What a training stage reports as it goes: the stage, the iteration, the objective.
@@ -70,16 +123,31 @@ pub fn train_with(
         gmm::train_reporting(&data, &settings, &mut |iteration, objective| {
             progress("mixture", iteration, objective)
         })?;
+    if plan.spec.temporal == Temporal::None {
+        return Ok(Skill {
+            model: Learned::Mixture(mixture),
+            mixture_report,
+            hmm_report: None,
+        });
+    }
     let start = hmm::hmm_from(&data, mixture, plan.model.topology)?;
     let (trained, hmm_report) =
         hmm::train_from_reporting(&data, &settings, start, &mut |iteration, objective| {
             progress("hsmm", iteration, objective)
         })?;
-    let hsmm = Hsmm::from_hmm(trained, &data, plan.model.duration_floor, plan.model.d_max)?;
+    let model = match plan.spec.temporal {
+        Temporal::Hmm => Learned::Hmm(trained),
+        _ => Learned::Hsmm(Hsmm::from_hmm(
+            trained,
+            &data,
+            plan.model.duration_floor,
+            plan.model.d_max,
+        )?),
+    };
     Ok(Skill {
-        hsmm,
+        model,
         mixture_report,
-        hmm_report,
+        hmm_report: Some(hmm_report),
     })
 }
 
@@ -105,6 +173,20 @@ pub enum RunError {
         "the QP solver is not in this build of taskc: rebuild with `cargo build --release --features qp` (it needs cmake)"
     )]
     QpUnavailable,
+    #[error(
+        "the model was trained with `temporal = {}`, and the task names `temporal = {}`: train it again",
+        model.name(),
+        task.name()
+    )]
+    Temporal { model: Temporal, task: Temporal },
+    #[error(
+        "a takeover continues a planned state sequence from the operator's motion, and `reproduce = {0}` regresses on the inputs from the start: give one observed state, or use `reproduce = lqt`"
+    )]
+    Takeover(&'static str),
+    #[error(
+        "the regression of component {0}'s outputs on the inputs failed: its input covariance is not positive definite"
+    )]
+    Regression(usize),
 }
 
 /// A situation to reproduce the skill in: the frames' poses (one per step of the horizon
@@ -140,27 +222,25 @@ fn lqt_state(layout: &Layout, point: &DVector<f64>) -> DVector<f64> {
 }
 
 /// Where a reproduction starts when nothing says: at the mean of the most likely first
-/// state, adapted to the frames' first poses, at rest (as the author's code does).
+/// state (the most probable component of a mixture), adapted to the frames' first poses,
+/// at rest (as the author's code does).
 pub fn default_start(
     program: &Program,
-    hsmm: &Hsmm,
+    model: &Learned,
     frames: &[FramePoses],
 ) -> Result<DVector<f64>, RunError> {
-    let model = &hsmm.hmm.emissions;
-    if frames.len() != model.frames.len() {
+    let emissions = model.emissions();
+    if frames.len() != emissions.frames.len() {
         return Err(RunError::Frames {
-            model: model.frames.len(),
+            model: emissions.frames.len(),
             given: frames.len(),
         });
     }
     let first: Vec<Frame> = frames.iter().map(|poses| poses.at(0).clone()).collect();
-    let components = pog::adapt(model, &program.spec.layout, &first)?;
-    let state = (0..hsmm.states())
-        .max_by(|&a, &b| {
-            hsmm.hmm.initial[a]
-                .total_cmp(&hsmm.hmm.initial[b])
-                .then(b.cmp(&a))
-        })
+    let components = pog::adapt(emissions, &program.spec.layout, &first)?;
+    let weights = model.hmm().map_or(&emissions.priors, |hmm| &hmm.initial);
+    let state = (0..model.states())
+        .max_by(|&a, &b| weights[a].total_cmp(&weights[b]).then(b.cmp(&a)))
         .unwrap_or(0);
     let n = program.spec.layout.value_dim();
     let mut start = DVector::zeros(program.spec.layout.dim());
@@ -176,20 +256,29 @@ pub fn default_start(
     Ok(start)
 }
 
-/// Reproduces the skill for `situation` over `horizon` steps.
+/// Reproduces the skill for `situation` over `horizon` steps, as the program's
+/// `reproduce` says: LQT on the temporal model's plan, or regression on the inputs.
 pub fn reproduce(
     program: &Program,
-    hsmm: &Hsmm,
+    model: &Learned,
     situation: &Situation,
     horizon: usize,
 ) -> Result<Reproduction, RunError> {
     program.check()?;
-    hsmm.check_planning(horizon)?;
+    if model.temporal() != program.spec.temporal {
+        return Err(RunError::Temporal {
+            model: model.temporal(),
+            task: program.spec.temporal,
+        });
+    }
+    if let Some(hsmm) = model.hsmm() {
+        hsmm.check_planning(horizon)?;
+    }
     let layout = &program.spec.layout;
-    let model = &hsmm.hmm.emissions;
-    if situation.frames.len() != model.frames.len() {
+    let emissions = model.emissions();
+    if situation.frames.len() != emissions.frames.len() {
         return Err(RunError::Frames {
-            model: model.frames.len(),
+            model: emissions.frames.len(),
             given: situation.frames.len(),
         });
     }
@@ -207,68 +296,157 @@ pub fn reproduce(
             found: point.len(),
         });
     }
-    // The components adapted to the frames at each step (once, for frames that do not move).
-    let frames_at = |t: usize| -> Vec<Frame> {
-        situation
+    let adapted = Adapted::new(emissions, layout, situation, horizon)?;
+    match program.controller.reproduce {
+        Reproduce::Lqt => track_plan(program, model, &adapted, situation, horizon),
+        regression => {
+            if observed > 1 {
+                return Err(RunError::Takeover(regression.name()));
+            }
+            regress_inputs(program, emissions, &adapted, situation, horizon)
+        }
+    }
+}
+
+/// The components adapted to the frames at each step (once, for frames that do not move),
+/// each brought to the hemisphere of the current state's quaternions.
+struct Adapted {
+    sets: Vec<Vec<Gaussian>>,
+    constant: bool,
+    /// The current state: the last observed one.
+    current: Vec<f64>,
+}
+
+impl Adapted {
+    fn new(
+        model: &TpGmm,
+        layout: &Layout,
+        situation: &Situation,
+        horizon: usize,
+    ) -> Result<Adapted, RunError> {
+        let frames_at = |t: usize| -> Vec<Frame> {
+            situation
+                .frames
+                .iter()
+                .map(|poses| poses.at(t).clone())
+                .collect()
+        };
+        let constant = situation
             .frames
             .iter()
-            .map(|poses| poses.at(t).clone())
-            .collect()
-    };
-    let constant = situation
-        .frames
-        .iter()
-        .all(|poses| matches!(poses, FramePoses::Constant(_)));
-    let mut components_at = vec![pog::adapt(model, layout, &frames_at(0))?];
-    if !constant {
-        for t in 1..horizon {
-            components_at.push(pog::adapt(model, layout, &frames_at(t))?);
+            .all(|poses| matches!(poses, FramePoses::Constant(_)));
+        let mut sets = vec![pog::adapt(model, layout, &frames_at(0))?];
+        if !constant {
+            for t in 1..horizon {
+                sets.push(pog::adapt(model, layout, &frames_at(t))?);
+            }
         }
-    }
-    // Every component brought to the hemisphere of the current state's quaternions.
-    let current = situation.observed[observed - 1].as_slice().to_vec();
-    for set in &mut components_at {
-        for gaussian in set.iter_mut() {
-            align_gaussian(
-                layout,
-                &mut gaussian.mean,
-                &mut gaussian.covariance,
-                &current,
-            );
+        let current = situation.observed[situation.observed.len() - 1]
+            .as_slice()
+            .to_vec();
+        for set in &mut sets {
+            for gaussian in set.iter_mut() {
+                align_gaussian(
+                    layout,
+                    &mut gaussian.mean,
+                    &mut gaussian.covariance,
+                    &current,
+                );
+            }
         }
+        Ok(Adapted {
+            sets,
+            constant,
+            current,
+        })
     }
-    let components = |t: usize| &components_at[if constant { 0 } else { t }];
+
+    fn at(&self, t: usize) -> &Vec<Gaussian> {
+        &self.sets[if self.constant { 0 } else { t }]
+    }
+}
+
+/// LQT tracking the state sequence the HSMM or HMM plans from the observed states.
+fn track_plan(
+    program: &Program,
+    model: &Learned,
+    adapted: &Adapted,
+    situation: &Situation,
+    horizon: usize,
+) -> Result<Reproduction, RunError> {
+    let layout = &program.spec.layout;
+    let observed = situation.observed.len();
     let aligned_observations: Vec<DVector<f64>> = situation
         .observed
         .iter()
         .map(|point| {
             let mut point = point.clone();
-            align_point(layout, point.as_mut_slice(), &current);
+            align_point(layout, point.as_mut_slice(), &adapted.current);
             point
         })
         .collect();
-    let plan = hsmm::plan(hsmm, components(0), &aligned_observations, horizon);
-    let remaining = horizon - observed + 1;
+    let plan = match model {
+        Learned::Hsmm(hsmm) => hsmm::plan(hsmm, adapted.at(0), &aligned_observations, horizon),
+        Learned::Hmm(hmm) => hsmm::plan_hmm(hmm, adapted.at(0), &aligned_observations, horizon),
+        Learned::Mixture(_) => return Err(PlanError::NoTemporalModel.into()),
+    };
     // The reference from the last observed step on: targets are the planned states'
     // components (at the step's frames when they move).
     let (mut targets, sequence) = step_targets(&plan.states[observed - 1..], |t| {
-        components(observed - 1 + t)
+        adapted.at(observed - 1 + t)
     });
-    chain_hemispheres(layout, &mut targets, &current);
-    let n = layout.value_dim();
+    chain_hemispheres(layout, &mut targets, &adapted.current);
+    let tracked = track(program, &targets, sequence, &aligned_observations, horizon)?;
+    Ok(Reproduction {
+        states: tracked.states,
+        plan,
+        gains: tracked.gains,
+        targets: tracked.targets,
+        observed,
+    })
+}
+
+/// What LQT gives: the states over the whole horizon, the gains and the targets tracked.
+struct Tracked {
+    states: DMatrix<f64>,
+    gains: Vec<Gains>,
+    targets: Vec<DVector<f64>>,
+}
+
+/// LQT from the last observed state through `targets` (Gaussians over the layout's
+/// coordinates, tracked in `sequence`). With inputs, only the outputs are controlled: the
+/// targets are their marginals, and the inputs of every step are their own values.
+fn track(
+    program: &Program,
+    targets: &[Gaussian],
+    sequence: Vec<usize>,
+    observations: &[DVector<f64>],
+    horizon: usize,
+) -> Result<Tracked, RunError> {
+    let layout = &program.spec.layout;
+    let observed = observations.len();
+    let outputs = Outputs::of(program);
+    let n = outputs.coordinates.len();
+    let targets: Vec<Gaussian> = match &outputs.selection {
+        None => targets.to_vec(),
+        Some(selection) => targets.iter().map(|g| g.marginal(selection)).collect(),
+    };
     let reference = Reference::from_gaussians(&targets, sequence, program.controller.q_reg, n)?;
+    let weights: Vec<f64> = outputs
+        .coordinates
+        .iter()
+        .map(|&i| program.controller.control_weight[i])
+        .collect();
     let tracking = Tracking {
         system: DoubleIntegrator {
             coordinates: n,
             dt: program.spec.dt,
         },
         reference,
-        control_weight: DMatrix::from_diagonal(&DVector::from_vec(
-            program.controller.control_weight.clone(),
-        )),
+        control_weight: DMatrix::from_diagonal(&DVector::from_vec(weights)),
     };
-    let start = lqt_state(layout, &aligned_observations[observed - 1]);
-    let targets = tracking
+    let start = outputs.lqt_state(layout, &observations[observed - 1]);
+    let tracked_targets = tracking
         .reference
         .sequence
         .iter()
@@ -277,50 +455,241 @@ pub fn reproduce(
     let (solution, gains) = match program.controller.solver {
         Solver::Riccati => crate::lqt::riccati::solve(&tracking, &start)?,
         Solver::Batch => (crate::lqt::batch::solve(&tracking, &start)?, Vec::new()),
-        Solver::Qp => (solve_qp(&tracking, &start, program)?, Vec::new()),
+        Solver::Qp => (
+            solve_qp(&tracking, &start, &outputs.limits(program))?,
+            Vec::new(),
+        ),
     };
-    let mut states = DMatrix::zeros(2 * n, horizon);
-    for (t, point) in aligned_observations.iter().enumerate().take(observed - 1) {
-        states.set_column(t, &lqt_state(layout, point));
+    let remaining = horizon - observed + 1;
+    let mut controlled = DMatrix::zeros(2 * n, horizon);
+    for (t, point) in observations.iter().enumerate().take(observed - 1) {
+        controlled.set_column(t, &outputs.lqt_state(layout, point));
     }
     // The controller's quaternions are brought back to unit norm; the observed steps,
     // including the start, are kept exactly as given.
-    let mut controlled = solution.states.columns(1, remaining - 1).into_owned();
-    crate::lqt::renormalise_quaternions(&value_layout(layout), &mut controlled);
-    states.set_column(observed - 1, &start);
-    states
+    let mut moved = solution.states.columns(1, remaining - 1).into_owned();
+    crate::lqt::renormalise_quaternions(&outputs.layout, &mut moved);
+    controlled.set_column(observed - 1, &start);
+    controlled
         .columns_mut(observed, remaining - 1)
-        .copy_from(&controlled);
-    Ok(Reproduction {
-        states,
-        plan,
+        .copy_from(&moved);
+    Ok(Tracked {
+        states: outputs.with_inputs(program, &controlled, &observations[0]),
         gains,
-        targets,
-        observed,
+        targets: tracked_targets,
     })
+}
+
+/// The coordinates a controller moves: every value coordinate, or the outputs of a task
+/// with inputs.
+struct Outputs {
+    /// Value coordinates of the layout that are outputs, in order.
+    coordinates: Vec<usize>,
+    /// `Some` when there are inputs to leave out.
+    selection: Option<Vec<usize>>,
+    /// The outputs' blocks with first derivatives: the LQT state's layout.
+    layout: Layout,
+}
+
+impl Outputs {
+    fn of(program: &Program) -> Outputs {
+        let spec = &program.spec;
+        let blocks: Vec<_> = spec
+            .layout
+            .blocks()
+            .iter()
+            .filter(|block| !spec.inputs.contains(&block.name))
+            .cloned()
+            .collect();
+        let layout = Layout::new(blocks, 1).expect("the outputs of a valid layout are one");
+        if spec.inputs.is_empty() {
+            let n = spec.layout.value_dim();
+            return Outputs {
+                coordinates: (0..n).collect(),
+                selection: None,
+                layout,
+            };
+        }
+        let (_, outputs) = spec.input_coordinates();
+        Outputs {
+            coordinates: outputs.clone(),
+            selection: Some(outputs),
+            layout,
+        }
+    }
+
+    /// The LQT state `[x; dx]` of the outputs of a datapoint (rates zero where the layout
+    /// has none).
+    fn lqt_state(&self, layout: &Layout, point: &DVector<f64>) -> DVector<f64> {
+        match &self.selection {
+            None => lqt_state(layout, point),
+            Some(selection) => {
+                let n = selection.len();
+                let mut state = DVector::zeros(2 * n);
+                for (k, &i) in selection.iter().enumerate() {
+                    state[k] = point[i];
+                }
+                state
+            }
+        }
+    }
+
+    /// The box limits of the output coordinates.
+    fn limits(&self, program: &Program) -> crate::plan::Limits {
+        let limits = &program.controller.limits;
+        let pick = |bounds: &Vec<crate::plan::Bound>| -> Vec<crate::plan::Bound> {
+            self.coordinates.iter().map(|&i| bounds[i]).collect()
+        };
+        crate::plan::Limits {
+            position: pick(&limits.position),
+            velocity: pick(&limits.velocity),
+            control: pick(&limits.control),
+        }
+    }
+
+    /// `[x; dx]` over every value coordinate from the outputs' (2n_out x T): each input
+    /// advances by `dt` a step from its value in `first` (its rate is 1).
+    fn with_inputs(
+        &self,
+        program: &Program,
+        controlled: &DMatrix<f64>,
+        first: &DVector<f64>,
+    ) -> DMatrix<f64> {
+        let Some(selection) = &self.selection else {
+            return controlled.clone();
+        };
+        let spec = &program.spec;
+        let n = spec.layout.value_dim();
+        let horizon = controlled.ncols();
+        let mut states = DMatrix::zeros(2 * n, horizon);
+        let (inputs, _) = spec.input_coordinates();
+        let m = selection.len();
+        for t in 0..horizon {
+            for (k, &i) in selection.iter().enumerate() {
+                states[(i, t)] = controlled[(k, t)];
+                states[(n + i, t)] = controlled[(m + k, t)];
+            }
+            for &i in &inputs {
+                states[(i, t)] = first[i] + t as f64 * spec.dt;
+                states[(n + i, t)] = 1.0;
+            }
+        }
+        states
+    }
+}
+
+/// Gaussian mixture regression of the outputs on the inputs at every step (`gmr`), or LQT
+/// tracking the regression's Gaussians (`gmr_lqt`). The inputs advance by `dt` a step from
+/// their value in the first observed state.
+fn regress_inputs(
+    program: &Program,
+    model: &TpGmm,
+    adapted: &Adapted,
+    situation: &Situation,
+    horizon: usize,
+) -> Result<Reproduction, RunError> {
+    let spec = &program.spec;
+    let (inputs, outputs) = spec.input_coordinates();
+    let first = &situation.observed[0];
+    let build = |set: &Vec<Gaussian>| {
+        Regression::new(&model.priors, set, &inputs, &outputs).map_err(RunError::Regression)
+    };
+    let regressions: Vec<Regression> = adapted.sets.iter().map(build).collect::<Result<_, _>>()?;
+    let k = model.components();
+    let mut occupancy = DMatrix::zeros(k, horizon);
+    let mut states = Vec::with_capacity(horizon);
+    let mut targets = Vec::with_capacity(horizon);
+    for t in 0..horizon {
+        let x = DVector::from_iterator(
+            inputs.len(),
+            inputs.iter().map(|&i| first[i] + t as f64 * spec.dt),
+        );
+        let regression = &regressions[if adapted.constant { 0 } else { t }];
+        let (gaussian, responsibilities) = regression.at(&x);
+        states.push(crate::hsmm::argmax(&responsibilities));
+        occupancy.column_mut(t).copy_from_slice(&responsibilities);
+        targets.push(gaussian);
+    }
+    let plan = StatePlan { states, occupancy };
+    let outputs_of = Outputs::of(program);
+    if program.controller.reproduce == Reproduce::GmrLqt {
+        // One target per step: the regression at that step, from the observed state.
+        let full: Vec<Gaussian> = targets.iter().map(|g| embed(g, &outputs, spec)).collect();
+        let tracked = track(
+            program,
+            &full,
+            (0..horizon).collect(),
+            &situation.observed,
+            horizon,
+        )?;
+        return Ok(Reproduction {
+            states: tracked.states,
+            plan,
+            gains: tracked.gains,
+            targets: tracked.targets,
+            observed: 1,
+        });
+    }
+    // The regression's means, with rates by differences, quaternions brought to unit norm.
+    let m = outputs.len();
+    let mut controlled = DMatrix::zeros(2 * m, horizon);
+    for (t, gaussian) in targets.iter().enumerate() {
+        controlled
+            .view_mut((0, t), (m, 1))
+            .copy_from(&gaussian.mean);
+    }
+    for c in 0..m {
+        let series: Vec<f64> = (0..horizon).map(|t| controlled[(c, t)]).collect();
+        for (t, rate) in crate::data::differentiate(&series, spec.dt)
+            .into_iter()
+            .enumerate()
+        {
+            controlled[(m + c, t)] = rate;
+        }
+    }
+    crate::lqt::renormalise_quaternions(&outputs_of.layout, &mut controlled);
+    let means = targets.iter().map(|g| g.mean.clone()).collect();
+    Ok(Reproduction {
+        states: outputs_of.with_inputs(program, &controlled, first),
+        plan,
+        gains: Vec::new(),
+        targets: means,
+        observed: 1,
+    })
+}
+
+/// A Gaussian over the outputs as one over every value coordinate, for [`track`] to take
+/// the outputs' marginal of: the inputs get a unit variance and no correlation, which the
+/// marginal drops.
+fn embed(gaussian: &Gaussian, outputs: &[usize], spec: &crate::plan::TaskSpec) -> Gaussian {
+    let n = spec.layout.value_dim();
+    let mut mean = DVector::zeros(n);
+    let mut covariance = DMatrix::identity(n, n);
+    for (a, &i) in outputs.iter().enumerate() {
+        mean[i] = gaussian.mean[a];
+        for (b, &j) in outputs.iter().enumerate() {
+            covariance[(i, j)] = gaussian.covariance[(a, b)];
+        }
+    }
+    Gaussian::new(mean, covariance)
 }
 
 #[cfg(feature = "qp")]
 fn solve_qp(
     tracking: &Tracking,
     start: &DVector<f64>,
-    program: &Program,
+    limits: &crate::plan::Limits,
 ) -> Result<crate::lqt::Solution, RunError> {
-    Ok(crate::lqt::qp::solve(
-        tracking,
-        start,
-        &program.controller.limits,
-    )?)
+    Ok(crate::lqt::qp::solve(tracking, start, limits)?)
 }
 
 #[cfg(not(feature = "qp"))]
-fn solve_qp(_: &Tracking, _: &DVector<f64>, _: &Program) -> Result<crate::lqt::Solution, RunError> {
+fn solve_qp(
+    _: &Tracking,
+    _: &DVector<f64>,
+    _: &crate::plan::Limits,
+) -> Result<crate::lqt::Solution, RunError> {
     Err(RunError::QpUnavailable)
-}
-
-/// The layout of LQT states: the blocks with first derivatives, whatever the model's order.
-fn value_layout(layout: &Layout) -> Layout {
-    Layout::new(layout.blocks().to_vec(), 1).expect("a valid layout stays valid with derivatives")
 }
 
 /// Brings each target's quaternions into the hemisphere of the target before it (the first
@@ -390,6 +759,9 @@ impl Coded for RunError {
             RunError::State { .. } => "E0402",
             RunError::Horizon { .. } => "E0403",
             RunError::QpUnavailable => "E0404",
+            RunError::Temporal { .. } => "E0415",
+            RunError::Takeover(_) => "E0416",
+            RunError::Regression(_) => "E0417",
         }
     }
 
@@ -403,6 +775,9 @@ impl Coded for RunError {
             RunError::State { .. } => Subject::section("state"),
             RunError::Horizon { .. } => Subject::key("controller", "horizon"),
             RunError::QpUnavailable => Subject::key("controller", "solver"),
+            RunError::Temporal { .. } => Subject::key("model", "temporal"),
+            RunError::Takeover(_) => Subject::key("controller", "reproduce"),
+            RunError::Regression(_) => Subject::key("task", "input"),
         }
     }
 }

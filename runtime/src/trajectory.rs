@@ -20,15 +20,15 @@ pub const OWN_PREFIX: &str = "taskc.";
 /// unless the task itself names one column twice, which [`first_repeat`] tells.
 pub fn header(program: &Program) -> Vec<String> {
     let columns = &program.spec.columns;
-    let own: Vec<&String> = columns
-        .values
+    let values = columns.value_names(&program.spec.layout);
+    let own: Vec<&String> = values
         .iter()
         .flatten()
         .chain(columns.rates.iter().flatten().flatten())
         .collect();
     let mut taken: std::collections::HashSet<String> = own.iter().map(|s| s.to_string()).collect();
     let mut rates = Vec::new();
-    for (values, explicit) in columns.values.iter().zip(&columns.rates) {
+    for (values, explicit) in values.iter().zip(&columns.rates) {
         match explicit {
             Some(explicit) => rates.extend(explicit.iter().cloned()),
             None => rates.extend(
@@ -41,7 +41,7 @@ pub fn header(program: &Program) -> Vec<String> {
     let time = free_name("t".to_string(), &mut taken);
     let state = free_name("state".to_string(), &mut taken);
     let mut names = vec![time];
-    names.extend(columns.values.iter().flatten().cloned());
+    names.extend(values.iter().flatten().cloned());
     names.extend(rates);
     names.push(state);
     names
@@ -184,7 +184,10 @@ mod tests {
                 columns: Columns {
                     values: values.iter().map(|list| names(list)).collect(),
                     rates: rates.iter().map(|list| list.map(names)).collect(),
+                    clocks: vec![],
                 },
+                inputs: vec![],
+                temporal: crate::plan::Temporal::Hsmm,
                 layout,
                 frames: vec![],
             },

@@ -41,9 +41,9 @@ fn skill(hsmm: Hsmm) -> Skill {
         seconds: 0.0,
     };
     Skill {
-        hsmm,
+        model: taskc_runtime::skill::Learned::Hsmm(hsmm),
         mixture_report: report.clone(),
-        hmm_report: report,
+        hmm_report: Some(report),
     }
 }
 

@@ -44,7 +44,10 @@ fn spec(kind: FrameKind) -> TaskSpec {
         columns: Columns {
             values: vec![vec!["x".into(), "y".into()]],
             rates: vec![None],
+            clocks: vec![],
         },
+        inputs: vec![],
+        temporal: taskc_runtime::plan::Temporal::Hsmm,
     }
 }
 
@@ -167,7 +170,7 @@ fn train(kind: FrameKind, extra: Matrix2<f64>) -> (skill::Skill, TrainingPlan) {
 #[test]
 fn planar_frames_see_different_data_and_reproductions_follow_a_moved_goal() {
     let (trained, plan) = train(FrameKind::Pose2, Matrix2::identity());
-    let model = &trained.hsmm.hmm.emissions;
+    let model = trained.model.emissions();
     // Every demonstration ends at its goal, so the last component sits at the goal frame's
     // origin there, and far from the start frame's.
     let last = model.components() - 1;
@@ -204,7 +207,7 @@ fn planar_frames_see_different_data_and_reproductions_follow_a_moved_goal() {
         ],
         observed: vec![first],
     };
-    let reproduced = skill::reproduce(&program, &trained.hsmm, &situation, 90).unwrap();
+    let reproduced = skill::reproduce(&program, &trained.model, &situation, 90).unwrap();
     let end = Vector2::new(reproduced.states[(0, 89)], reproduced.states[(1, 89)]);
     let miss = (end - Vector2::from(goal.p)).norm();
     // The goals of the demonstrations spread over 0.45 m; the reproduction ends within a
@@ -222,10 +225,10 @@ fn an_affine_frame_that_is_the_pose2_map_gives_the_same_model() {
     let a = planar.mixture_report.log_likelihood.last().unwrap();
     let b = affine.mixture_report.log_likelihood.last().unwrap();
     assert!((a - b).abs() < 1e-9, "{a} against {b}");
-    for (x, y) in planar.hsmm.hmm.emissions.frames[1]
+    for (x, y) in planar.model.emissions().frames[1]
         .means
         .iter()
-        .zip(&affine.hsmm.hmm.emissions.frames[1].means)
+        .zip(&affine.model.emissions().frames[1].means)
     {
         assert!((x - y).norm() < 1e-9);
     }
@@ -249,8 +252,8 @@ fn scaled_and_reflected_frames_give_the_same_model_up_to_the_map() {
     );
     let inverse = s.try_inverse().unwrap();
     for j in 0..2 {
-        let before = &plain.hsmm.hmm.emissions.frames[j];
-        let after = &mapped.hsmm.hmm.emissions.frames[j];
+        let before = &plain.model.emissions().frames[j];
+        let after = &mapped.model.emissions().frames[j];
         for (x, y) in before.means.iter().zip(&after.means) {
             let expected = Vector2::from(inverse * Vector2::new(x[0], x[1]));
             assert!((expected - Vector2::new(y[0], y[1])).norm() < 1e-9);

@@ -19,8 +19,8 @@ fn a_model_read_back_reproduces_bit_for_bit() {
         let read = ModelFile::from_json(&text).unwrap().to_skill().unwrap();
         assert_eq!(read, skill);
         let situation = skill::situation_of(&demos[&6], 1);
-        let before = skill::reproduce(&program, &skill.hsmm, &situation, 200).unwrap();
-        let after = skill::reproduce(&program, &read.hsmm, &situation, 200).unwrap();
+        let before = skill::reproduce(&program, &skill.model, &situation, 200).unwrap();
+        let after = skill::reproduce(&program, &read.model, &situation, 200).unwrap();
         let bits = |m: &nalgebra::DMatrix<f64>| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&before.states), bits(&after.states));
     }
@@ -81,7 +81,7 @@ fn a_plan_that_does_not_fit_together_is_refused_before_training() {
     let (good, _) = valve_plans(&demos);
     let skill = skill::train(&good, &demos, None).unwrap();
     let situation = skill::situation_of(&demos[&1], 1);
-    let error = skill::reproduce(&program, &skill.hsmm, &situation, 200).unwrap_err();
+    let error = skill::reproduce(&program, &skill.model, &situation, 200).unwrap_err();
     assert!(
         matches!(
             error,

@@ -5,7 +5,7 @@ use taskc_lang::{Entry, Span, Value};
 use crate::check::layout::report_unknown_block;
 use crate::check::values::{Checker, Dim, Len};
 use crate::errors::SemanticError;
-use crate::task::{Block, ControlWeight, Controller, Limit, LimitTarget, Solver, Space};
+use crate::task::{Block, ControlWeight, Controller, Limit, LimitTarget, Reproduce, Solver, Space};
 use crate::units::{Family, Kind, kind};
 
 const VALUE_KINDS: &[Kind] = &[Kind::Length, Kind::Angle];
@@ -51,6 +51,11 @@ pub(crate) fn check(
         "qp" => Some(Solver::Qp),
         _ => Some(Solver::Riccati),
     });
+    let reproduce = checker.optional(section, "reproduce", &mut ok, |c, e| match c.name(e)? {
+        "gmr" => Some(Reproduce::Gmr),
+        "gmr_lqt" => Some(Reproduce::GmrLqt),
+        _ => Some(Reproduce::Lqt),
+    });
     let mut limits = Vec::new();
     let mut families: Vec<(String, Family, Span)> = Vec::new();
     for (key, target) in [
@@ -77,6 +82,7 @@ pub(crate) fn check(
         r,
         q_reg,
         solver,
+        reproduce,
         limits,
     })
 }

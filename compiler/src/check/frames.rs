@@ -21,6 +21,7 @@ pub(crate) fn check(
     ast: &Table,
     root: Place<'_>,
     blocks: Option<&[Block]>,
+    inputs: &[String],
 ) -> Option<Vec<Frame>> {
     let entry = checker.required(ast, "frame", root, "frame world { from = identity }")?;
     let Value::Table(table) = &entry.value.node else {
@@ -65,7 +66,7 @@ pub(crate) fn check(
             });
             ok = false;
         }
-        match self::frame(checker, frame, blocks) {
+        match self::frame(checker, frame, blocks, inputs) {
             Some(checked) => frames.push(checked),
             None => ok = false,
         }
@@ -74,7 +75,12 @@ pub(crate) fn check(
 }
 
 /// A frame's kind, the blocks it acts on and where its value comes from.
-fn frame(checker: &mut Checker<'_>, entry: &Entry, blocks: Option<&[Block]>) -> Option<Frame> {
+fn frame(
+    checker: &mut Checker<'_>,
+    entry: &Entry,
+    blocks: Option<&[Block]>,
+    inputs: &[String],
+) -> Option<Frame> {
     let Value::Table(table) = &entry.value.node else {
         return None;
     };
@@ -94,7 +100,9 @@ fn frame(checker: &mut Checker<'_>, entry: &Entry, blocks: Option<&[Block]>) -> 
         return None;
     }
     let acts_on = match blocks {
-        Some(blocks) if from != "identity" => Some(acts_on(checker, entry, table, kind, blocks)?),
+        Some(blocks) if from != "identity" => {
+            Some(acts_on(checker, entry, table, kind, blocks, inputs)?)
+        }
         _ => None,
     };
     let dim = acts_on.as_ref().map_or(0, |acted: &Vec<(String, Space)>| {
@@ -195,11 +203,13 @@ fn acts_on(
     table: &Table,
     kind: FrameKind,
     blocks: &[Block],
+    inputs: &[String],
 ) -> Option<Vec<(String, Space)>> {
     let Some(entry) = table.get("acts_on") else {
+        // Inputs pass through every frame: they are what the motion depends on.
         let acted: Vec<(String, Space)> = blocks
             .iter()
-            .filter(|block| kind.can_act_on(block.space))
+            .filter(|block| kind.can_act_on(block.space) && !inputs.contains(&block.name))
             .map(|block| (block.name.clone(), block.space))
             .collect();
         if acted.is_empty() {
@@ -245,6 +255,15 @@ fn acts_on(
             ok = false;
             continue;
         };
+        if inputs.contains(name) {
+            checker.report(SemanticError::InputActedOn {
+                span: item.span,
+                frame: frame.key.node.clone(),
+                block: name.clone(),
+            });
+            ok = false;
+            continue;
+        }
         if !kind.can_act_on(block.space) {
             checker.report(SemanticError::CannotActOn {
                 span: item.span,

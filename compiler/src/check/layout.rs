@@ -40,6 +40,7 @@ pub(crate) fn check(
                 span: block.key.span,
                 columns: default_columns(&block.key.node, space),
                 rate_columns: None,
+                clock: false,
             }),
             None => ok = false,
         }

@@ -4,6 +4,7 @@
 mod controller;
 mod demos;
 mod frames;
+mod inputs;
 mod layout;
 pub(crate) mod model;
 mod scene;
@@ -415,7 +416,11 @@ fn check_task(checker: &mut Checker<'_>, ast: &Table, path: &Path) -> Option<Tas
         None => Some(1),
     };
     let layout = layout::check(checker, ast, root, derivatives.unwrap_or(1));
-    let frames = frames::check(checker, ast, root, layout.as_deref());
+    let inputs = inputs::check(checker, ast, layout.as_deref(), derivatives.unwrap_or(1));
+    let input_names = inputs
+        .as_ref()
+        .map_or(&[][..], |(names, _)| names.as_slice());
+    let frames = frames::check(checker, ast, root, layout.as_deref(), input_names);
     let demos = demos::check(checker, ast, root);
     let model = model::check(checker, ast, root, dt);
     let controller = match ast.get("controller") {
@@ -427,8 +432,14 @@ fn check_task(checker: &mut Checker<'_>, ast: &Table, path: &Path) -> Option<Tas
         None => Some(None),
     };
     let mut blocks = layout?;
+    let (inputs, inputs_span) = inputs?;
     if let Some(demos_table) = ast.table("demos") {
         layout::apply_columns(checker, demos_table, &mut blocks);
+        inputs::apply_clocks(checker, demos_table, &mut blocks, &inputs);
+    }
+    let (model, controller) = (model?, controller?);
+    if !inputs::check_reproduction(checker, ast, &inputs, &model, &controller) {
+        return None;
     }
     Some(Task {
         file: checker.file,
@@ -437,10 +448,12 @@ fn check_task(checker: &mut Checker<'_>, ast: &Table, path: &Path) -> Option<Tas
         dt: dt?,
         derivatives: derivatives?,
         blocks,
+        inputs,
+        inputs_span,
         frames: frames?,
         demos: demos?,
-        model: model?,
-        controller: controller?,
+        model,
+        controller,
         scene: scene?,
     })
 }

@@ -6,7 +6,7 @@ use taskc_runtime::caps;
 
 use crate::check::Place;
 use crate::check::values::{Checker, Dim};
-use crate::task::{Init, Model, Topology};
+use crate::task::{Init, Model, Temporal, Topology};
 
 /// The largest covariance regulariser: a variance of 10^6 (a metre squared in millimetres)
 /// is more than any coordinate of a demonstration spreads, so a larger one erases what the
@@ -58,6 +58,11 @@ pub(crate) fn check(
     let topology = checker.optional(table, "topology", &mut ok, |c, e| match c.name(e)? {
         "ergodic" => Some(Topology::Ergodic),
         _ => Some(Topology::LeftRight),
+    });
+    let temporal = checker.optional(table, "temporal", &mut ok, |c, e| match c.name(e)? {
+        "hmm" => Some(Temporal::Hmm),
+        "none" => Some(Temporal::None),
+        _ => Some(Temporal::Hsmm),
     });
 
     let em = table.and_then(|table| table.table("em"));
@@ -114,6 +119,7 @@ pub(crate) fn check(
         b0,
         sweeps: sweeps.map(|v| v as usize),
         topology,
+        temporal,
         d_max,
         duration_floor,
         duration_floor_span,

@@ -136,6 +136,8 @@ fn lower(task: &Task, sink: &mut Sink<'_>) -> Option<Lowered> {
         layout: settings::layout(task),
         frames: settings::frames(task),
         columns: settings::columns(task),
+        inputs: task.inputs.clone(),
+        temporal: task.model.temporal.unwrap_or_default(),
     };
     let demonstrations = data::read_all(task, &paths, &spec, sink)?;
     let lengths: Vec<usize> = demonstrations

@@ -56,6 +56,12 @@ pub fn columns(task: &Task) -> Columns {
             .iter()
             .map(|block| block.rate_columns.as_deref().map(names))
             .collect(),
+        clocks: task
+            .blocks
+            .iter()
+            .filter(|block| block.clock)
+            .map(|block| block.name.clone())
+            .collect(),
     }
 }
 
@@ -206,6 +212,7 @@ pub fn controller_plan(
     }
     set(&mut plan.q_reg, task.controller.q_reg);
     set(&mut plan.solver, task.controller.solver);
+    set(&mut plan.reproduce, task.controller.reproduce);
     plan.limits = limits(task, layout);
     check_horizon(task, &plan, n, all_lengths)?;
     Ok(plan)
@@ -384,19 +391,25 @@ pub fn defaults(
         m.sweeps.is_none(),
         format!("model.semi_tied.sweeps = {}", em.sweeps),
     );
-    note(m.topology.is_none(), format!("model.topology = {topology}"));
     note(
-        m.d_max.is_none(),
+        plan.spec.temporal != taskc_runtime::plan::Temporal::None && m.topology.is_none(),
+        format!("model.topology = {topology}"),
+    );
+    let hsmm = plan.spec.temporal == taskc_runtime::plan::Temporal::Hsmm;
+    note(
+        hsmm && m.d_max.is_none(),
         "model.hsmm.d_max = from the fitted durations".to_string(),
     );
     note(
-        m.duration_floor.is_none(),
+        hsmm && m.duration_floor.is_none(),
         format!(
             "model.hsmm.duration_floor = {} steps",
             plan.model.duration_floor
         ),
     );
     let controller = &program.controller;
+    // A regression without LQT has no controller settings to default.
+    let controlled = controller.reproduce != taskc_runtime::plan::Reproduce::Gmr;
     note(
         c.horizon.is_none(),
         format!(
@@ -405,7 +418,7 @@ pub fn defaults(
         ),
     );
     note(
-        c.r.is_none(),
+        controlled && c.r.is_none(),
         format!(
             "controller.r = {}",
             controller
@@ -416,12 +429,20 @@ pub fn defaults(
         ),
     );
     note(
-        c.q_reg.is_none(),
+        controlled && c.q_reg.is_none(),
         format!("controller.q_reg = {:e}", controller.q_reg),
     );
     note(
-        c.solver.is_none(),
+        controlled && c.solver.is_none(),
         format!("controller.solver = {}", controller.solver.name()),
+    );
+    note(
+        m.temporal.is_none(),
+        format!("model.temporal = {}", plan.spec.temporal.name()),
+    );
+    note(
+        c.reproduce.is_none(),
+        format!("controller.reproduce = {}", controller.reproduce.name()),
     );
     out
 }

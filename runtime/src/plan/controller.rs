@@ -27,6 +27,36 @@ impl Solver {
     }
 }
 
+/// How a reproduction is made.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Reproduce {
+    /// LQT tracking the state sequence the temporal model plans (Eqs. 15-19).
+    #[default]
+    Lqt,
+    /// Gaussian mixture regression of the outputs on the inputs, after the product of
+    /// Gaussians over the frames; no controller.
+    Gmr,
+    /// LQT tracking the regression's Gaussian at every step.
+    GmrLqt,
+}
+
+impl Reproduce {
+    /// The name a task file uses.
+    pub fn name(self) -> &'static str {
+        match self {
+            Reproduce::Lqt => "lqt",
+            Reproduce::Gmr => "gmr",
+            Reproduce::GmrLqt => "gmr_lqt",
+        }
+    }
+
+    /// Whether the reproduction regresses on the task's inputs.
+    pub fn regresses(self) -> bool {
+        self != Reproduce::Lqt
+    }
+}
+
 /// One bound; `None` is no bound on that side.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Bound {
@@ -103,6 +133,8 @@ pub struct ControllerPlan {
     pub q_reg: f64,
     pub solver: Solver,
     pub limits: Limits,
+    #[serde(default)]
+    pub reproduce: Reproduce,
 }
 
 impl ControllerPlan {
@@ -115,6 +147,7 @@ impl ControllerPlan {
             q_reg: 2e-3,
             solver: Solver::Riccati,
             limits: Limits::none(coordinates),
+            reproduce: Reproduce::Lqt,
         }
     }
 

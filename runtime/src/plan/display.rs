@@ -3,7 +3,9 @@
 use std::fmt;
 
 use crate::layout::{Layout, Space};
-use crate::plan::{Bound, FramePlan, FrameSource, Program, Role, ScenePlan, TrainingPlan};
+use crate::plan::{
+    Bound, FramePlan, FrameSource, Program, Reproduce, Role, ScenePlan, Temporal, TrainingPlan,
+};
 
 fn space_text(space: Space) -> String {
     match space {
@@ -47,10 +49,16 @@ impl fmt::Display for TrainingPlan {
                 Some(rates) => format!("; rates {}", rates.join(", ")),
                 None => "; rates computed by central differences".to_string(),
             };
+            let input = self.spec.inputs.contains(&block.name);
+            if input && values.is_empty() {
+                writeln!(f, "    {}: input, a clock (row k is k dt)", block.name)?;
+                continue;
+            }
             writeln!(
                 f,
-                "    {}: columns {}{rates}",
+                "    {}: {}columns {}{rates}",
                 block.name,
+                if input { "input, " } else { "" },
                 values.join(", "),
             )?;
         }
@@ -95,13 +103,17 @@ impl fmt::Display for TrainingPlan {
         let d_max = m
             .d_max
             .map_or("from the durations".to_string(), |d| format!("{d} steps"));
-        write!(
-            f,
-            "    HSMM: {}, d_max {}, duration floor {} steps",
-            m.topology.name(),
-            d_max,
-            m.duration_floor
-        )
+        match self.spec.temporal {
+            Temporal::Hsmm => write!(
+                f,
+                "    HSMM: {}, d_max {}, duration floor {} steps",
+                m.topology.name(),
+                d_max,
+                m.duration_floor
+            ),
+            Temporal::Hmm => write!(f, "    HMM: {}, no durations", m.topology.name()),
+            Temporal::None => write!(f, "    no temporal model: the mixture is the model"),
+        }
     }
 }
 
@@ -144,13 +156,30 @@ impl fmt::Display for Program {
                 object_yaw.to_degrees()
             )?;
         }
-        writeln!(
-            f,
-            "  controller: {} LQT over {} steps of {} s",
-            c.solver.name(),
-            c.horizon,
-            self.spec.dt
-        )?;
+        let inputs = self.spec.inputs.join(", ");
+        match c.reproduce {
+            Reproduce::Gmr => {
+                return write!(
+                    f,
+                    "  reproduction: Gaussian mixture regression on {inputs} over {} steps of {} s, no controller",
+                    c.horizon, self.spec.dt
+                );
+            }
+            Reproduce::GmrLqt => writeln!(
+                f,
+                "  reproduction: {} LQT tracking the regression on {inputs} over {} steps of {} s",
+                c.solver.name(),
+                c.horizon,
+                self.spec.dt
+            )?,
+            Reproduce::Lqt => writeln!(
+                f,
+                "  controller: {} LQT over {} steps of {} s",
+                c.solver.name(),
+                c.horizon,
+                self.spec.dt
+            )?,
+        }
         writeln!(
             f,
             "    R = diag({}), Q_t = (Sigma_t + {:e} I)^-1",
@@ -230,7 +259,8 @@ fn frame_line(frame: &FramePlan, layout: &Layout) -> String {
     let through = if passes.is_empty() {
         String::new()
     } else {
-        format!("; {} pass through (A = I, b = 0)", passes.join(", "))
+        let verb = if passes.len() == 1 { "passes" } else { "pass" };
+        format!("; {} {verb} through (A = I, b = 0)", passes.join(", "))
     };
     format!(
         "    {} ({}): {source}; acts on {}{through}",

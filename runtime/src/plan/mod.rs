@@ -19,8 +19,8 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
-pub use controller::{Bound, ControllerPlan, Limits, Solver};
-pub use model::{ALPHA_RANGE, EmSettings, Init, ModelPlan, Topology};
+pub use controller::{Bound, ControllerPlan, Limits, Reproduce, Solver};
+pub use model::{ALPHA_RANGE, EmSettings, Init, ModelPlan, Temporal, Topology};
 pub use scene::ScenePlan;
 
 use nalgebra::{DMatrix, DVector};
@@ -239,9 +239,31 @@ pub fn affine_of(a: &[Vec<f64>], b: &[f64]) -> Result<Transform, FrameError> {
 /// onto the layout.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Columns {
+    /// Empty for a block that is a clock.
     pub values: Vec<Vec<String>>,
     /// `None`: the rates are computed by central differences.
     pub rates: Vec<Option<Vec<String>>>,
+    /// Input blocks read from no column: the value of row k is `k dt`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub clocks: Vec<String>,
+}
+
+impl Columns {
+    /// The column names of each block's values, a clock named by its block (`time`): the
+    /// names a trajectory file writes.
+    pub fn value_names(&self, layout: &Layout) -> Vec<Vec<String>> {
+        self.values
+            .iter()
+            .zip(layout.blocks())
+            .map(|(names, block)| {
+                if names.is_empty() && self.clocks.contains(&block.name) {
+                    vec![block.name.clone()]
+                } else {
+                    names.clone()
+                }
+            })
+            .collect()
+    }
 }
 
 /// What both plans share: the task's name, its time step, the state layout, the frames and
@@ -255,6 +277,12 @@ pub struct TaskSpec {
     pub layout: Layout,
     pub frames: Vec<FramePlan>,
     pub columns: Columns,
+    /// The blocks that are inputs (time-like `R1` blocks): given, never acted on by a frame
+    /// nor controlled; the regression conditions on them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub inputs: Vec<String>,
+    #[serde(default)]
+    pub temporal: Temporal,
 }
 
 impl TaskSpec {
@@ -278,8 +306,15 @@ impl TaskSpec {
         if let Some(frame) = self.frames.iter().find(|f| !names.insert(&f.name)) {
             return Err(PlanError::DuplicateFrame(frame.name.clone()));
         }
+        self.check_inputs()?;
         for frame in &self.frames {
             frame.check(&self.layout)?;
+            if let Some(input) = self.input_acted_on(frame) {
+                return Err(PlanError::FrameOnInput {
+                    frame: frame.name.clone(),
+                    input,
+                });
+            }
         }
         let blocks = self.layout.blocks();
         if self.columns.values.len() != blocks.len() || self.columns.rates.len() != blocks.len() {
@@ -293,6 +328,9 @@ impl TaskSpec {
             .iter()
             .zip(self.columns.values.iter().zip(&self.columns.rates))
         {
+            if self.columns.clocks.contains(&block.name) && values.is_empty() {
+                continue;
+            }
             let dim = block.space.dim();
             let wrong = values.len() != dim || rates.as_ref().is_some_and(|r| r.len() != dim);
             if wrong {
@@ -304,6 +342,89 @@ impl TaskSpec {
             }
         }
         Ok(())
+    }
+
+    /// The inputs are distinct `R1` blocks of the layout, not all of them, in a layout
+    /// without derivatives; every clock is an input.
+    fn check_inputs(&self) -> Result<(), PlanError> {
+        let blocks = self.layout.blocks();
+        let mut seen = HashSet::new();
+        for name in &self.inputs {
+            let block = blocks
+                .iter()
+                .find(|block| &block.name == name)
+                .ok_or_else(|| PlanError::Input {
+                    block: name.clone(),
+                    reason: "the state has no such block".into(),
+                })?;
+            let reason = if block.space != crate::layout::Space::Euclidean(1) {
+                "an input is a time-like R1 block"
+            } else if !seen.insert(name) {
+                "it is listed twice"
+            } else if self.layout.derivatives() > 0 {
+                "inputs need `derivatives = 0`: an input's rate is not a quantity to learn"
+            } else {
+                continue;
+            };
+            return Err(PlanError::Input {
+                block: name.clone(),
+                reason: reason.into(),
+            });
+        }
+        if !self.inputs.is_empty() && self.inputs.len() == blocks.len() {
+            return Err(PlanError::Input {
+                block: self.inputs[0].clone(),
+                reason: "every block is an input, and nothing is left to reproduce".into(),
+            });
+        }
+        if let Some(clock) = self
+            .columns
+            .clocks
+            .iter()
+            .find(|c| !self.inputs.contains(c))
+        {
+            return Err(PlanError::Input {
+                block: clock.clone(),
+                reason: "a clock must be an input".into(),
+            });
+        }
+        Ok(())
+    }
+
+    /// An input block `frame` would act on.
+    fn input_acted_on(&self, frame: &FramePlan) -> Option<String> {
+        if matches!(frame.source, FrameSource::Identity) {
+            return None;
+        }
+        let blocks = self.layout.blocks();
+        let acted: Vec<usize> = match frame.block_indices(&self.layout) {
+            Ok(Some(list)) => list,
+            _ => (0..blocks.len())
+                .filter(|&i| frame.kind.can_act_on(blocks[i].space))
+                .collect(),
+        };
+        acted
+            .into_iter()
+            .map(|i| &blocks[i].name)
+            .find(|name| self.inputs.contains(name))
+            .cloned()
+    }
+
+    /// The layout indices of the input coordinates and of the others (the outputs), in
+    /// order. Inputs are `R1` blocks, so a block's index among the values is its offset.
+    pub fn input_coordinates(&self) -> (Vec<usize>, Vec<usize>) {
+        let mut inputs = Vec::new();
+        let mut outputs = Vec::new();
+        for segment in self.layout.segments() {
+            let block = &self.layout.blocks()[segment.block];
+            let range = segment.offset..segment.offset + segment.space.dim();
+            if self.inputs.contains(&block.name) {
+                inputs.extend(range);
+            } else {
+                outputs.extend(range);
+            }
+        }
+        (inputs, outputs)
     }
 
     pub fn frame_names(&self) -> Vec<String> {
@@ -397,8 +518,18 @@ pub struct Program {
 }
 
 impl Program {
+    /// The spec and the controller are consistent, and the reproduction fits the task: a
+    /// regression needs inputs, and tracking a planned state sequence a temporal model.
     pub fn check(&self) -> Result<(), PlanError> {
         self.spec.check()?;
-        self.controller.check(self.spec.layout.value_dim())
+        self.controller.check(self.spec.layout.value_dim())?;
+        let reproduce = self.controller.reproduce;
+        if reproduce.regresses() && self.spec.inputs.is_empty() {
+            return Err(PlanError::NoInputs(reproduce.name()));
+        }
+        if reproduce == Reproduce::Lqt && self.spec.temporal == Temporal::None {
+            return Err(PlanError::NoTemporalModel);
+        }
+        Ok(())
     }
 }

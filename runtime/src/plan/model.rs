@@ -49,6 +49,32 @@ impl Topology {
     }
 }
 
+/// The temporal model over the mixture's components: what orders them in time.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Temporal {
+    /// The HSMM of Sec. III-B: Baum-Welch, then explicit durations; reproductions plan the
+    /// state sequence with its forward variable (Eqs. 15-16).
+    #[default]
+    Hsmm,
+    /// The HMM after Baum-Welch, without durations; reproductions plan with the HMM forward
+    /// variable (self-transitions give geometric durations).
+    Hmm,
+    /// No temporal model: the TP semi-tied GMM itself, reproduced by regression on inputs.
+    None,
+}
+
+impl Temporal {
+    /// The name a task file uses.
+    pub fn name(self) -> &'static str {
+        match self {
+            Temporal::Hsmm => "hsmm",
+            Temporal::Hmm => "hmm",
+            Temporal::None => "none",
+        }
+    }
+}
+
 /// The range of the tying factor alpha of Eq. 10, the one place it is written.
 pub const ALPHA_RANGE: std::ops::RangeInclusive<f64> = 0.0..=1.0;
 

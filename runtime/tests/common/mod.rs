@@ -58,7 +58,10 @@ pub fn valve_spec() -> TaskSpec {
                 Some(names(&["dx", "dy", "dz"])),
                 Some(names(&["dqw", "dqx", "dqy", "dqz"])),
             ],
+            clocks: vec![],
         },
+        inputs: vec![],
+        temporal: taskc_runtime::plan::Temporal::Hsmm,
     }
 }
 
