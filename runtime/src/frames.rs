@@ -835,6 +835,29 @@ mod tests {
         }
     }
 
+    proptest! {
+        #[test]
+        fn an_affine_frame_with_a_poses_rotation_and_origin_is_that_pose_on_its_positions(
+            pose in pose(),
+            x in point(),
+        ) {
+            // The pose frame acting on the position block only, against an affine frame
+            // written from the pose's rotation matrix and origin: two code paths, one map.
+            let layout = valve();
+            let rotation = quat::rotation_matrix(pose.quat);
+            let a = DMatrix::from_fn(3, 3, |i, j| rotation[(i, j)]);
+            let b = DVector::from_column_slice(&pose.position);
+            let affine = Frame::with(Transform::affine(a, b).unwrap(), None);
+            let posed = Frame::with(Transform::Pose(pose), Some(vec![0]));
+            let (mut from_affine, mut from_pose) = (vec![0.0; 14], vec![0.0; 14]);
+            affine.to_local(&layout, &x, &mut from_affine);
+            posed.to_local(&layout, &x, &mut from_pose);
+            for i in 0..14 {
+                prop_assert!((from_affine[i] - from_pose[i]).abs() < 1e-12);
+            }
+        }
+    }
+
     #[test]
     fn frames_that_do_not_fit_a_layout_are_refused() {
         let layout = planar_and_orientation();

@@ -10,7 +10,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::gaussian::{Factor, Gaussian, log_sum_exp, symmetrize};
+use crate::gaussian::{Factor, Gaussian, LN_2PI, log_sum_exp, symmetrize};
 
 /// The regression of `output` on `input` under a mixture, prepared once for many inputs:
 /// each component's input marginal, its gain `Sigma_OI Sigma_II^-1` and its conditional
@@ -18,14 +18,16 @@ use crate::gaussian::{Factor, Gaussian, log_sum_exp, symmetrize};
 /// from scratch, and the tests hold this one to it.
 #[derive(Clone, Debug)]
 pub struct Regression {
-    log_priors: Vec<f64>,
     components: Vec<Conditional>,
 }
 
 #[derive(Clone, Debug)]
 struct Conditional {
     input_mean: DVector<f64>,
-    input: Factor,
+    /// `Sigma_II^-1`, and `ln pi_i - (d ln 2 pi + ln |Sigma_II|) / 2`: the input density's
+    /// terms that do not depend on the input.
+    input_precision: DMatrix<f64>,
+    log_weight: f64,
     output_mean: DVector<f64>,
     gain: DMatrix<f64>,
     covariance: DMatrix<f64>,
@@ -40,7 +42,7 @@ impl Regression {
         output: &[usize],
     ) -> Result<Regression, usize> {
         let mut conditionals = Vec::with_capacity(components.len());
-        for (i, component) in components.iter().enumerate() {
+        for (i, (component, prior)) in components.iter().zip(priors).enumerate() {
             let marginal = component.marginal(input);
             let factor = Factor::new(marginal.covariance).ok_or(i + 1)?;
             let cross = DMatrix::from_fn(input.len(), output.len(), |r, c| {
@@ -50,47 +52,68 @@ impl Regression {
             let solved = factor.solve_matrix(&cross);
             let output_block = component.marginal(output);
             let covariance = symmetrize(&output_block.covariance - solved.transpose() * &cross);
+            let log_weight = prior.ln() - 0.5 * (input.len() as f64 * LN_2PI + factor.log_det());
             conditionals.push(Conditional {
                 input_mean: marginal.mean,
-                input: factor,
+                input_precision: symmetrize(factor.inverse()),
+                log_weight,
                 output_mean: output_block.mean,
                 gain: solved.transpose(),
                 covariance,
             });
         }
         Ok(Regression {
-            log_priors: priors.iter().map(|p| p.ln()).collect(),
             components: conditionals,
         })
     }
 
-    /// The regression at input `x`, and the responsibilities `h_i(x)`.
+    /// The regression at input `x`, and the responsibilities `h_i(x)`. Written without a
+    /// temporary per component: a reproduction calls it at every step.
     pub fn at(&self, x: &DVector<f64>) -> (Gaussian, Vec<f64>) {
-        let log_weights: Vec<f64> = self
-            .components
-            .iter()
-            .zip(&self.log_priors)
-            .map(|(c, log_prior)| log_prior + c.input.log_density(&c.input_mean, x))
-            .collect();
-        let total = log_sum_exp(&log_weights);
-        let dim = self.components.first().map_or(0, |c| c.output_mean.len());
-        let mut mean = DVector::zeros(dim);
-        let mut second = DMatrix::zeros(dim, dim);
-        let mut weights = Vec::with_capacity(self.components.len());
-        for (component, log_weight) in self.components.iter().zip(&log_weights) {
-            let h = if total.is_finite() {
-                (log_weight - total).exp()
+        let d_in = x.len();
+        let mut diff = DVector::zeros(d_in);
+        let mut weights: Vec<f64> = Vec::with_capacity(self.components.len());
+        for c in &self.components {
+            diff.copy_from(x);
+            diff -= &c.input_mean;
+            let mut distance = 0.0;
+            for r in 0..d_in {
+                let row: f64 = (0..d_in).map(|s| c.input_precision[(r, s)] * diff[s]).sum();
+                distance += diff[r] * row;
+            }
+            weights.push(c.log_weight - 0.5 * distance);
+        }
+        let total = log_sum_exp(&weights);
+        for w in weights.iter_mut() {
+            *w = if total.is_finite() {
+                (*w - total).exp()
             } else {
                 0.0
             };
-            let conditional =
-                &component.output_mean + &component.gain * (x - &component.input_mean);
-            mean.axpy(h, &conditional, 1.0);
-            second += (&component.covariance + &conditional * conditional.transpose()) * h;
-            weights.push(h);
         }
-        let covariance = symmetrize(second - &mean * mean.transpose());
-        (Gaussian::new(mean, covariance), weights)
+        let dim = self.components.first().map_or(0, |c| c.output_mean.len());
+        let mut mean = DVector::zeros(dim);
+        let mut second = DMatrix::zeros(dim, dim);
+        let mut conditional = DVector::zeros(dim);
+        for (c, &h) in self.components.iter().zip(&weights) {
+            diff.copy_from(x);
+            diff -= &c.input_mean;
+            conditional.copy_from(&c.output_mean);
+            conditional.gemv(1.0, &c.gain, &diff, 1.0);
+            mean.axpy(h, &conditional, 1.0);
+            for col in 0..dim {
+                for row in 0..dim {
+                    second[(row, col)] +=
+                        h * (c.covariance[(row, col)] + conditional[row] * conditional[col]);
+                }
+            }
+        }
+        for col in 0..dim {
+            for row in 0..dim {
+                second[(row, col)] -= mean[row] * mean[col];
+            }
+        }
+        (Gaussian::new(mean, symmetrize(second)), weights)
     }
 }
 

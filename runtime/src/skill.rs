@@ -599,11 +599,11 @@ fn regress_inputs(
     let mut occupancy = DMatrix::zeros(k, horizon);
     let mut states = Vec::with_capacity(horizon);
     let mut targets = Vec::with_capacity(horizon);
+    let mut x = DVector::zeros(inputs.len());
     for t in 0..horizon {
-        let x = DVector::from_iterator(
-            inputs.len(),
-            inputs.iter().map(|&i| first[i] + t as f64 * spec.dt),
-        );
+        for (value, &i) in x.iter_mut().zip(&inputs) {
+            *value = first[i] + t as f64 * spec.dt;
+        }
         let regression = &regressions[if adapted.constant { 0 } else { t }];
         let (gaussian, responsibilities) = regression.at(&x);
         states.push(crate::hsmm::argmax(&responsibilities));
@@ -648,7 +648,7 @@ fn regress_inputs(
         }
     }
     crate::lqt::renormalise_quaternions(&outputs_of.layout, &mut controlled);
-    let means = targets.iter().map(|g| g.mean.clone()).collect();
+    let means = targets.into_iter().map(|g| g.mean).collect();
     Ok(Reproduction {
         states: outputs_of.with_inputs(program, &controlled, first),
         plan,

@@ -10,6 +10,7 @@ pub mod settings;
 
 use std::path::{Path, PathBuf};
 
+use taskc_runtime::observations::Demonstration;
 use taskc_runtime::plan::{
     DemoFile, Demonstrations, FORMAT_VERSION, Program, Role, TaskSpec, TrainingPlan,
 };
@@ -153,7 +154,13 @@ fn lower(task: &Task, sink: &mut Sink<'_>) -> Option<Lowered> {
     let model = settings::model_plan(task, &training)
         .map_err(|error| sink.task(error))
         .ok()?;
-    let controller = settings::controller_plan(task, &spec.layout, &training, &lengths)
+    let training_demos: Vec<&Demonstration> = demonstrations
+        .iter()
+        .zip(&roles)
+        .filter(|(_, role)| **role == Role::Train)
+        .map(|(demo, _)| demo)
+        .collect();
+    let controller = settings::controller_plan(task, &spec, &training_demos, &lengths)
         .map_err(|error| sink.task(error))
         .ok()?;
     let demos = paths

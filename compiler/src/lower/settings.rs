@@ -4,8 +4,9 @@
 
 use taskc_runtime::caps;
 use taskc_runtime::layout::{self, Layout};
+use taskc_runtime::observations::Demonstration;
 use taskc_runtime::plan::{
-    Bound, Columns, ControllerPlan, FramePlan, Init, Limits, ModelPlan, Solver,
+    Bound, Columns, ControllerPlan, FramePlan, Init, Limits, ModelPlan, Solver, TaskSpec,
 };
 
 use crate::errors::DataError;
@@ -196,26 +197,53 @@ fn gibibytes(bytes: u64) -> String {
 /// demonstrations.
 pub fn controller_plan(
     task: &Task,
-    layout: &Layout,
-    training_lengths: &[usize],
+    spec: &TaskSpec,
+    training: &[&Demonstration],
     all_lengths: &[usize],
 ) -> Result<ControllerPlan, DataError> {
+    let layout = &spec.layout;
     let n = layout.value_dim();
-    let mean = training_lengths.iter().sum::<usize>() as f64 / training_lengths.len().max(1) as f64;
+    let lengths: Vec<usize> = training
+        .iter()
+        .map(|demo| demo.trajectory.ncols())
+        .collect();
+    let mean = lengths.iter().sum::<usize>() as f64 / lengths.len().max(1) as f64;
     let horizon = task
         .controller
         .horizon
         .map_or((mean.round() as usize).max(2), |(steps, _)| steps);
     let mut plan = ControllerPlan::new(n, horizon);
-    if let Some(weight) = &task.controller.r {
-        plan.control_weight = control_weight(task, weight);
-    }
+    plan.control_weight = match &task.controller.r {
+        Some(weight) => control_weight(task, weight),
+        None => vec![ControllerPlan::default_control_weight(task.dt, spread(spec, training)); n],
+    };
     set(&mut plan.q_reg, task.controller.q_reg);
     set(&mut plan.solver, task.controller.solver);
     set(&mut plan.reproduce, task.controller.reproduce);
     plan.limits = limits(task, layout);
     check_horizon(task, &plan, n, all_lengths)?;
     Ok(plan)
+}
+
+/// The mean variance, over the reproduced value coordinates (inputs left out), of the
+/// training demonstrations: the data's scale for the default control weight.
+fn spread(spec: &TaskSpec, training: &[&Demonstration]) -> f64 {
+    let (_, outputs) = spec.input_coordinates();
+    let points: usize = training.iter().map(|demo| demo.trajectory.ncols()).sum();
+    if points < 2 || outputs.is_empty() {
+        return 1.0;
+    }
+    let mut total = 0.0;
+    for &i in &outputs {
+        let values: Vec<f64> = training
+            .iter()
+            .flat_map(|demo| (0..demo.trajectory.ncols()).map(move |t| demo.trajectory[(i, t)]))
+            .collect();
+        let mean = values.iter().sum::<f64>() / values.len() as f64;
+        let squares: f64 = values.iter().map(|v| (v - mean) * (v - mean)).sum();
+        total += squares / (values.len() - 1) as f64;
+    }
+    total / outputs.len() as f64
 }
 
 /// The diagonal of R, per coordinate of the layout's values.
@@ -420,7 +448,7 @@ pub fn defaults(
     note(
         controlled && c.r.is_none(),
         format!(
-            "controller.r = {}",
+            "controller.r = {:.3e} (the rule (10 dt)^4 / s^2, s^2 the training data's mean variance)",
             controller
                 .control_weight
                 .first()

@@ -137,7 +137,26 @@ pub struct ControllerPlan {
     pub reproduce: Reproduce,
 }
 
+/// How many time steps the default control weight gives the controller to close a gap of
+/// one standard deviation of the data: see [`ControllerPlan::default_control_weight`].
+pub const DEFAULT_RESPONSE_STEPS: f64 = 10.0;
+
 impl ControllerPlan {
+    /// The control weight a task gets when it names none: `r = (10 dt)^4 / s^2`, where `s^2`
+    /// is the mean variance of the training demonstrations' reproduced coordinates.
+    ///
+    /// For a double integrator with the position weight `q` and the control weight `r`, LQ
+    /// control closes a gap at the natural frequency `(q / r)^(1/4)`. With `q = 1 / s^2`,
+    /// the precision of a datapoint's spread, this rule sets that frequency to one over ten
+    /// time steps: fast enough to follow a motion of a few hundred steps, slow enough not to
+    /// jump between the plan's piecewise-constant targets. The valve's `r = 9` at 10 Hz and
+    /// PbDlib's `r` of 1e-2 to 1e-4 at 100 Hz are of this form. The weight is kept within
+    /// `[1e-12, 1e12]`, so that a demonstration that does not move gives a finite one.
+    pub fn default_control_weight(dt: f64, variance: f64) -> f64 {
+        let response = DEFAULT_RESPONSE_STEPS * dt;
+        (response.powi(4) / variance).clamp(1e-12, 1e12)
+    }
+
     /// The defaults for a layout with `coordinates` values and a horizon: R = 9 I (the
     /// paper's setting), lambda = 2e-3 (the author's code), the Riccati solver, no limits.
     pub fn new(coordinates: usize, horizon: usize) -> ControllerPlan {

@@ -185,7 +185,7 @@ impl fmt::Display for Program {
             "    R = diag({}), Q_t = (Sigma_t + {:e} I)^-1",
             c.control_weight
                 .iter()
-                .map(f64::to_string)
+                .map(|&weight| compact(weight))
                 .collect::<Vec<_>>()
                 .join(", "),
             c.q_reg
@@ -268,4 +268,15 @@ fn frame_line(frame: &FramePlan, layout: &Layout) -> String {
         kind.name(),
         acts.join(", ")
     )
+}
+
+/// A number as written when that is short (`9`, `0.1`), else in four significant digits: a
+/// computed default weight would otherwise print all seventeen.
+fn compact(value: f64) -> String {
+    let written = value.to_string();
+    if written.len() <= 8 {
+        written
+    } else {
+        format!("{value:.3e}")
+    }
 }
