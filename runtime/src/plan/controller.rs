@@ -204,3 +204,59 @@ impl ControllerPlan {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gaussian::Gaussian;
+    use crate::lqt::{DoubleIntegrator, Reference, Tracking, riccati};
+    use nalgebra::{DMatrix, DVector};
+
+    /// The motion, in units of `s`, of one coordinate that starts `s` away from a target of
+    /// variance `s^2` and is steered there with the default control weight.
+    fn response(dt: f64, s: f64) -> Vec<f64> {
+        let target = Gaussian {
+            mean: DVector::zeros(1),
+            covariance: DMatrix::from_element(1, 1, s * s),
+        };
+        let problem = Tracking {
+            system: DoubleIntegrator { coordinates: 1, dt },
+            reference: Reference::from_gaussians(&[target], vec![0; 300], 0.0, 1).unwrap(),
+            control_weight: DMatrix::from_element(
+                1,
+                1,
+                ControllerPlan::default_control_weight(dt, s * s),
+            ),
+        };
+        let start = DVector::from_column_slice(&[s, 0.0]);
+        let (solution, _) = riccati::solve(&problem, &start).unwrap();
+        solution.states.row(0).iter().map(|x| x / s).collect()
+    }
+
+    #[test]
+    fn the_default_control_weight_closes_a_gap_of_one_spread_in_about_ten_steps() {
+        // In units of steps and of s the problem is the same for every dt and s: x = s x',
+        // u = s / dt^2 u' turn the cost into x'^2 + 10^4 u'^2 and the dynamics into dt = 1.
+        let valve = response(0.1, 1.0 / 3.0);
+        let letters = response(0.01, 0.02);
+        for (a, b) in valve.iter().zip(&letters) {
+            assert!((a - b).abs() < 1e-9, "{a} against {b}");
+        }
+        let half = valve.iter().position(|x| *x < 0.5).unwrap();
+        assert!(
+            (5..=20).contains(&half),
+            "half the gap closed after {half} steps"
+        );
+        // LQ control of a double integrator is damped by zeta = 1 / sqrt(2): an overshoot of
+        // exp(-pi zeta / sqrt(1 - zeta^2)) = exp(-pi) = 4.3 % in continuous time.
+        let overshoot = -valve.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!((0.03..0.06).contains(&overshoot), "overshoot {overshoot}");
+    }
+
+    #[test]
+    fn the_default_control_weight_is_finite_for_data_that_does_not_move() {
+        assert_eq!(ControllerPlan::default_control_weight(0.1, 0.0), 1e12);
+        assert_eq!(ControllerPlan::default_control_weight(0.1, 1e30), 1e-12);
+        assert!((ControllerPlan::default_control_weight(0.1, 1.0 / 9.0) - 9.0).abs() < 1e-12);
+    }
+}
