@@ -59,7 +59,13 @@ pub fn parse_alphas(text: &str) -> Result<Vec<f64>, String> {
     Ok(alphas)
 }
 
-pub fn run(task: &Path, alphas: &str, trials: usize, format: Format) -> Result<(), Failure> {
+pub fn run(
+    task: &Path,
+    alphas: &str,
+    trials: usize,
+    correlation: bool,
+    format: Format,
+) -> Result<(), Failure> {
     if trials > MAX_TRIALS {
         return Err(format!("--trials is {trials}, but at most {MAX_TRIALS} are run").into());
     }
@@ -85,9 +91,17 @@ pub fn run(task: &Path, alphas: &str, trials: usize, format: Format) -> Result<(
     bar.finish();
     let text = match format {
         Format::Json => {
-            let rows: Vec<serde_json::Value> = rows.iter().map(json_row).collect();
+            let frames = lowered.plan.spec.frame_names();
+            let rows: Vec<serde_json::Value> = rows
+                .iter()
+                .map(|row| json_row(row, correlation.then_some(frames.as_slice())))
+                .collect();
             let value = json!({ "task": lowered.plan.spec.task, "rows": rows });
             serde_json::to_string_pretty(&value).expect("rows are plain data") + "\n"
+        }
+        Format::Text if correlation => {
+            table(&lowered.plan.spec.task, &rows)
+                + &correlation_table(&lowered.plan.spec.frame_names(), &rows)
         }
         Format::Text => table(&lowered.plan.spec.task, &rows),
     };
@@ -113,10 +127,35 @@ pub fn run(task: &Path, alphas: &str, trials: usize, format: Format) -> Result<(
     Err(Failure::Reported)
 }
 
-/// A row as JSON: the measurements, or the tying factor and its error.
-fn json_row((alpha, row): &(f64, Result<EvalRow, EvalError>)) -> serde_json::Value {
+/// A row as JSON: the measurements, or the tying factor and its error; with the frames'
+/// names, Eq. 11's matrix of each frame too.
+fn json_row(
+    (alpha, row): &(f64, Result<EvalRow, EvalError>),
+    frames: Option<&[String]>,
+) -> serde_json::Value {
     match row {
-        Ok(row) => serde_json::to_value(row).expect("rows are plain data"),
+        Ok(row) => {
+            let mut value = serde_json::to_value(row).expect("rows are plain data");
+            if let Some(frames) = frames {
+                let matrices: Vec<serde_json::Value> = frames
+                    .iter()
+                    .zip(&row.correlation)
+                    .map(|(frame, matrix)| {
+                        let rows: Vec<Vec<f64>> = matrix
+                            .row_iter()
+                            .map(|r| r.iter().copied().collect())
+                            .collect();
+                        json!({
+                            "frame": frame,
+                            "mean_off_diagonal": taskc_runtime::metrics::mean_off_diagonal(matrix),
+                            "matrix": rows,
+                        })
+                    })
+                    .collect();
+                value["correlation"] = json!(matrices);
+            }
+            value
+        }
         Err(error) => json!({ "alpha": alpha, "code": error.code(), "error": error.to_string() }),
     }
 }
@@ -166,6 +205,33 @@ fn table(task: &str, rows: &[(f64, Result<EvalRow, EvalError>)]) -> String {
     }
     if !paper.is_empty() {
         out += "\npaper: Tanwani & Calinon, RA-L 2016, Table I (MATLAB, their machine)\n";
+    }
+    out
+}
+
+/// The mean off-diagonal magnitude of Eq. 11's `M_c`, per alpha and frame (Fig. 4 in one
+/// number: how alike the components' covariances are).
+fn correlation_table(frames: &[String], rows: &[(f64, Result<EvalRow, EvalError>)]) -> String {
+    let mut out = String::from(
+        "
+correlation between components (Eq. 11), mean |M_c| off the diagonal:
+",
+    );
+    out += "alpha";
+    for frame in frames {
+        out += &format!("   {frame:>12}");
+    }
+    out += "
+";
+    for (alpha, row) in rows {
+        let Ok(row) = row else { continue };
+        out += &format!("{alpha:<5}");
+        for matrix in &row.correlation {
+            let mean = taskc_runtime::metrics::mean_off_diagonal(matrix);
+            out += &format!("   {}", table_number(mean, 12, 4));
+        }
+        out += "
+";
     }
     out
 }

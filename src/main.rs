@@ -12,6 +12,7 @@ mod pipeline;
 mod progress;
 mod run_cmd;
 mod sim_cmd;
+mod sweep_cmd;
 mod train_cmd;
 
 use std::path::PathBuf;
@@ -71,10 +72,17 @@ enum Command {
         /// demonstrated range and N beyond it, and report the success rates.
         #[arg(long, value_name = "N", default_value_t = 0)]
         trials: usize,
+        /// Also report Eq. 11's correlation between the components of every frame: its mean
+        /// off-diagonal magnitude, and with `--format json` the matrix.
+        #[arg(long)]
+        correlation: bool,
         /// `text` (a table; `table` is accepted too) or `json`.
         #[arg(long, value_enum, default_value_t = output::Format::Text)]
         format: output::Format,
     },
+    /// Model selection: train every K and alpha, reproduce both splits, and report the
+    /// errors, BIC and the correlation of the components, marking the best rows.
+    Sweep(sweep_cmd::Options),
     /// The bundled simulator: demonstrations by its teacher, whole-body motion.
     Sim {
         #[command(subcommand)]
@@ -143,8 +151,13 @@ fn main() -> ExitCode {
             task,
             alphas,
             trials,
+            correlation,
             format,
-        } => pipeline_result(eval_cmd::run(&task, &alphas, trials, format), format),
+        } => pipeline_result(
+            eval_cmd::run(&task, &alphas, trials, correlation, format),
+            format,
+        ),
+        Command::Sweep(options) => pipeline_result(sweep_cmd::run(&options), options.diagnostics()),
         Command::Schema { output } => {
             let text =
                 serde_json::to_string_pretty(&taskc_lang::json_schema()).unwrap_or_default() + "\n";

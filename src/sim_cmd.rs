@@ -128,21 +128,63 @@ pub struct DanceOptions {
     /// Rows per subject.
     #[arg(long, default_value_t = 500)]
     pub steps: usize,
+    /// Performances of the dance per subject (1 to 20), each with its own noise and timing:
+    /// `subject_S_take_N.csv`. With 1, the files are `subject_S.csv`.
+    #[arg(long, default_value_t = 1)]
+    pub takes: usize,
+    /// Only this subject (1 or 2); both by default.
+    #[arg(long)]
+    pub subject: Option<usize>,
+    /// Round every value to this many decimals (1 to 17; 4 is a tenth of a millimetre)
+    /// instead of writing the shortest form that reads back bit for bit.
+    #[arg(long)]
+    pub decimals: Option<usize>,
     /// `text` (one path a line) or `json` (`{"files": [...]}`).
     #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
 }
 
-/// `taskc sim dance -o DIR [--seed S] [--steps ROWS]`: one whole-body recording per subject,
-/// `subject_1.csv` and `subject_2.csv`.
+/// `taskc sim dance -o DIR [--seed S] [--steps ROWS] [--takes N] [--subject S] [--decimals D]`:
+/// whole-body recordings of each subject, `subject_1.csv` and `subject_2.csv`, or with
+/// several takes `subject_1_take_1.csv`, ...
 pub fn dance(options: &DanceOptions) -> Result<(), Failure> {
     use taskc_sim::dance;
+    let message = |error: dance::DanceError| Failure::Message(error.to_string());
+    let subjects = dance::subjects();
+    let chosen: Vec<usize> = match options.subject {
+        None => (1..=subjects.len()).collect(),
+        Some(subject) if (1..=subjects.len()).contains(&subject) => vec![subject],
+        Some(subject) => {
+            return Err(
+                format!("--subject is {subject}, but the dance has subjects 1 and 2").into(),
+            );
+        }
+    };
+    if !(1..=dance::MAX_TAKES).contains(&options.takes) {
+        return Err(format!(
+            "--takes is {}, but a subject dances 1 to {} takes",
+            options.takes,
+            dance::MAX_TAKES
+        )
+        .into());
+    }
     let mut files = Vec::new();
-    for (i, subject) in dance::subjects().iter().enumerate() {
-        let data = dance::dance(subject, options.steps, options.seed)
-            .map_err(|error| Failure::Message(error.to_string()))?;
-        let text = dance::to_csv(&data).map_err(|error| Failure::Message(error.to_string()))?;
-        files.push((format!("subject_{}.csv", i + 1), text.into_bytes()));
+    for number in chosen {
+        for take in 1..=options.takes {
+            let performer = subjects[number - 1].take(take).map_err(message)?;
+            let data = dance::dance(&performer, options.steps, options.seed).map_err(message)?;
+            let text = match options.decimals {
+                Some(decimals) => dance::to_csv_rounded(&data, decimals),
+                None => dance::to_csv(&data),
+            }
+            .map_err(message)?;
+            let name = if options.takes == 1 {
+                format!("subject_{number}.csv")
+            } else {
+                format!("subject_{number}_take_{take}.csv")
+            };
+            files.push((name, text.into_bytes()));
+        }
     }
     let is_subject = |name: &str| name.starts_with("subject_") && name.ends_with(".csv");
     taskc_runtime::output::write_folder(&options.output, &files, &is_subject)

@@ -229,6 +229,7 @@ fn the_committed_schema_is_what_taskc_schema_prints() {
         "tasks/valve_joints.toml",
         "tasks/tp_affine.toml",
         "tasks/tp_gmr.toml",
+        "tasks/dance.toml",
         "tasks/pick_place.toml",
     ] {
         let first = std::fs::read_to_string(file).unwrap();

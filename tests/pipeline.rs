@@ -28,6 +28,7 @@ fn compile_snapshots_of_every_bundled_task() {
         "pick_place",
         "tp_affine",
         "tp_gmr",
+        "dance",
     ] {
         for (format, suffix) in [("text", "txt"), ("json", "json")] {
             let path = format!("tasks/{task}.task");
@@ -50,6 +51,7 @@ fn task_and_toml_twins_lower_to_identical_plans() {
         "pick_place",
         "tp_affine",
         "tp_gmr",
+        "dance",
     ] {
         let dsl = taskc(&["compile", &format!("tasks/{task}.task"), "--format", "json"]);
         let toml = taskc(&["compile", &format!("tasks/{task}.toml"), "--format", "json"]);

@@ -5,12 +5,17 @@
 //!
 //! - [`table`]: Table I, the errors, parameter counts and times of every tying factor;
 //! - [`scene_run`]: a skill executed in its scene, and the success rates over situations it
-//!   was not shown.
+//!   was not shown;
+//! - [`sweep`]: model selection over K and alpha, with BIC and the correlation of Eq. 11.
 
 #![forbid(unsafe_code)]
 
 pub mod scene_run;
+pub mod sweep;
 pub mod table;
 
 pub use scene_run::{SceneRun, SuccessRates, run_scene, success_rates};
-pub use table::{EvalError, EvalRow, evaluate, evaluate_alpha, evaluate_with};
+pub use sweep::{SweepEntry, SweepRow, sweep};
+pub use table::{
+    EvalError, EvalRow, Measured, evaluate, evaluate_alpha, evaluate_with, train_and_measure,
+};

@@ -31,6 +31,9 @@ pub struct EvalRow {
     pub success_inside: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub success_beyond: Option<f64>,
+    /// Eq. 11's `M_c` of every frame (`taskc eval --correlation` prints them).
+    #[serde(skip)]
+    pub correlation: Vec<nalgebra::DMatrix<f64>>,
 }
 
 /// The mean squared error of a reproduction against its demonstration, as the author
@@ -119,11 +122,76 @@ pub fn evaluate_alpha(
     trials: usize,
     progress: &mut dyn FnMut(&str),
 ) -> Result<EvalRow, EvalError> {
+    let measured = train_and_measure(plan, program, demonstrations, alpha)?;
+    progress(&format!("alpha {alpha}: trained"));
+    let skill = &measured.skill;
+    let training = plan.with_role(demonstrations, Role::Train)?;
+    let rates = match (&program.scene, trials) {
+        (Some(scene), 1..) => {
+            let training: Vec<&Demonstration> = training.iter().map(|&(_, demo)| demo).collect();
+            let seed = scene.seed();
+            Some(scene_run::success_rates(
+                program,
+                &skill.model,
+                scene,
+                &training,
+                trials,
+                seed,
+                &mut |done| progress(&format!("alpha {alpha}: trial {done} of {}", 2 * trials)),
+            )?)
+        }
+        _ => None,
+    };
+    Ok(EvalRow {
+        alpha,
+        train_mse: measured.train_mse,
+        test_mse: measured.test_mse,
+        cov_params: taskc_runtime::metrics::stored_covariance_parameters(skill.model.emissions()),
+        train_seconds: measured.train_seconds,
+        iterations: measured.iterations(),
+        success_inside: rates.map(|r| r.inside),
+        success_beyond: rates.map(|r| r.beyond),
+        correlation: crate::sweep::correlations(skill),
+    })
+}
+
+/// A skill trained with one setting and measured on both splits.
+#[derive(Clone, Debug)]
+pub struct Measured {
+    /// The skill as `taskc run` would read it back from its model file.
+    pub skill: Skill,
+    pub train_seconds: f64,
+    /// The mean squared error over the training demonstrations, each reproduced from its own
+    /// frames and first state over its own length; NaN without any.
+    pub train_mse: f64,
+    /// The same over the test demonstrations.
+    pub test_mse: f64,
+}
+
+impl Measured {
+    /// EM iterations of the mixture and of Baum-Welch together.
+    pub fn iterations(&self) -> usize {
+        self.skill.mixture_report.iterations
+            + self
+                .skill
+                .hmm_report
+                .as_ref()
+                .map_or(0, |report| report.iterations)
+    }
+}
+
+/// Trains on the training demonstrations with tying factor `alpha` and reproduces every
+/// demonstration of both splits from its own frames and first state over its own length.
+pub fn train_and_measure(
+    plan: &TrainingPlan,
+    program: &Program,
+    demonstrations: &Demonstrations,
+    alpha: f64,
+) -> Result<Measured, EvalError> {
     let started = std::time::Instant::now();
     let skill = skill::train(plan, demonstrations, Some(alpha))?;
     let train_seconds = started.elapsed().as_secs_f64();
     let skill = as_written(plan, &skill)?;
-    progress(&format!("alpha {alpha}: trained"));
     let mut errors = [Vec::new(), Vec::new()];
     let training = plan.with_role(demonstrations, Role::Train)?;
     let testing = plan.with_role(demonstrations, Role::Test)?;
@@ -144,41 +212,11 @@ pub fn evaluate_alpha(
             values.iter().sum::<f64>() / values.len() as f64
         }
     };
-    let rates = match (&program.scene, trials) {
-        (Some(scene), 1..) => {
-            let training: Vec<&Demonstration> = training.iter().map(|&(_, demo)| demo).collect();
-            let seed = scene.seed();
-            Some(scene_run::success_rates(
-                program,
-                &skill.model,
-                scene,
-                &training,
-                trials,
-                seed,
-                &mut |done| progress(&format!("alpha {alpha}: trial {done} of {}", 2 * trials)),
-            )?)
-        }
-        _ => None,
-    };
-    let model = skill.model.emissions();
-    Ok(EvalRow {
-        alpha,
+    Ok(Measured {
+        skill,
+        train_seconds,
         train_mse: mean(&errors[0]),
         test_mse: mean(&errors[1]),
-        cov_params: taskc_runtime::metrics::covariance_parameters(
-            model.frames.len(),
-            model.components(),
-            model.dim(),
-            alpha,
-        ),
-        train_seconds,
-        iterations: skill.mixture_report.iterations
-            + skill
-                .hmm_report
-                .as_ref()
-                .map_or(0, |report| report.iterations),
-        success_inside: rates.map(|r| r.inside),
-        success_beyond: rates.map(|r| r.beyond),
     })
 }
 

@@ -72,6 +72,18 @@ pub enum Termination {
     },
 }
 
+impl Termination {
+    /// The name the model file and the reports use.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Termination::Converged { .. } => "converged",
+            Termination::Decreased { .. } => "decreased",
+            Termination::MaxIterations => "max_iterations",
+            Termination::LostSupport { .. } => "lost_support",
+        }
+    }
+}
+
 /// What training did.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrainingReport {

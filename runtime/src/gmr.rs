@@ -12,6 +12,14 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::gaussian::{Factor, Gaussian, LN_2PI, log_sum_exp, symmetrize};
 
+/// A responsibility below which [`Regression::at`] leaves a component out. Its share of
+/// the mean and of the covariance is then below 1e-18 of the component's own spread and
+/// distance to the mean: far below the rounding of any recorded data. With time as the
+/// input, most components of a long motion are that far from any one instant, and skipping
+/// them makes a step cost a few components instead of all K (D = 94, K = 75: 3 ms a step
+/// with all of them).
+const NEGLIGIBLE: f64 = 1e-18;
+
 /// The regression of `output` on `input` under a mixture, prepared once for many inputs:
 /// each component's input marginal, its gain `Sigma_OI Sigma_II^-1` and its conditional
 /// covariance, which does not depend on the input. [`regress`] is the same computation
@@ -70,6 +78,56 @@ impl Regression {
     /// The regression at input `x`, and the responsibilities `h_i(x)`. Written without a
     /// temporary per component: a reproduction calls it at every step.
     pub fn at(&self, x: &DVector<f64>) -> (Gaussian, Vec<f64>) {
+        let weights = self.responsibilities(x);
+        let dim = self.output_dim();
+        let mut diff = DVector::zeros(x.len());
+        let mut mean = DVector::zeros(dim);
+        let mut second = DMatrix::zeros(dim, dim);
+        let mut conditional = DVector::zeros(dim);
+        for (c, &h) in self.components.iter().zip(&weights) {
+            if h < NEGLIGIBLE {
+                continue;
+            }
+            c.conditional_mean(x, &mut diff, &mut conditional);
+            mean.axpy(h, &conditional, 1.0);
+            // h (Sigma_c + m_c m_c^T), the component's share of the second moment.
+            for (total, value) in second
+                .as_mut_slice()
+                .iter_mut()
+                .zip(c.covariance.as_slice())
+            {
+                *total += h * value;
+            }
+            second.ger(h, &conditional, &conditional, 1.0);
+        }
+        second.ger(-1.0, &mean, &mean, 1.0);
+        (Gaussian::new(mean, symmetrize(second)), weights)
+    }
+
+    /// The mean of [`Regression::at`] alone, and the responsibilities: what a reproduction
+    /// by regression follows, without the D x D covariance that only a tracking controller
+    /// needs.
+    pub fn mean_at(&self, x: &DVector<f64>) -> (DVector<f64>, Vec<f64>) {
+        let weights = self.responsibilities(x);
+        let mut diff = DVector::zeros(x.len());
+        let mut mean = DVector::zeros(self.output_dim());
+        let mut conditional = DVector::zeros(self.output_dim());
+        for (c, &h) in self.components.iter().zip(&weights) {
+            if h < NEGLIGIBLE {
+                continue;
+            }
+            c.conditional_mean(x, &mut diff, &mut conditional);
+            mean.axpy(h, &conditional, 1.0);
+        }
+        (mean, weights)
+    }
+
+    fn output_dim(&self) -> usize {
+        self.components.first().map_or(0, |c| c.output_mean.len())
+    }
+
+    /// `h_i(x)`: the components' input densities times their priors, normalised.
+    fn responsibilities(&self, x: &DVector<f64>) -> Vec<f64> {
         let d_in = x.len();
         let mut diff = DVector::zeros(d_in);
         let mut weights: Vec<f64> = Vec::with_capacity(self.components.len());
@@ -91,29 +149,17 @@ impl Regression {
                 0.0
             };
         }
-        let dim = self.components.first().map_or(0, |c| c.output_mean.len());
-        let mut mean = DVector::zeros(dim);
-        let mut second = DMatrix::zeros(dim, dim);
-        let mut conditional = DVector::zeros(dim);
-        for (c, &h) in self.components.iter().zip(&weights) {
-            diff.copy_from(x);
-            diff -= &c.input_mean;
-            conditional.copy_from(&c.output_mean);
-            conditional.gemv(1.0, &c.gain, &diff, 1.0);
-            mean.axpy(h, &conditional, 1.0);
-            for col in 0..dim {
-                for row in 0..dim {
-                    second[(row, col)] +=
-                        h * (c.covariance[(row, col)] + conditional[row] * conditional[col]);
-                }
-            }
-        }
-        for col in 0..dim {
-            for row in 0..dim {
-                second[(row, col)] -= mean[row] * mean[col];
-            }
-        }
-        (Gaussian::new(mean, symmetrize(second)), weights)
+        weights
+    }
+}
+
+impl Conditional {
+    /// `mu_O + Sigma_OI Sigma_II^-1 (x - mu_I)` into `out`, with `diff` as scratch.
+    fn conditional_mean(&self, x: &DVector<f64>, diff: &mut DVector<f64>, out: &mut DVector<f64>) {
+        diff.copy_from(x);
+        *diff -= &self.input_mean;
+        out.copy_from(&self.output_mean);
+        out.gemv(1.0, &self.gain, diff, 1.0);
     }
 }
 
@@ -189,6 +235,12 @@ mod tests {
         for _ in 0..5 {
             let x = DVector::from_fn(2, |_, _| rng.random_range(-1.0..1.0));
             let (fast, h) = prepared.at(&x);
+            let (mean_only, h_again) = prepared.mean_at(&x);
+            assert_eq!(
+                (&mean_only, &h_again),
+                (&fast.mean, &h),
+                "one mean, two paths"
+            );
             let slow = regress(&priors, &components, &input, &output, &x).unwrap();
             assert!((fast.mean - slow.mean).amax() < 1e-12);
             assert!((fast.covariance - slow.covariance).amax() < 1e-12);

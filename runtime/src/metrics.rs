@@ -3,6 +3,9 @@
 
 use nalgebra::DMatrix;
 
+#[cfg(feature = "learn")]
+use crate::gmm::TpGmm;
+
 /// Parameters of the K covariance matrices in P frames of dimension D (Sec. II-D): semi-tied
 /// (alpha = 1) `P (D^2 + K D)` (one H per frame and K diagonals), otherwise full
 /// `P K D (D + 1) / 2`. A model with 0 < alpha < 1 keeps every full covariance, so it counts
@@ -12,6 +15,48 @@ pub fn covariance_parameters(frames: usize, components: usize, dim: usize, alpha
         frames * (dim * dim + components * dim)
     } else {
         frames * components * dim * (dim + 1) / 2
+    }
+}
+
+/// [`covariance_parameters`] counted from a trained model's own arrays rather than from the
+/// formula: per frame, the entries of `H` and of every diagonal factor when the model is
+/// semi-tied (alpha = 1), else the entries on and above the diagonal of every covariance.
+#[cfg(feature = "learn")]
+pub fn stored_covariance_parameters(model: &TpGmm) -> usize {
+    model
+        .frames
+        .iter()
+        .map(|frame| match &frame.semi_tied {
+            Some(tied) if model.alpha == 1.0 => {
+                tied.h.len() + tied.diagonals.iter().map(|d| d.len()).sum::<usize>()
+            }
+            _ => frame
+                .covariances
+                .iter()
+                .map(|c| c.nrows() * (c.nrows() + 1) / 2)
+                .sum(),
+        })
+        .sum()
+}
+
+/// The mean magnitude of the entries off the diagonal of a correlation matrix ([`correlation_matrix`]),
+/// the one number Fig. 4 is read by: how alike the components' covariances are. NaN
+/// entries (a constant covariance) are left out; NaN when no entry is left.
+pub fn mean_off_diagonal(matrix: &DMatrix<f64>) -> f64 {
+    let mut sum = 0.0;
+    let mut count = 0usize;
+    for i in 0..matrix.nrows() {
+        for j in 0..matrix.ncols() {
+            if i != j && matrix[(i, j)].is_finite() {
+                sum += matrix[(i, j)].abs();
+                count += 1;
+            }
+        }
+    }
+    if count == 0 {
+        f64::NAN
+    } else {
+        sum / count as f64
     }
 }
 
@@ -94,6 +139,37 @@ mod tests {
         // vec(a) = [2, 1, 1, 3], vec(c) = [3, 1, 1, 2]: centred [0.25, -0.75, -0.75, 1.25] and
         // [1.25, -0.75, -0.75, 0.25], correlation (0.3125 + 0.5625 + 0.5625 + 0.3125) / 2.75.
         assert!((m[(0, 2)] - 1.75 / 2.75).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_mean_off_diagonal_magnitude_skips_the_diagonal_and_undefined_entries() {
+        let m = DMatrix::from_row_slice(
+            3,
+            3,
+            &[1.0, -0.5, 0.25, -0.5, 1.0, f64::NAN, 0.25, f64::NAN, 1.0],
+        );
+        assert_eq!(mean_off_diagonal(&m), (0.5 + 0.25 + 0.5 + 0.25) / 4.0);
+        assert!(mean_off_diagonal(&DMatrix::identity(1, 1)).is_nan());
+    }
+
+    #[test]
+    fn bic_by_hand_on_a_one_dimensional_gaussian() {
+        // Four points 0, 1, 2, 3: a single Gaussian's maximum-likelihood mean 1.5 and
+        // variance 1.25; ln L = -N/2 (ln(2 pi sigma^2) + 1), and 2 parameters (no prior is
+        // free with K = 1, one mean, one variance).
+        let points = [0.0f64, 1.0, 2.0, 3.0];
+        let variance = 1.25;
+        let log_likelihood: f64 = points
+            .iter()
+            .map(|x| {
+                -0.5 * (2.0 * std::f64::consts::PI * variance).ln()
+                    - (x - 1.5).powi(2) / (2.0 * variance)
+            })
+            .sum();
+        let closed = -2.0 * (-2.0 * ((2.0 * std::f64::consts::PI * 1.25).ln() + 1.0));
+        assert_eq!(model_parameters(1, 1, 1, 0.0), 2);
+        let by_hand = closed + 2.0 * 4f64.ln();
+        assert!((bic(log_likelihood, 4, 2) - by_hand).abs() < 1e-12);
     }
 
     #[test]

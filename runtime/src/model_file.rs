@@ -177,15 +177,16 @@ fn vector(values: &[f64], len: usize, what: &str) -> Result<DVector<f64>, ModelF
 
 impl ReportFile {
     fn from_report(report: &TrainingReport) -> ReportFile {
-        let (termination, change, component) = match report.termination {
-            Termination::Converged { change } => ("converged", Some(change), None),
-            Termination::Decreased { change } => ("decreased", Some(change), None),
-            Termination::MaxIterations => ("max_iterations", None, None),
-            Termination::LostSupport { component } => ("lost_support", None, Some(component)),
+        let (change, component) = match report.termination {
+            Termination::Converged { change } | Termination::Decreased { change } => {
+                (Some(change), None)
+            }
+            Termination::MaxIterations => (None, None),
+            Termination::LostSupport { component } => (None, Some(component)),
         };
         ReportFile {
             iterations: report.iterations,
-            termination: termination.to_string(),
+            termination: report.termination.name().to_string(),
             change,
             component,
             log_likelihood: report.log_likelihood.clone(),

@@ -41,6 +41,36 @@ pub fn transformed(
     j: usize,
     frame: &Frame,
 ) -> Gaussian {
+    transformed_by(
+        model,
+        layout,
+        component,
+        j,
+        frame,
+        &FrameMatrix::of(frame, layout),
+    )
+}
+
+/// A frame's dense `A` for a layout, built once for all the components it maps; `None` when
+/// it is the identity, whose covariances need no product (a whole-body model of K = 75,
+/// D = 94 would spend 15 ms on `I Sigma I`).
+struct FrameMatrix(Option<DMatrix<f64>>);
+
+impl FrameMatrix {
+    fn of(frame: &Frame, layout: &Layout) -> FrameMatrix {
+        let a = frame.a_matrix(layout);
+        FrameMatrix((!a.is_identity(0.0)).then_some(a))
+    }
+}
+
+fn transformed_by(
+    model: &TpGmm,
+    layout: &Layout,
+    component: usize,
+    j: usize,
+    frame: &Frame,
+    a: &FrameMatrix,
+) -> Gaussian {
     let local = &model.frames[j];
     let mut mean = local.means[component].clone();
     frame.to_global(
@@ -48,8 +78,10 @@ pub fn transformed(
         local.means[component].as_slice(),
         mean.as_mut_slice(),
     );
-    let a = frame.a_matrix(layout);
-    let covariance = symmetrize(&a * &local.covariances[component] * a.transpose());
+    let covariance = match &a.0 {
+        Some(a) => symmetrize(a * &local.covariances[component] * a.transpose()),
+        None => symmetrize(local.covariances[component].clone()),
+    };
     Gaussian::new(mean, covariance)
 }
 
@@ -67,12 +99,14 @@ pub fn product(a: &Gaussian, b: &Gaussian) -> Option<Gaussian> {
 /// Every component adapted to `frames` (one per model frame, in order): the Gaussians
 /// `N(mu~_i, Sigma~_i)` of Eq. 14.
 pub fn adapt(model: &TpGmm, layout: &Layout, frames: &[Frame]) -> Result<Vec<Gaussian>, PogError> {
+    let matrices: Vec<FrameMatrix> = frames.iter().map(|f| FrameMatrix::of(f, layout)).collect();
     (0..model.components())
         .map(|i| {
             let mut gaussians = frames
                 .iter()
+                .zip(&matrices)
                 .enumerate()
-                .map(|(j, frame)| transformed(model, layout, i, j, frame));
+                .map(|(j, (frame, a))| transformed_by(model, layout, i, j, frame, a));
             let first = gaussians.next().ok_or(PogError { component: i + 1 })?;
             gaussians.try_fold(first, |acc, next| {
                 product(&acc, &next).ok_or(PogError { component: i + 1 })

@@ -598,21 +598,31 @@ fn regress_inputs(
     let k = model.components();
     let mut occupancy = DMatrix::zeros(k, horizon);
     let mut states = Vec::with_capacity(horizon);
-    let mut targets = Vec::with_capacity(horizon);
+    let mut targets = Vec::new();
+    let mut means = Vec::with_capacity(horizon);
     let mut x = DVector::zeros(inputs.len());
+    let tracking = program.controller.reproduce == Reproduce::GmrLqt;
     for t in 0..horizon {
         for (value, &i) in x.iter_mut().zip(&inputs) {
             *value = first[i] + t as f64 * spec.dt;
         }
         let regression = &regressions[if adapted.constant { 0 } else { t }];
-        let (gaussian, responsibilities) = regression.at(&x);
+        // Only a tracking controller needs the regression's covariance.
+        let responsibilities = if tracking {
+            let (gaussian, responsibilities) = regression.at(&x);
+            targets.push(gaussian);
+            responsibilities
+        } else {
+            let (mean, responsibilities) = regression.mean_at(&x);
+            means.push(mean);
+            responsibilities
+        };
         states.push(crate::hsmm::argmax(&responsibilities));
         occupancy.column_mut(t).copy_from_slice(&responsibilities);
-        targets.push(gaussian);
     }
     let plan = StatePlan { states, occupancy };
     let outputs_of = Outputs::of(program);
-    if program.controller.reproduce == Reproduce::GmrLqt {
+    if tracking {
         // One target per step: the regression at that step, from the observed state.
         let full: Vec<Gaussian> = targets.iter().map(|g| embed(g, &outputs, spec)).collect();
         let tracked = track(
@@ -633,10 +643,8 @@ fn regress_inputs(
     // The regression's means, with rates by differences, quaternions brought to unit norm.
     let m = outputs.len();
     let mut controlled = DMatrix::zeros(2 * m, horizon);
-    for (t, gaussian) in targets.iter().enumerate() {
-        controlled
-            .view_mut((0, t), (m, 1))
-            .copy_from(&gaussian.mean);
+    for (t, mean) in means.iter().enumerate() {
+        controlled.view_mut((0, t), (m, 1)).copy_from(mean);
     }
     for c in 0..m {
         let series: Vec<f64> = (0..horizon).map(|t| controlled[(c, t)]).collect();
@@ -648,7 +656,6 @@ fn regress_inputs(
         }
     }
     crate::lqt::renormalise_quaternions(&outputs_of.layout, &mut controlled);
-    let means = targets.into_iter().map(|g| g.mean).collect();
     Ok(Reproduction {
         states: outputs_of.with_inputs(program, &controlled, first),
         plan,

@@ -273,6 +273,38 @@ impl Subject {
     }
 }
 
+/// The most takes [`Subject::take`] gives a subject.
+pub const MAX_TAKES: usize = 20;
+
+/// How much a take's timing differs from the next (seconds of lead in the middle of the
+/// dance): a person repeating a dance keeps its moves but not its timing, by a tenth of a
+/// second or so.
+pub const TAKE_LEAD: f64 = 0.1;
+
+impl Subject {
+    /// The subject's `take`-th performance (1-based) of the same dance: take 1 is the subject
+    /// itself; take n has its own noise (its name differs) and is ahead of or behind take 1
+    /// by `TAKE_LEAD` times `1, -1, 2, -2, ...` in the middle of the dance. Start, end, body
+    /// and tempo stay those of the subject, so every take has the same time stamps.
+    pub fn take(&self, take: usize) -> Result<Subject, DanceError> {
+        if !(1..=MAX_TAKES).contains(&take) {
+            return Err(DanceError::Take(take));
+        }
+        if take == 1 {
+            return Ok(self.clone());
+        }
+        let step = (take / 2) as f64;
+        let sign = if take.is_multiple_of(2) { 1.0 } else { -1.0 };
+        let subject = Subject {
+            name: format!("{} take {take}", self.name),
+            lead: self.lead + sign * step * TAKE_LEAD,
+            ..self.clone()
+        };
+        subject.validate()?;
+        Ok(subject)
+    }
+}
+
 /// The two subjects of the paper's recording: [`Subject::first`] and [`Subject::second`].
 pub fn subjects() -> [Subject; 2] {
     [Subject::first(), Subject::second()]
@@ -301,6 +333,12 @@ pub enum DanceError {
     /// A subject with `lead: 5.0`.
     #[error("subject `{subject}`: the lead must be at most {MAX_LEAD} s either way, not {value}")]
     Lead { subject: String, value: f64 },
+    /// `Subject::first().take(0)`
+    #[error("a take is numbered from 1 to {MAX_TAKES}, not {0}")]
+    Take(usize),
+    /// `to_csv_rounded(&data, 0)`
+    #[error("a dance is written with 1 to 17 decimals, not {0}")]
+    Decimals(usize),
     /// `write_csv` of a matrix with 3 rows.
     #[error("a dance has {ROWS} rows (time, then x, y, z of {JOINTS} joints), not {0}")]
     Rows(usize),
@@ -384,6 +422,34 @@ pub fn write_csv(path: &Path, data: &DMatrix<f64>) -> Result<(), DanceError> {
 
 /// A dance as the text [`write_csv`] writes.
 pub fn to_csv(data: &DMatrix<f64>) -> Result<String, DanceError> {
+    write_text(data, &|value, text| text.push_str(&value.to_string()))
+}
+
+/// [`to_csv`] with every value rounded to `decimals` places (1 to 17): 4 places are a tenth
+/// of a millimetre, a tenth of the noise, and make the file less than half as long.
+pub fn to_csv_rounded(data: &DMatrix<f64>, decimals: usize) -> Result<String, DanceError> {
+    if !(1..=17).contains(&decimals) {
+        return Err(DanceError::Decimals(decimals));
+    }
+    write_text(data, &|value, text| {
+        let written = format!("{value:.decimals$}");
+        // `-0.0000` reads back as 0; writing it so keeps one spelling per value.
+        if written
+            .trim_start_matches('-')
+            .bytes()
+            .all(|b| b == b'0' || b == b'.')
+        {
+            text.push_str(&written.replace('-', ""));
+        } else {
+            text.push_str(&written);
+        }
+    })
+}
+
+fn write_text(
+    data: &DMatrix<f64>,
+    write_value: &dyn Fn(f64, &mut String),
+) -> Result<String, DanceError> {
     if data.nrows() != ROWS {
         return Err(DanceError::Rows(data.nrows()));
     }
@@ -398,7 +464,7 @@ pub fn to_csv(data: &DMatrix<f64>) -> Result<String, DanceError> {
             if row > 0 {
                 text.push(',');
             }
-            text.push_str(&value.to_string());
+            write_value(value, &mut text);
         }
         text.push('\n');
     }

@@ -346,3 +346,56 @@ fn generating_the_papers_500_steps_is_quick() {
     // Generous, for unoptimised test builds on a busy machine.
     assert!(elapsed.as_secs_f64() < 2.0, "{elapsed:?}");
 }
+
+#[test]
+fn takes_repeat_the_dance_with_their_own_noise_and_timing() {
+    let subject = Subject::first();
+    assert_eq!(subject.take(1).unwrap(), subject);
+    let second = subject.take(2).unwrap();
+    let third = subject.take(3).unwrap();
+    assert!((second.lead - subject.lead - dance::TAKE_LEAD).abs() < 1e-15);
+    assert!((third.lead - subject.lead + dance::TAKE_LEAD).abs() < 1e-15);
+    let one = dance(&subject, STEPS, 0).unwrap();
+    let two = dance(&second, STEPS, 0).unwrap();
+    // Same body and tempo: the same time stamps and start; a different middle.
+    assert_eq!(one.row(0), two.row(0));
+    let exact = |s: &Subject| dance_exact(s, STEPS, 0).unwrap();
+    assert_eq!(exact(&subject).column(0), exact(&second).column(0));
+    let middle = STEPS / 2;
+    let apart = (one.column(middle) - two.column(middle)).norm();
+    assert!(apart > 0.01, "the takes differ in the middle by {apart} m");
+    // The same moves: every coordinate of one take correlates with the other's.
+    let row = |data: &DMatrix<f64>, r: usize| data.row(r).iter().copied().collect::<Vec<_>>();
+    let mean: f64 = (1..ROWS)
+        .map(|r| correlation(&row(&one, r), &row(&two, r)))
+        .sum::<f64>()
+        / (ROWS - 1) as f64;
+    assert!(
+        mean > 0.5,
+        "the takes' coordinates correlate by {mean} on average"
+    );
+    assert!(matches!(subject.take(0), Err(DanceError::Take(0))));
+    assert!(matches!(
+        subject.take(dance::MAX_TAKES + 1),
+        Err(DanceError::Take(_))
+    ));
+}
+
+#[test]
+fn a_rounded_csv_reads_back_within_half_its_last_decimal() {
+    let data = dance(&Subject::first(), 50, 1).unwrap();
+    let text = dance::to_csv_rounded(&data, 4).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next().unwrap(), column_names().join(","));
+    for (step, line) in lines.enumerate() {
+        for (row, value) in line.split(',').enumerate() {
+            assert_ne!(value, "-0.0000", "one spelling of zero");
+            let read: f64 = value.parse().unwrap();
+            assert!((read - data[(row, step)]).abs() <= 0.5e-4 + 1e-12);
+        }
+    }
+    assert!(matches!(
+        dance::to_csv_rounded(&data, 0),
+        Err(DanceError::Decimals(0))
+    ));
+}
