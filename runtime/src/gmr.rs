@@ -108,18 +108,33 @@ impl Regression {
     /// by regression follows, without the D x D covariance that only a tracking controller
     /// needs.
     pub fn mean_at(&self, x: &DVector<f64>) -> (DVector<f64>, Vec<f64>) {
-        let weights = self.responsibilities(x);
-        let mut diff = DVector::zeros(x.len());
+        let mut weights = Vec::with_capacity(self.components.len());
         let mut mean = DVector::zeros(self.output_dim());
-        let mut conditional = DVector::zeros(self.output_dim());
-        for (c, &h) in self.components.iter().zip(&weights) {
+        self.mean_into(x.as_slice(), &mut weights, mean.as_mut_slice());
+        (mean, weights)
+    }
+
+    /// [`Regression::mean_at`] into buffers the caller keeps between steps, so that a
+    /// reproduction allocates nothing per step: `weights` is refilled with the
+    /// responsibilities and `mean` (the output's length) overwritten.
+    pub fn mean_into(&self, x: &[f64], weights: &mut Vec<f64>, mean: &mut [f64]) {
+        self.fill_responsibilities(x, weights);
+        mean.fill(0.0);
+        for (c, &h) in self.components.iter().zip(weights.iter()) {
             if h < NEGLIGIBLE {
                 continue;
             }
-            c.conditional_mean(x, &mut diff, &mut conditional);
-            mean.axpy(h, &conditional, 1.0);
+            // h (mu_O + Sigma_OI Sigma_II^-1 (x - mu_I)), column by column of the gain.
+            for (out, value) in mean.iter_mut().zip(c.output_mean.iter()) {
+                *out += h * value;
+            }
+            for (s, gain) in c.gain.column_iter().enumerate() {
+                let step = h * (x[s] - c.input_mean[s]);
+                for (out, g) in mean.iter_mut().zip(gain.iter()) {
+                    *out += step * g;
+                }
+            }
         }
-        (mean, weights)
     }
 
     fn output_dim(&self) -> usize {
@@ -128,20 +143,26 @@ impl Regression {
 
     /// `h_i(x)`: the components' input densities times their priors, normalised.
     fn responsibilities(&self, x: &DVector<f64>) -> Vec<f64> {
-        let d_in = x.len();
-        let mut diff = DVector::zeros(d_in);
-        let mut weights: Vec<f64> = Vec::with_capacity(self.components.len());
+        let mut weights = Vec::with_capacity(self.components.len());
+        self.fill_responsibilities(x.as_slice(), &mut weights);
+        weights
+    }
+
+    fn fill_responsibilities(&self, x: &[f64], weights: &mut Vec<f64>) {
+        weights.clear();
         for c in &self.components {
-            diff.copy_from(x);
-            diff -= &c.input_mean;
             let mut distance = 0.0;
-            for r in 0..d_in {
-                let row: f64 = (0..d_in).map(|s| c.input_precision[(r, s)] * diff[s]).sum();
-                distance += diff[r] * row;
+            for (r, x_r) in x.iter().enumerate() {
+                let row: f64 = x
+                    .iter()
+                    .enumerate()
+                    .map(|(s, x_s)| c.input_precision[(r, s)] * (x_s - c.input_mean[s]))
+                    .sum();
+                distance += (x_r - c.input_mean[r]) * row;
             }
             weights.push(c.log_weight - 0.5 * distance);
         }
-        let total = log_sum_exp(&weights);
+        let total = log_sum_exp(weights);
         for w in weights.iter_mut() {
             *w = if total.is_finite() {
                 (*w - total).exp()
@@ -149,7 +170,6 @@ impl Regression {
                 0.0
             };
         }
-        weights
     }
 }
 
@@ -236,9 +256,10 @@ mod tests {
             let x = DVector::from_fn(2, |_, _| rng.random_range(-1.0..1.0));
             let (fast, h) = prepared.at(&x);
             let (mean_only, h_again) = prepared.mean_at(&x);
-            assert_eq!(
-                (&mean_only, &h_again),
-                (&fast.mean, &h),
+            // The same sums in another order: equal to the last bits.
+            assert_eq!(h_again, h);
+            assert!(
+                (&mean_only - &fast.mean).amax() < 1e-14,
                 "one mean, two paths"
             );
             let slow = regress(&priors, &components, &input, &output, &x).unwrap();

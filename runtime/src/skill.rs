@@ -599,7 +599,10 @@ fn regress_inputs(
     let mut occupancy = DMatrix::zeros(k, horizon);
     let mut states = Vec::with_capacity(horizon);
     let mut targets = Vec::new();
-    let mut means = Vec::with_capacity(horizon);
+    let m = outputs.len();
+    // The regression's means, then their rates by differences (below).
+    let mut controlled = DMatrix::zeros(2 * m, horizon);
+    let mut responsibilities = Vec::with_capacity(k);
     let mut x = DVector::zeros(inputs.len());
     let tracking = program.controller.reproduce == Reproduce::GmrLqt;
     for t in 0..horizon {
@@ -608,15 +611,14 @@ fn regress_inputs(
         }
         let regression = &regressions[if adapted.constant { 0 } else { t }];
         // Only a tracking controller needs the regression's covariance.
-        let responsibilities = if tracking {
-            let (gaussian, responsibilities) = regression.at(&x);
+        if tracking {
+            let (gaussian, weights) = regression.at(&x);
             targets.push(gaussian);
-            responsibilities
+            responsibilities = weights;
         } else {
-            let (mean, responsibilities) = regression.mean_at(&x);
-            means.push(mean);
-            responsibilities
-        };
+            let mean = &mut controlled.as_mut_slice()[2 * m * t..2 * m * t + m];
+            regression.mean_into(x.as_slice(), &mut responsibilities, mean);
+        }
         states.push(crate::hsmm::argmax(&responsibilities));
         occupancy.column_mut(t).copy_from_slice(&responsibilities);
     }
@@ -640,12 +642,10 @@ fn regress_inputs(
             observed: 1,
         });
     }
-    // The regression's means, with rates by differences, quaternions brought to unit norm.
-    let m = outputs.len();
-    let mut controlled = DMatrix::zeros(2 * m, horizon);
-    for (t, mean) in means.iter().enumerate() {
-        controlled.view_mut((0, t), (m, 1)).copy_from(mean);
-    }
+    let means: Vec<DVector<f64>> = (0..horizon)
+        .map(|t| DVector::from_column_slice(&controlled.as_slice()[2 * m * t..2 * m * t + m]))
+        .collect();
+    // The means' rates by differences, quaternions brought to unit norm.
     for c in 0..m {
         let series: Vec<f64> = (0..horizon).map(|t| controlled[(c, t)]).collect();
         for (t, rate) in crate::data::differentiate(&series, spec.dt)
