@@ -17,19 +17,22 @@ fn snapshot(name: &str, value: &str) {
     });
 }
 
+/// Every bundled task, by the stem of its `.task` and `.toml` files.
+const BUNDLED: [&str; 7] = [
+    "valve",
+    "valve_sim",
+    "valve_joints",
+    "pick_place",
+    "tp_affine",
+    "tp_gmr",
+    "dance",
+];
+
 /// What `taskc compile` says of every bundled task, in both forms: the plan, or the
 /// diagnostics of a task whose data are not bundled yet.
 #[test]
 fn compile_snapshots_of_every_bundled_task() {
-    for task in [
-        "valve",
-        "valve_sim",
-        "valve_joints",
-        "pick_place",
-        "tp_affine",
-        "tp_gmr",
-        "dance",
-    ] {
+    for task in BUNDLED {
         for (format, suffix) in [("text", "txt"), ("json", "json")] {
             let path = format!("tasks/{task}.task");
             let output = taskc(&["compile", &path, "--format", format]);
@@ -44,15 +47,7 @@ fn compile_snapshots_of_every_bundled_task() {
 
 #[test]
 fn task_and_toml_twins_lower_to_identical_plans() {
-    for task in [
-        "valve",
-        "valve_sim",
-        "valve_joints",
-        "pick_place",
-        "tp_affine",
-        "tp_gmr",
-        "dance",
-    ] {
+    for task in BUNDLED {
         let dsl = taskc(&["compile", &format!("tasks/{task}.task"), "--format", "json"]);
         let toml = taskc(&["compile", &format!("tasks/{task}.toml"), "--format", "json"]);
         assert_eq!(dsl.status.code(), toml.status.code(), "{task}");
