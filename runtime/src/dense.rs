@@ -116,6 +116,69 @@ pub fn cholesky(a: &DMatrix<f64>) -> Option<DMatrix<f64>> {
         .then_some(factor)
 }
 
+/// Cholesky factorisations of many symmetric positive definite matrices of one size, one
+/// after the other in one buffer. The semi-tied update factorises D matrices of size D per
+/// sweep (Eq. 5); at the whole-body size (D = 94) a fresh matrix and scratch for each cost
+/// as much as the factorisation.
+pub struct Factoriser {
+    factor: DMatrix<f64>,
+    memory: faer::dyn_stack::MemBuffer,
+}
+
+impl Factoriser {
+    pub fn new(n: usize) -> Factoriser {
+        Factoriser {
+            factor: DMatrix::zeros(n, n),
+            memory: faer::dyn_stack::MemBuffer::new(cholesky_in_place_scratch::<f64>(
+                n,
+                Par::Seq,
+                Default::default(),
+            )),
+        }
+    }
+
+    /// Factorises the matrix whose lower triangle is `packed`, column by column (column c
+    /// holds rows c to n - 1). False when it is not positive definite.
+    pub fn factorise_packed(&mut self, packed: &[f64]) -> bool {
+        let n = self.factor.nrows();
+        debug_assert_eq!(packed.len(), n * (n + 1) / 2);
+        // Only the lower triangle is read by the factorisation and the solves, so the
+        // upper one may keep the last matrix's values.
+        let mut at = 0;
+        for (c, column) in self.factor.as_mut_slice().chunks_exact_mut(n).enumerate() {
+            column[c..].copy_from_slice(&packed[at..at + n - c]);
+            at += n - c;
+        }
+        let stack = faer::dyn_stack::MemStack::new(&mut self.memory);
+        let factored = cholesky_in_place(
+            view_mut(&mut self.factor),
+            Default::default(),
+            Par::Seq,
+            stack,
+            Default::default(),
+        );
+        factored.is_ok()
+            && self
+                .factor
+                .diagonal()
+                .iter()
+                .all(|d| *d > 0.0 && d.is_finite())
+    }
+
+    /// Solves `A x = rhs` for the matrix last factorised, into `rhs`.
+    pub fn solve(&self, rhs: &mut [f64]) {
+        let n = rhs.len();
+        let l = view(&self.factor);
+        let mut x = MatMut::from_column_major_slice_mut(rhs, n, 1);
+        faer::linalg::triangular_solve::solve_lower_triangular_in_place(l, x.as_mut(), Par::Seq);
+        faer::linalg::triangular_solve::solve_upper_triangular_in_place(
+            l.transpose(),
+            x.as_mut(),
+            Par::Seq,
+        );
+    }
+}
+
 /// The inverse of a lower triangular matrix with a non-zero diagonal.
 pub fn invert_lower(l: &DMatrix<f64>) -> DMatrix<f64> {
     let n = l.nrows();
@@ -315,6 +378,35 @@ mod tests {
         }
         let indefinite = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
         assert!(cholesky(&indefinite).is_none());
+    }
+
+    #[test]
+    fn a_reused_factoriser_solves_like_nalgebra() {
+        // Three matrices through each buffer, so that a stale upper triangle would show.
+        let mut rng = ChaCha8Rng::seed_from_u64(15);
+        for n in [1, 5, 40, 94] {
+            let mut factoriser = Factoriser::new(n);
+            for _ in 0..3 {
+                let a = random_spd(n, &mut rng);
+                let packed: Vec<f64> = (0..n)
+                    .flat_map(|c| (c..n).map(move |r| (r, c)))
+                    .map(|(r, c)| a[(r, c)])
+                    .collect();
+                assert!(factoriser.factorise_packed(&packed));
+                let b = DVector::from_fn(n, |_, _| rng.random_range(-1.0..1.0));
+                let expected = a.clone().cholesky().unwrap().solve(&b);
+                let mut x = b.as_slice().to_vec();
+                factoriser.solve(&mut x);
+                for i in 0..n {
+                    assert!(
+                        (x[i] - expected[i]).abs() < 1e-9 * expected.amax().max(1.0),
+                        "{n}"
+                    );
+                }
+            }
+        }
+        // [[1, 2], [2, 1]] is indefinite.
+        assert!(!Factoriser::new(2).factorise_packed(&[1.0, 2.0, 1.0]));
     }
 
     #[test]

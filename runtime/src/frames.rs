@@ -391,6 +391,15 @@ impl Frame {
             .collect()
     }
 
+    /// Whether the frame maps every datapoint of `layout` to itself: `A` is exactly the
+    /// identity and `b` exactly zero, so that `A x + b` is `x` to the bit.
+    pub fn is_identity(&self, layout: &Layout) -> bool {
+        let zero = vec![0.0; layout.dim()];
+        let mut offset = vec![f64::NAN; layout.dim()];
+        self.to_global(layout, &zero, &mut offset);
+        offset.iter().all(|b| *b == 0.0) && self.a_matrix(layout).is_identity(0.0)
+    }
+
     /// `A` of Eq. 20 for `layout`.
     pub fn a_matrix(&self, layout: &Layout) -> DMatrix<f64> {
         let dim = layout.dim();

@@ -13,9 +13,19 @@ pub fn log_sum_exp(values: &[f64]) -> f64 {
     if max == f64::NEG_INFINITY || !max.is_finite() {
         return max;
     }
-    let sum: f64 = values.iter().map(|value| (value - max).exp()).sum();
+    // Terms whose exponential rounds to zero are skipped: the sum is the same to the bit,
+    // and a mixture's far components cost no `exp`.
+    let sum: f64 = values
+        .iter()
+        .filter(|&&value| value - max > EXP_UNDERFLOW)
+        .map(|value| (value - max).exp())
+        .sum();
     max + sum.ln()
 }
+
+/// Below this, `exp` rounds to zero in double precision (the smallest subnormal is
+/// `e^-744.4`).
+pub const EXP_UNDERFLOW: f64 = -746.0;
 
 /// The Cholesky factor `L` of a covariance (`Sigma = L L^T`) with its log-determinant.
 #[derive(Clone, Debug)]
@@ -133,11 +143,18 @@ impl Gaussian {
 /// `(M + M^T) / 2`: removes the rounding asymmetry products leave in a covariance.
 pub fn symmetrize(mut matrix: DMatrix<f64>) -> DMatrix<f64> {
     let n = matrix.nrows();
-    for c in 0..n {
-        for r in c + 1..n {
-            let mean = (matrix[(r, c)] + matrix[(c, r)]) * 0.5;
-            matrix[(r, c)] = mean;
-            matrix[(c, r)] = mean;
+    // Tile by tile, so that the entries read across the columns stay in the cache: row by
+    // row over a 94 x 94 covariance, each would be a new cache line.
+    const TILE: usize = 16;
+    for c0 in (0..n).step_by(TILE) {
+        for r0 in (c0..n).step_by(TILE) {
+            for c in c0..(c0 + TILE).min(n) {
+                for r in r0.max(c + 1)..(r0 + TILE).min(n) {
+                    let mean = (matrix[(r, c)] + matrix[(c, r)]) * 0.5;
+                    matrix[(r, c)] = mean;
+                    matrix[(c, r)] = mean;
+                }
+            }
         }
     }
     matrix
@@ -153,6 +170,16 @@ pub(crate) mod tests {
     pub fn random_spd(dim: usize, rng: &mut ChaCha8Rng) -> DMatrix<f64> {
         let m = DMatrix::from_fn(dim, dim, |_, _| rng.random_range(-1.0..1.0));
         &m * m.transpose() + DMatrix::identity(dim, dim) * 0.5
+    }
+
+    #[test]
+    fn symmetrize_is_the_mean_with_the_transpose_across_tiles() {
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        for n in [1, 2, 15, 16, 17, 33, 94] {
+            let a = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+            let expected = (&a + a.transpose()) * 0.5;
+            assert_eq!(symmetrize(a), expected, "{n}");
+        }
     }
 
     #[test]

@@ -10,7 +10,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::gaussian::{Factor, Gaussian, LN_2PI, log_sum_exp, symmetrize};
+use crate::gaussian::{EXP_UNDERFLOW, Factor, Gaussian, LN_2PI, log_sum_exp, symmetrize};
 
 /// A responsibility below which [`Regression::at`] leaves a component out. Its share of
 /// the mean and of the covariance is then below 1e-18 of the component's own spread and
@@ -38,7 +38,8 @@ struct Conditional {
     log_weight: f64,
     output_mean: DVector<f64>,
     gain: DMatrix<f64>,
-    covariance: DMatrix<f64>,
+    /// `Sigma_OO - Sigma_OI Sigma_II^-1 Sigma_IO`, unless prepared for means only.
+    covariance: Option<DMatrix<f64>>,
 }
 
 impl Regression {
@@ -49,25 +50,68 @@ impl Regression {
         input: &[usize],
         output: &[usize],
     ) -> Result<Regression, usize> {
-        let mut conditionals = Vec::with_capacity(components.len());
-        for (i, (component, prior)) in components.iter().zip(priors).enumerate() {
-            let marginal = component.marginal(input);
-            let factor = Factor::new(marginal.covariance).ok_or(i + 1)?;
-            let cross = DMatrix::from_fn(input.len(), output.len(), |r, c| {
-                component.covariance[(input[r], output[c])]
-            });
+        let component = |i: usize| (&components[i].mean, &components[i].covariance);
+        Regression::prepare(priors, component, input, output, true)
+    }
+
+    /// [`Regression::new`] for [`Regression::mean_into`] alone: without the conditional
+    /// covariances, which at D = 94 cost more to prepare than 500 steps of means.
+    pub fn means_only(
+        priors: &[f64],
+        components: &[Gaussian],
+        input: &[usize],
+        output: &[usize],
+    ) -> Result<Regression, usize> {
+        let component = |i: usize| (&components[i].mean, &components[i].covariance);
+        Regression::prepare(priors, component, input, output, false)
+    }
+
+    /// [`Regression::means_only`] from means and covariances held apart, as a model's
+    /// frame holds them: a model seen through an identity frame needs no copy of them.
+    pub fn means_only_of(
+        priors: &[f64],
+        means: &[DVector<f64>],
+        covariances: &[DMatrix<f64>],
+        input: &[usize],
+        output: &[usize],
+    ) -> Result<Regression, usize> {
+        let component = |i: usize| (&means[i], &covariances[i]);
+        Regression::prepare(priors, component, input, output, false)
+    }
+
+    /// The conditionals of the components `component(0) ..`, one per prior, each a mean and
+    /// a covariance.
+    fn prepare<'a>(
+        priors: &[f64],
+        component: impl Fn(usize) -> (&'a DVector<f64>, &'a DMatrix<f64>),
+        input: &[usize],
+        output: &[usize],
+        with_covariance: bool,
+    ) -> Result<Regression, usize> {
+        let mut conditionals = Vec::with_capacity(priors.len());
+        for (i, prior) in priors.iter().enumerate() {
+            let (mean, covariance) = component(i);
+            let block = |rows: &[usize], columns: &[usize]| {
+                DMatrix::from_fn(rows.len(), columns.len(), |r, c| {
+                    covariance[(rows[r], columns[c])]
+                })
+            };
+            let factor = Factor::new(block(input, input)).ok_or(i + 1)?;
+            let cross = block(input, output);
             // Sigma_II^-1 Sigma_IO, whose transpose is the gain Sigma_OI Sigma_II^-1.
             let solved = factor.solve_matrix(&cross);
-            let output_block = component.marginal(output);
-            let covariance = symmetrize(&output_block.covariance - solved.transpose() * &cross);
+            let conditional_covariance = with_covariance
+                .then(|| symmetrize(block(output, output) - solved.transpose() * &cross));
             let log_weight = prior.ln() - 0.5 * (input.len() as f64 * LN_2PI + factor.log_det());
+            let pick =
+                |dims: &[usize]| DVector::from_iterator(dims.len(), dims.iter().map(|&d| mean[d]));
             conditionals.push(Conditional {
-                input_mean: marginal.mean,
+                input_mean: pick(input),
                 input_precision: symmetrize(factor.inverse()),
                 log_weight,
-                output_mean: output_block.mean,
+                output_mean: pick(output),
                 gain: solved.transpose(),
-                covariance,
+                covariance: conditional_covariance,
             });
         }
         Ok(Regression {
@@ -77,6 +121,9 @@ impl Regression {
 
     /// The regression at input `x`, and the responsibilities `h_i(x)`. Written without a
     /// temporary per component: a reproduction calls it at every step.
+    ///
+    /// # Panics
+    /// When prepared by [`Regression::means_only`].
     pub fn at(&self, x: &DVector<f64>) -> (Gaussian, Vec<f64>) {
         let weights = self.responsibilities(x);
         let dim = self.output_dim();
@@ -91,11 +138,11 @@ impl Regression {
             c.conditional_mean(x, &mut diff, &mut conditional);
             mean.axpy(h, &conditional, 1.0);
             // h (Sigma_c + m_c m_c^T), the component's share of the second moment.
-            for (total, value) in second
-                .as_mut_slice()
-                .iter_mut()
-                .zip(c.covariance.as_slice())
-            {
+            let covariance = c
+                .covariance
+                .as_ref()
+                .expect("a regression with covariances prepared by Regression::new");
+            for (total, value) in second.as_mut_slice().iter_mut().zip(covariance.as_slice()) {
                 *total += h * value;
             }
             second.ger(h, &conditional, &conditional, 1.0);
@@ -124,14 +171,30 @@ impl Regression {
             if h < NEGLIGIBLE {
                 continue;
             }
-            // h (mu_O + Sigma_OI Sigma_II^-1 (x - mu_I)), column by column of the gain.
-            for (out, value) in mean.iter_mut().zip(c.output_mean.iter()) {
-                *out += h * value;
+            // h (mu_O + Sigma_OI Sigma_II^-1 (x - mu_I)), column by column of the gain, the
+            // first column in the same pass as the mean.
+            // Every slice is cut to the output's length first, so that the loops carry no
+            // bounds checks and vectorise.
+            let dim = mean.len();
+            let output_mean = &c.output_mean.as_slice()[..dim];
+            let mut columns = c.gain.as_slice().chunks_exact(dim.max(1));
+            match (x.first(), columns.next()) {
+                (Some(&x0), Some(first)) => {
+                    let (step, first) = (h * (x0 - c.input_mean[0]), &first[..dim]);
+                    for d in 0..dim {
+                        mean[d] += h * output_mean[d] + step * first[d];
+                    }
+                }
+                _ => {
+                    for d in 0..dim {
+                        mean[d] += h * output_mean[d];
+                    }
+                }
             }
-            for (s, gain) in c.gain.column_iter().enumerate() {
-                let step = h * (x[s] - c.input_mean[s]);
-                for (out, g) in mean.iter_mut().zip(gain.iter()) {
-                    *out += step * g;
+            for (s, gain) in columns.enumerate() {
+                let (step, gain) = (h * (x[s + 1] - c.input_mean[s + 1]), &gain[..dim]);
+                for d in 0..dim {
+                    mean[d] += step * gain[d];
                 }
             }
         }
@@ -164,7 +227,9 @@ impl Regression {
         }
         let total = log_sum_exp(weights);
         for w in weights.iter_mut() {
-            *w = if total.is_finite() {
+            // Below EXP_UNDERFLOW, exp is 0; computing it would only take the slow path
+            // that sets errno, for most components at most steps.
+            *w = if total.is_finite() && *w - total > EXP_UNDERFLOW {
                 (*w - total).exp()
             } else {
                 0.0
@@ -262,6 +327,8 @@ mod tests {
                 (&mean_only - &fast.mean).amax() < 1e-14,
                 "one mean, two paths"
             );
+            let means = Regression::means_only(&priors, &components, &input, &output).unwrap();
+            assert_eq!(means.mean_at(&x), (mean_only.clone(), h.clone()));
             let slow = regress(&priors, &components, &input, &output, &x).unwrap();
             assert!((fast.mean - slow.mean).amax() < 1e-12);
             assert!((fast.covariance - slow.covariance).amax() < 1e-12);

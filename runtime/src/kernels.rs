@@ -81,6 +81,68 @@ macro_rules! dispatch_dim {
 }
 pub(crate) use dispatch_dim;
 
+/// Accumulators of the long sums below: eight independent chains, so that the additions
+/// overlap instead of each waiting for the last (at D = 94 one chain is latency-bound).
+const SUM_LANES: usize = 8;
+
+/// `sum_d (a_d - b_d)^2`.
+// multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
+// CPU check; the `unsafe` it generates is the macro's, none is written here.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+pub fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
+    let (a_chunks, a_tail) = a.as_chunks::<SUM_LANES>();
+    let (b_chunks, b_tail) = b.as_chunks::<SUM_LANES>();
+    let mut lanes = [0.0; SUM_LANES];
+    for (x, y) in a_chunks.iter().zip(b_chunks) {
+        for l in 0..SUM_LANES {
+            let d = x[l] - y[l];
+            lanes[l] = d.mul_add(d, lanes[l]);
+        }
+    }
+    let tail: f64 = a_tail
+        .iter()
+        .zip(b_tail)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum();
+    lanes.iter().sum::<f64>() + tail
+}
+
+/// `sum_d a_d b_d`.
+// multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
+// CPU check; the `unsafe` it generates is the macro's, none is written here.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let (a_chunks, a_tail) = a.as_chunks::<SUM_LANES>();
+    let (b_chunks, b_tail) = b.as_chunks::<SUM_LANES>();
+    let mut lanes = [0.0; SUM_LANES];
+    for (x, y) in a_chunks.iter().zip(b_chunks) {
+        for l in 0..SUM_LANES {
+            lanes[l] = x[l].mul_add(y[l], lanes[l]);
+        }
+    }
+    let tail: f64 = a_tail.iter().zip(b_tail).map(|(x, y)| x * y).sum();
+    lanes.iter().sum::<f64>() + tail
+}
+
+/// `sum_d |a_d|` and `sum_d a_d^2` together.
+// multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
+// CPU check; the `unsafe` it generates is the macro's, none is written here.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+pub fn abs_and_square_sums(a: &[f64]) -> (f64, f64) {
+    let (chunks, tail) = a.as_chunks::<SUM_LANES>();
+    let (mut absolute, mut square) = ([0.0; SUM_LANES], [0.0; SUM_LANES]);
+    for x in chunks {
+        for l in 0..SUM_LANES {
+            absolute[l] += x[l].abs();
+            square[l] = x[l].mul_add(x[l], square[l]);
+        }
+    }
+    (
+        absolute.iter().sum::<f64>() + tail.iter().map(|x| x.abs()).sum::<f64>(),
+        square.iter().sum::<f64>() + tail.iter().map(|x| x * x).sum::<f64>(),
+    )
+}
+
 /// The weighted mean of the datapoints `(t, h)` of `weights` (columns of `points`) over
 /// `total`, into `mean`, and their rows `sqrt(h) (x_t - mean)`, into `rows`, in order.
 // multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
@@ -533,6 +595,23 @@ mod tests {
                     assert!((fixed[d * n + t] - expected).abs() < 1e-12);
                 }
             }
+        }
+    }
+
+    #[test]
+    fn lane_sums_equal_plain_sums() {
+        for dim in [0, 1, 7, 8, 9, 94] {
+            let a: Vec<f64> = values(dim);
+            let b: Vec<f64> = other_values(dim);
+            let product: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+            assert!((dot(&a, &b) - product).abs() <= 1e-12 * product.abs().max(1.0));
+            let distance: f64 = a.iter().zip(&b).map(|(x, y)| (x - y) * (x - y)).sum();
+            assert!((squared_distance(&a, &b) - distance).abs() <= 1e-12 * distance.max(1.0));
+            let (absolute, square) = abs_and_square_sums(&a);
+            let expected: f64 = a.iter().map(|x| x.abs()).sum();
+            assert!((absolute - expected).abs() <= 1e-12 * expected.max(1.0));
+            let expected: f64 = a.iter().map(|x| x * x).sum();
+            assert!((square - expected).abs() <= 1e-12 * expected.max(1.0));
         }
     }
 

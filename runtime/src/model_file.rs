@@ -502,10 +502,13 @@ fn frame_gaussians(
         .iter()
         .map(|mean| vector(mean, d, &what("means")))
         .collect::<Result<_, _>>()?;
+    // Validation let them be symmetric within `SYMMETRY_TOLERANCE`; they are made exactly
+    // symmetric, as training leaves them (for those the mean of two equal entries is the
+    // entry), so that no later step needs to.
     let covariances = frame
         .covariances
         .iter()
-        .map(|c| matrix(c, (d, d), &what("covariances")))
+        .map(|c| matrix(c, (d, d), &what("covariances")).map(crate::gaussian::symmetrize))
         .collect::<Result<_, _>>()?;
     let semi_tied = match &frame.semi_tied {
         None => None,
@@ -1251,6 +1254,13 @@ mod tests {
             let mut close = good.clone();
             close.components[1].covariances[1][0][2] += 1e-12 * scale;
             close.validate(TASK, &layout(), &frames()).unwrap();
+            // Read, it is made exactly symmetric, half way between the two entries.
+            let read = frame_gaussians(&close.components[1], 3, 3).unwrap();
+            let c = &read.covariances[1];
+            assert_eq!(c, &c.transpose());
+            let edited = close.components[1].covariances[1][0][2];
+            let original = good.components[1].covariances[1][2][0];
+            assert_eq!(c[(2, 0)], (original + edited) * 0.5);
         }
     }
 

@@ -78,9 +78,11 @@ fn transformed_by(
         local.means[component].as_slice(),
         mean.as_mut_slice(),
     );
+    // A model's covariances are exactly symmetric (training and the model file make them
+    // so), and so is their product with a matrix on both sides once symmetrised.
     let covariance = match &a.0 {
         Some(a) => symmetrize(a * &local.covariances[component] * a.transpose()),
-        None => symmetrize(local.covariances[component].clone()),
+        None => local.covariances[component].clone(),
     };
     Gaussian::new(mean, covariance)
 }

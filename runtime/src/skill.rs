@@ -296,14 +296,16 @@ pub fn reproduce(
             found: point.len(),
         });
     }
-    let adapted = Adapted::new(emissions, layout, situation, horizon)?;
     match program.controller.reproduce {
-        Reproduce::Lqt => track_plan(program, model, &adapted, situation, horizon),
+        Reproduce::Lqt => {
+            let adapted = Adapted::new(emissions, layout, situation, horizon)?;
+            track_plan(program, model, &adapted, situation, horizon)
+        }
         regression => {
             if observed > 1 {
                 return Err(RunError::Takeover(regression.name()));
             }
-            regress_inputs(program, emissions, &adapted, situation, horizon)
+            regress_inputs(program, emissions, situation, horizon)
         }
     }
 }
@@ -578,23 +580,63 @@ impl Outputs {
     }
 }
 
+/// The regressions of a reproduction by GMR, and whether they are one for every step (the
+/// frames do not move) rather than one per step. A model of one frame that is the identity,
+/// without quaternions to align, is regressed from its own components; otherwise from the
+/// components adapted to the frames (Eq. 14).
+fn regressions(
+    program: &Program,
+    model: &TpGmm,
+    situation: &Situation,
+    horizon: usize,
+    tracking: bool,
+) -> Result<(Vec<Regression>, bool), RunError> {
+    let layout = &program.spec.layout;
+    let (inputs, outputs) = program.spec.input_coordinates();
+    if let [FramePoses::Constant(frame)] = situation.frames.as_slice()
+        && !tracking
+        && layout.quaternions().next().is_none()
+        && frame.is_identity(layout)
+    {
+        let own = &model.frames[0];
+        let regression = Regression::means_only_of(
+            &model.priors,
+            &own.means,
+            &own.covariances,
+            &inputs,
+            &outputs,
+        )
+        .map_err(RunError::Regression)?;
+        return Ok((vec![regression], true));
+    }
+    let adapted = Adapted::new(model, layout, situation, horizon)?;
+    let build = |set: &Vec<Gaussian>| {
+        let prepare = if tracking {
+            Regression::new
+        } else {
+            Regression::means_only
+        };
+        prepare(&model.priors, set, &inputs, &outputs).map_err(RunError::Regression)
+    };
+    let regressions = adapted.sets.iter().map(build).collect::<Result<_, _>>()?;
+    Ok((regressions, adapted.constant))
+}
+
 /// Gaussian mixture regression of the outputs on the inputs at every step (`gmr`), or LQT
 /// tracking the regression's Gaussians (`gmr_lqt`). The inputs advance by `dt` a step from
 /// their value in the first observed state.
 fn regress_inputs(
     program: &Program,
     model: &TpGmm,
-    adapted: &Adapted,
     situation: &Situation,
     horizon: usize,
 ) -> Result<Reproduction, RunError> {
     let spec = &program.spec;
     let (inputs, outputs) = spec.input_coordinates();
     let first = &situation.observed[0];
-    let build = |set: &Vec<Gaussian>| {
-        Regression::new(&model.priors, set, &inputs, &outputs).map_err(RunError::Regression)
-    };
-    let regressions: Vec<Regression> = adapted.sets.iter().map(build).collect::<Result<_, _>>()?;
+    // Only a tracking controller needs the regression's covariance.
+    let tracking = program.controller.reproduce == Reproduce::GmrLqt;
+    let (regressions, constant) = regressions(program, model, situation, horizon, tracking)?;
     let k = model.components();
     let mut occupancy = DMatrix::zeros(k, horizon);
     let mut states = Vec::with_capacity(horizon);
@@ -604,13 +646,11 @@ fn regress_inputs(
     let mut controlled = DMatrix::zeros(2 * m, horizon);
     let mut responsibilities = Vec::with_capacity(k);
     let mut x = DVector::zeros(inputs.len());
-    let tracking = program.controller.reproduce == Reproduce::GmrLqt;
     for t in 0..horizon {
         for (value, &i) in x.iter_mut().zip(&inputs) {
             *value = first[i] + t as f64 * spec.dt;
         }
-        let regression = &regressions[if adapted.constant { 0 } else { t }];
-        // Only a tracking controller needs the regression's covariance.
+        let regression = &regressions[if constant { 0 } else { t }];
         if tracking {
             let (gaussian, weights) = regression.at(&x);
             targets.push(gaussian);

@@ -285,3 +285,72 @@ fn the_hmm_and_the_hsmm_both_reproduce_the_reach_with_lqt() {
         assert!((reproduced.states[(0, STEPS - 1)] - (STEPS - 1) as f64 * DT).abs() < 1e-12);
     }
 }
+
+/// The task of [`spec`] with one frame, `world`, acting on the position.
+fn one_frame_spec() -> TaskSpec {
+    let mut spec = spec(Temporal::None);
+    spec.frames.truncate(1);
+    spec.frames[0].name = "world".into();
+    spec
+}
+
+#[test]
+fn through_an_identity_frame_gmr_regresses_the_model_s_own_components() {
+    // Trained and reproduced with one frame that is the identity, GMR takes the model's
+    // components as they are (no product of Gaussians, no copy); with a frame that only
+    // nearly is, the general route. Both against the regression from scratch.
+    let identity = || frame([0.0, 0.0], 0.0, 1.0);
+    let mut demonstrations = Demonstrations::new();
+    let mut files = Vec::new();
+    for (i, (start, goal)) in situations().into_iter().enumerate() {
+        demonstrations.insert(
+            i + 1,
+            Demonstration {
+                trajectory: motion(start, goal, i as f64),
+                frames: vec![FramePoses::Constant(identity())],
+            },
+        );
+        files.push(DemoFile {
+            number: i + 1,
+            path: format!("demo_{}.csv", i + 1).into(),
+            role: Role::Train,
+            rows: STEPS,
+        });
+    }
+    let mut model = ModelPlan::new(4);
+    model.em.max_iter = 40;
+    let plan = TrainingPlan {
+        spec: one_frame_spec(),
+        demonstrations: files,
+        model,
+    };
+    let trained = skill::train(&plan, &demonstrations, None).unwrap();
+    let mut program = program(Temporal::None, Reproduce::Gmr);
+    program.spec = one_frame_spec();
+    let layout = layout();
+    assert!(identity().is_identity(&layout));
+    let shifted = frame([1e-3, 0.0], 0.0, 1.0);
+    assert!(!shifted.is_identity(&layout));
+    assert!(!frame([0.0, 0.0], 1e-3, 1.0).is_identity(&layout));
+    let mixture = trained.model.emissions();
+    for (world, exact) in [(identity(), 1e-12), (shifted, 1e-9)] {
+        let mut situation = skill::situation_of(&demonstrations[&1], 1);
+        situation.frames = vec![FramePoses::Constant(world.clone())];
+        let reproduced = skill::reproduce(&program, &trained.model, &situation, STEPS).unwrap();
+        let seen: Vec<Gaussian> = (0..mixture.components())
+            .map(|i| pog::transformed(mixture, &layout, i, 0, &world))
+            .collect();
+        for t in [0, 23, 79] {
+            let x = DVector::from_element(1, t as f64 * DT);
+            let expected = gmr::regress(&mixture.priors, &seen, &[0], &[1, 2], &x).unwrap();
+            for c in 0..2 {
+                let got = reproduced.states[(1 + c, t)];
+                assert!(
+                    (got - expected.mean[c]).abs() < exact,
+                    "step {t}: {got} against {}",
+                    expected.mean[c]
+                );
+            }
+        }
+    }
+}

@@ -80,21 +80,29 @@ impl Evaluator {
                 let dim = semi_tied.b.nrows() as f64;
                 let log_det_b = semi_tied.log_abs_det_b;
                 let mut inverse_diagonals = Vec::with_capacity(k * semi_tied.b.nrows());
+                // tr(Sigma_i^-1) = tr(B^T diag_i^-1 B) = sum_d |b_d|^2 / diag_i[d].
+                let row_norms = row_norms(&semi_tied.b);
                 for (i, diagonal) in semi_tied.diagonals.iter().enumerate() {
                     let log_det = diagonal.iter().map(|v| v.ln()).sum::<f64>() - 2.0 * log_det_b;
                     log_norms[i] -= 0.5 * (dim * LN_2PI + log_det);
-                    let inverse = diagonal.map(|v| 1.0 / v);
-                    precision_traces[i] += (0..semi_tied.b.nrows())
-                        .map(|d| semi_tied.b.row(d).norm_squared() * inverse[d])
-                        .sum::<f64>();
-                    inverse_diagonals.extend(inverse.iter());
-                }
-                frames.push(TiedFrame {
-                    projected_means: frame
-                        .means
+                    let start = inverse_diagonals.len();
+                    inverse_diagonals.extend(diagonal.iter().map(|v| 1.0 / v));
+                    precision_traces[i] += inverse_diagonals[start..]
                         .iter()
-                        .flat_map(|mean| (&semi_tied.b * mean).data.as_vec().clone())
-                        .collect(),
+                        .zip(&row_norms)
+                        .map(|(inverse, norm)| inverse * norm)
+                        .sum::<f64>();
+                }
+                let means = DMatrix::from_fn(semi_tied.b.nrows(), k, |d, i| frame.means[i][d]);
+                frames.push(TiedFrame {
+                    projected_means: crate::dense::product(
+                        &semi_tied.b,
+                        Op::Plain,
+                        &means,
+                        Op::Plain,
+                    )
+                    .data
+                    .into(),
                     b: semi_tied.b.clone(),
                     inverse_diagonals,
                 });
@@ -306,6 +314,17 @@ impl Evaluator {
     }
 }
 
+/// `|b_d|^2` of every row of B, summed down its columns (column-major).
+fn row_norms(b: &DMatrix<f64>) -> Vec<f64> {
+    let mut norms = vec![0.0; b.nrows()];
+    for column in b.column_iter() {
+        for (norm, value) in norms.iter_mut().zip(column.iter()) {
+            *norm += value * value;
+        }
+    }
+    norms
+}
+
 /// `(B X)^T` of the datapoints X (D x n), as a column-major n x D matrix: each latent
 /// coordinate contiguous over the datapoints. Up to 16 dimensions by a kernel of 256-bit
 /// vectors (see [`crate::kernels::narrow_product`] for why not faer), above by faer.
@@ -335,22 +354,29 @@ fn subtract_distance_bounds(
 ) {
     let dim = mean.len();
     let prefix = dim.min(PREFIX_ROWS);
-    let (mean, p) = (mean.as_slice(), whitener.as_slice());
-    let mut diff = vec![0.0; dim];
+    // The leading rows of P over their first `prefix` columns (P is lower triangular, so
+    // the rest of those rows is zero), column by column: `P d` for them is then a sum of
+    // columns, each row's sum in the order of the coordinates.
+    let mut leading = [[0.0; PREFIX_ROWS]; PREFIX_ROWS];
+    for (e, column) in leading.iter_mut().enumerate().take(prefix) {
+        for (r, value) in column.iter_mut().enumerate().take(prefix).skip(e) {
+            *value = whitener[(r, e)];
+        }
+    }
+    let mean = mean.as_slice();
     for (value, point) in row.iter_mut().zip(x.as_slice().chunks_exact(dim)) {
-        let mut distance = 0.0;
-        for ((d, v), m) in diff.iter_mut().zip(point).zip(mean) {
-            *d = v - m;
-            distance += *d * *d;
+        let distance = crate::kernels::squared_distance(point, mean);
+        let mut head = [0.0; PREFIX_ROWS];
+        for ((h, v), m) in head.iter_mut().zip(point).zip(mean) {
+            *h = v - m;
         }
-        let mut whitened = 0.0;
-        for r in 0..prefix {
-            let mut y = 0.0;
-            for (e, d) in diff.iter().enumerate().take(r + 1) {
-                y += p[r + e * dim] * d;
+        let mut y = [0.0; PREFIX_ROWS];
+        for (column, d) in leading.iter().zip(&head) {
+            for (y, p) in y.iter_mut().zip(column) {
+                *y += p * d;
             }
-            whitened += y * y;
         }
+        let whitened: f64 = y.iter().map(|y| y * y).sum();
         *value -= 0.5 * whitened.max(distance / spread);
     }
 }
@@ -383,12 +409,17 @@ fn full_values(
 /// An upper bound of the largest eigenvalue of a symmetric positive definite matrix: the
 /// smaller of its Frobenius norm and its largest absolute row sum (Gershgorin).
 fn spread_bound(covariance: &DMatrix<f64>) -> f64 {
-    let frobenius = covariance.norm();
-    let gershgorin = covariance
-        .row_iter()
-        .map(|row| row.iter().map(|v| v.abs()).sum::<f64>())
-        .fold(0.0, f64::max);
-    frobenius.min(gershgorin)
+    // The matrix is symmetric, so its row sums are its column sums, which are contiguous.
+    let (mut gershgorin, mut frobenius) = (0.0, 0.0);
+    for column in covariance
+        .as_slice()
+        .chunks_exact(covariance.nrows().max(1))
+    {
+        let (absolute, square) = crate::kernels::abs_and_square_sums(column);
+        gershgorin = f64::max(gershgorin, absolute);
+        frobenius += square;
+    }
+    frobenius.sqrt().min(gershgorin)
 }
 
 fn from_rows(rows: &[Vec<f64>], n: usize) -> DMatrix<f64> {

@@ -14,6 +14,8 @@
 //! O(D^3) inverse. EM may also start an iteration's first sweep from the inverse the last
 //! iteration ended with ([`update_carried`]), refreshing it now and then.
 
+use std::cell::OnceCell;
+
 use nalgebra::{DMatrix, DVector};
 
 /// A frame's shared basis and the components' diagonal factors.
@@ -93,7 +95,13 @@ fn fit(
     let dim = b.nrows();
     let total: f64 = scatters.iter().map(|scatter| scatter.weight).sum();
     let packed = packed_covariances(scatters);
-    let stacked = stacked_covariances(scatters);
+    // Eq. 9 needs the covariances side by side only when the datapoints are too many.
+    let stacked = OnceCell::new();
+    let diagonals = |b: &DMatrix<f64>| {
+        diagonals_from_points(b, scatters).unwrap_or_else(|| {
+            diagonals_from_covariances(b, stacked.get_or_init(|| stacked_covariances(scatters)))
+        })
+    };
     let mut b_inverse = DMatrix::zeros(dim, dim);
     let mut log_abs_det_b = 0.0;
     let mut row = vec![0.0; dim];
@@ -104,23 +112,19 @@ fn fit(
             Some(carried) => carried,
             None => inverse(&b)?,
         };
-        let diagonals = diagonals_with(&b, scatters, &stacked);
+        let diagonals = diagonals(&b);
         // Column d holds G_d of Eq. 7, packed: sum_i n_i / diag_i[d] S_i for every d at once.
         let weights = DMatrix::from_fn(dim, scatters.len(), |d, i| {
             scatters[i].weight / diagonals[i][d]
         });
         // The G_d depend on B only through the diagonals of the sweep's start, so they are
         // all factorised before the rows change.
-        let g = GMatrices::new(&packed, &weights)?;
+        let mut g = GMatrices::new(&packed, &weights)?;
         for d in 0..dim {
             row.copy_from_slice(b_inverse.column(d).as_slice());
             g.solve(d, &mut row)?;
             // c_d G_d^-1 c_d^T, with c_d the column of B^-1 that `row` was solved from.
-            let quadratic: f64 = row
-                .iter()
-                .zip(b_inverse.column(d).iter())
-                .map(|(a, c)| a * c)
-                .sum();
+            let quadratic = crate::kernels::dot(&row, b_inverse.column(d).as_slice());
             if !(quadratic > 0.0 && quadratic.is_finite()) {
                 return Err(Singular);
             }
@@ -129,7 +133,7 @@ fn fit(
             log_abs_det_b += replace_row(&mut b, &mut b_inverse, d, &row)?;
         }
     }
-    let diagonals = diagonals_with(&b, scatters, &stacked);
+    let diagonals = diagonals(&b);
     Ok(SemiTied {
         b,
         h: b_inverse,
@@ -154,7 +158,7 @@ const SMALL_DIM: usize = 32;
 /// one.
 enum GMatrices {
     Batch(crate::dense::CholeskyBatch),
-    Each(DMatrix<f64>),
+    Each(DMatrix<f64>, crate::dense::Factoriser),
 }
 
 impl GMatrices {
@@ -170,28 +174,21 @@ impl GMatrices {
                 crate::dense::CholeskyBatch::new(by_entry.data.into(), dim, dim).ok_or(Singular)?;
             return Ok(GMatrices::Batch(batch));
         }
-        Ok(GMatrices::Each(crate::dense::product(
-            packed,
-            Op::Plain,
-            weights,
-            Op::Transposed,
-        )))
+        Ok(GMatrices::Each(
+            crate::dense::product(packed, Op::Plain, weights, Op::Transposed),
+            crate::dense::Factoriser::new(dim),
+        ))
     }
 
     /// `G_d x = rhs`, into `rhs`.
-    fn solve(&self, d: usize, rhs: &mut [f64]) -> Result<(), Singular> {
+    fn solve(&mut self, d: usize, rhs: &mut [f64]) -> Result<(), Singular> {
         match self {
             GMatrices::Batch(batch) => batch.solve(d, rhs),
-            GMatrices::Each(packed) => {
-                let dim = rhs.len();
-                let l = crate::dense::cholesky(&unpack(packed.column(d).as_slice(), dim))
-                    .ok_or(Singular)?;
-                let mut x = DVector::from_column_slice(rhs);
-                if !l.solve_lower_triangular_mut(&mut x) || !l.tr_solve_lower_triangular_mut(&mut x)
-                {
+            GMatrices::Each(packed, factoriser) => {
+                if !factoriser.factorise_packed(packed.column(d).as_slice()) {
                     return Err(Singular);
                 }
-                rhs.copy_from_slice(x.as_slice());
+                factoriser.solve(rhs);
             }
         }
         Ok(())
@@ -200,32 +197,30 @@ impl GMatrices {
 
 /// The upper triangles of the components' covariances, one column each
 /// (`D (D + 1) / 2 x K`), so that every `G_d` comes from one matrix product.
+/// Up to [`SMALL_DIM`] the upper triangle column by column, as [`crate::dense::CholeskyBatch`]
+/// wants it; above, the lower triangle column by column, as [`crate::dense::Factoriser`] does.
 fn packed_covariances(scatters: &[Scatter]) -> DMatrix<f64> {
     let dim = scatters[0].covariance.nrows();
-    let mut packed = DMatrix::zeros(dim * (dim + 1) / 2, scatters.len());
-    for (i, scatter) in scatters.iter().enumerate() {
-        let mut at = 0;
+    let entries = dim * (dim + 1) / 2;
+    let mut packed = DMatrix::zeros(entries, scatters.len());
+    let columns = packed.as_mut_slice().chunks_exact_mut(entries);
+    for (scatter, out) in scatters.iter().zip(columns) {
+        let mut out = out.iter_mut();
+        let covariance = &scatter.covariance;
         for c in 0..dim {
-            for r in 0..=c {
-                packed[(at, i)] = scatter.covariance[(r, c)];
-                at += 1;
+            let column = &covariance.as_slice()[c * dim..(c + 1) * dim];
+            let part = if dim <= SMALL_DIM {
+                &column[..=c]
+            } else {
+                &column[c..]
+            };
+            // The part first: `zip` stops on it without taking one more from `out`.
+            for (&entry, value) in part.iter().zip(out.by_ref()) {
+                *value = entry;
             }
         }
     }
     packed
-}
-
-fn unpack(packed: &[f64], dim: usize) -> DMatrix<f64> {
-    let mut full = DMatrix::zeros(dim, dim);
-    let mut at = 0;
-    for c in 0..dim {
-        for r in 0..=c {
-            full[(r, c)] = packed[at];
-            full[(c, r)] = packed[at];
-            at += 1;
-        }
-    }
-    full
 }
 
 /// The components' covariances side by side, `[S_1 ... S_K]` (D x D K).
@@ -242,51 +237,48 @@ fn stacked_covariances(scatters: &[Scatter]) -> DMatrix<f64> {
 
 /// `diag(B S_i B^T)` for every component (Eq. 9): `b_d S_i b_d^T` for each row d.
 pub fn diagonals(b: &DMatrix<f64>, scatters: &[Scatter]) -> Vec<DVector<f64>> {
-    diagonals_with(b, scatters, &stacked_covariances(scatters))
+    diagonals_from_points(b, scatters)
+        .unwrap_or_else(|| diagonals_from_covariances(b, &stacked_covariances(scatters)))
 }
 
-/// [`diagonals`] with the covariances already stacked. From the datapoints when every
-/// component has them and they are fewer than the covariances' columns:
-/// `|(B Y_i)_d|^2 / n_i + ridge |b_d|^2`; otherwise from one product `B [S_1 ... S_K]`.
-fn diagonals_with(
-    b: &DMatrix<f64>,
-    scatters: &[Scatter],
-    stacked: &DMatrix<f64>,
-) -> Vec<DVector<f64>> {
+/// [`diagonals`] from the datapoints, `|(B Y_i)_d|^2 / n_i + ridge |b_d|^2`, when every
+/// component has them and they are fewer than the covariances' columns; else `None`.
+fn diagonals_from_points(b: &DMatrix<f64>, scatters: &[Scatter]) -> Option<Vec<DVector<f64>>> {
     let dim = b.nrows();
-    let points: Option<Vec<&DMatrix<f64>>> = scatters
+    let points: Vec<&DMatrix<f64>> = scatters
         .iter()
         .map(|scatter| scatter.points.as_ref())
-        .collect();
-    if let Some(points) = points {
-        let rows: usize = points.iter().map(|y| y.ncols()).sum();
-        if rows < scatters.len() * dim {
-            let row_norms: Vec<f64> = (0..dim).map(|d| b.row(d).norm_squared()).collect();
-            return scatters
-                .iter()
-                .zip(points)
-                .map(|(scatter, y)| {
-                    let projected = crate::dense::product(
-                        b,
-                        crate::dense::Op::Plain,
-                        y,
-                        crate::dense::Op::Plain,
-                    );
-                    DVector::from_fn(dim, |d, _| {
-                        projected.row(d).norm_squared() / scatter.weight
-                            + scatter.ridge * row_norms[d]
-                    })
-                })
-                .collect();
-        }
+        .collect::<Option<_>>()?;
+    let rows: usize = points.iter().map(|y| y.ncols()).sum();
+    if rows >= scatters.len() * dim {
+        return None;
     }
+    let row_norms: Vec<f64> = (0..dim).map(|d| b.row(d).norm_squared()).collect();
+    let diagonals = scatters
+        .iter()
+        .zip(points)
+        .map(|(scatter, y)| {
+            let projected =
+                crate::dense::product(b, crate::dense::Op::Plain, y, crate::dense::Op::Plain);
+            DVector::from_fn(dim, |d, _| {
+                projected.row(d).norm_squared() / scatter.weight + scatter.ridge * row_norms[d]
+            })
+        })
+        .collect();
+    Some(diagonals)
+}
+
+/// [`diagonals`] from one product `B [S_1 ... S_K]` of the covariances side by side.
+fn diagonals_from_covariances(b: &DMatrix<f64>, stacked: &DMatrix<f64>) -> Vec<DVector<f64>> {
+    let dim = b.nrows();
+    let components = stacked.ncols() / dim.max(1);
     // `(B S_i)[d, e] B[d, e]` summed over e, column by column so that the sums run across
     // the rows d together instead of one long chain per row.
     let bs = crate::dense::product(b, crate::dense::Op::Plain, stacked, crate::dense::Op::Plain);
     // Both are column-major: column e of B, and of component i's block of B S, as slices.
     let b_columns: Vec<&[f64]> = b.as_slice().chunks_exact(dim).collect();
     let bs_columns: Vec<&[f64]> = bs.as_slice().chunks_exact(dim).collect();
-    (0..scatters.len())
+    (0..components)
         .map(|i| {
             let mut diagonal = vec![0.0; dim];
             for (e, b_column) in b_columns.iter().enumerate() {
@@ -317,9 +309,9 @@ fn replace_row(
     let v: Vec<f64> = b_inverse
         .as_slice()
         .chunks_exact(dim)
-        .map(|column| column.iter().zip(&delta).map(|(a, b)| a * b).sum())
+        .map(|column| crate::kernels::dot(column, &delta))
         .collect();
-    let denominator = 1.0 + delta.iter().zip(&u).map(|(a, b)| a * b).sum::<f64>();
+    let denominator = 1.0 + crate::kernels::dot(&delta, &u);
     if denominator.is_nan() || denominator.abs() <= f64::EPSILON {
         return Err(Singular);
     }
