@@ -123,7 +123,7 @@ impl Regression {
     /// temporary per component: a reproduction calls it at every step.
     ///
     /// # Panics
-    /// When prepared by [`Regression::means_only`].
+    /// When prepared for means only ([`Regression::means_only`], [`Regression::means_only_of`]).
     pub fn at(&self, x: &DVector<f64>) -> (Gaussian, Vec<f64>) {
         let weights = self.responsibilities(x);
         let dim = self.output_dim();
