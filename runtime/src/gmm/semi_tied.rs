@@ -97,7 +97,7 @@ fn fit(
     let packed = packed_covariances(scatters);
     // Eq. 9 needs the covariances side by side only when the datapoints are too many.
     let stacked = OnceCell::new();
-    let diagonals = |b: &DMatrix<f64>| {
+    let diagonals_of = |b: &DMatrix<f64>| {
         diagonals_from_points(b, scatters).unwrap_or_else(|| {
             diagonals_from_covariances(b, stacked.get_or_init(|| stacked_covariances(scatters)))
         })
@@ -112,7 +112,7 @@ fn fit(
             Some(carried) => carried,
             None => inverse(&b)?,
         };
-        let diagonals = diagonals(&b);
+        let diagonals = diagonals_of(&b);
         // Column d holds G_d of Eq. 7, packed: sum_i n_i / diag_i[d] S_i for every d at once.
         let weights = DMatrix::from_fn(dim, scatters.len(), |d, i| {
             scatters[i].weight / diagonals[i][d]
@@ -133,7 +133,7 @@ fn fit(
             log_abs_det_b += replace_row(&mut b, &mut b_inverse, d, &row)?;
         }
     }
-    let diagonals = diagonals(&b);
+    let diagonals = diagonals_of(&b);
     Ok(SemiTied {
         b,
         h: b_inverse,
