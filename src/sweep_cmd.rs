@@ -203,42 +203,68 @@ fn json_row(entry: &SweepEntry, marks: &[&str]) -> serde_json::Value {
     }
 }
 
-const CSV_HEADER: &str = "k,alpha,train_mse,test_mse,cov_params,parameters,log_likelihood,bic,iterations,termination,seconds,correlation,best,code,error";
+const CSV_HEADER: [&str; 15] = [
+    "k",
+    "alpha",
+    "train_mse",
+    "test_mse",
+    "cov_params",
+    "parameters",
+    "log_likelihood",
+    "bic",
+    "iterations",
+    "termination",
+    "seconds",
+    "correlation",
+    "best",
+    "code",
+    "error",
+];
 
 fn csv(entries: &[SweepEntry], marks: &dyn Fn(usize) -> Vec<&'static str>) -> String {
-    let mut out = format!("{CSV_HEADER}\n");
+    let bytes = csv_bytes(entries, marks).expect("writing CSV to memory cannot fail");
+    String::from_utf8(bytes).expect("every field is UTF-8")
+}
+
+/// One record a row, quoted by the csv crate where a field needs it; an error row has its
+/// K, alpha, code and message only.
+fn csv_bytes(
+    entries: &[SweepEntry],
+    marks: &dyn Fn(usize) -> Vec<&'static str>,
+) -> Result<Vec<u8>, Box<dyn std::error::Error>> {
+    let mut writer = csv::Writer::from_writer(Vec::new());
+    writer.write_record(CSV_HEADER)?;
     for (index, entry) in entries.iter().enumerate() {
+        let mut record: [String; 15] = Default::default();
+        record[0] = entry.k.to_string();
+        record[1] = entry.alpha.to_string();
         match &entry.result {
             Ok(row) => {
-                out += &format!(
-                    "{},{},{},{},{},{},{},{},{},{},{},{},{},,\n",
-                    row.k,
-                    row.alpha,
-                    row.train_mse,
-                    row.test_mse,
-                    row.cov_params,
-                    row.parameters,
-                    row.log_likelihood,
-                    row.bic,
-                    row.iterations,
-                    row.termination,
-                    row.seconds,
+                let values = [
+                    row.train_mse.to_string(),
+                    row.test_mse.to_string(),
+                    row.cov_params.to_string(),
+                    row.parameters.to_string(),
+                    row.log_likelihood.to_string(),
+                    row.bic.to_string(),
+                    row.iterations.to_string(),
+                    row.termination.clone(),
+                    row.seconds.to_string(),
                     joined(&row.correlation, " "),
                     marks(index).join(" "),
-                )
+                ];
+                for (field, value) in record[2..13].iter_mut().zip(values) {
+                    *field = value;
+                }
             }
             Err(error) => {
-                out += &format!(
-                    "{},{},,,,,,,,,,,,{},\"{}\"\n",
-                    entry.k,
-                    entry.alpha,
-                    error.code(),
-                    error.to_string().replace('"', "\"\"")
-                )
+                record[13] = error.code().to_string();
+                record[14] = error.to_string();
             }
         }
+        writer.write_record(&record)?;
     }
-    out
+    Ok(writer.into_inner()?)
 }
 
 fn joined(values: &[f64], separator: &str) -> String {

@@ -50,8 +50,7 @@ impl Regression {
         input: &[usize],
         output: &[usize],
     ) -> Result<Regression, usize> {
-        let component = |i: usize| (&components[i].mean, &components[i].covariance);
-        Regression::prepare(priors, component, input, output, true)
+        Regression::prepare(priors, parts(components), input, output, true)
     }
 
     /// [`Regression::new`] for [`Regression::mean_into`] alone: without the conditional
@@ -62,8 +61,7 @@ impl Regression {
         input: &[usize],
         output: &[usize],
     ) -> Result<Regression, usize> {
-        let component = |i: usize| (&components[i].mean, &components[i].covariance);
-        Regression::prepare(priors, component, input, output, false)
+        Regression::prepare(priors, parts(components), input, output, false)
     }
 
     /// [`Regression::means_only`] from means and covariances held apart, as a model's
@@ -236,6 +234,13 @@ impl Regression {
             };
         }
     }
+}
+
+/// Component i's mean and covariance, as [`Regression::prepare`] reads them.
+fn parts<'a>(
+    components: &'a [Gaussian],
+) -> impl Fn(usize) -> (&'a DVector<f64>, &'a DMatrix<f64>) + 'a {
+    |i| (&components[i].mean, &components[i].covariance)
 }
 
 impl Conditional {

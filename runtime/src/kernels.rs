@@ -85,26 +85,37 @@ pub(crate) use dispatch_dim;
 /// overlap instead of each waiting for the last (at D = 94 one chain is latency-bound).
 const SUM_LANES: usize = 8;
 
-/// `sum_d (a_d - b_d)^2`.
-// multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
-// CPU check; the `unsafe` it generates is the macro's, none is written here.
-#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
-pub fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
+/// `sum_d u_d v_d` with `(u_d, v_d) = factors(a_d, b_d)`, over eight partial sums of fused
+/// multiply-adds and a plain tail; inlined into the kernels below so that each is
+/// vectorised for its own target.
+#[inline(always)]
+fn lane_sum(a: &[f64], b: &[f64], factors: impl Fn(f64, f64) -> (f64, f64)) -> f64 {
     let (a_chunks, a_tail) = a.as_chunks::<SUM_LANES>();
     let (b_chunks, b_tail) = b.as_chunks::<SUM_LANES>();
     let mut lanes = [0.0; SUM_LANES];
     for (x, y) in a_chunks.iter().zip(b_chunks) {
         for l in 0..SUM_LANES {
-            let d = x[l] - y[l];
-            lanes[l] = d.mul_add(d, lanes[l]);
+            let (u, v) = factors(x[l], y[l]);
+            lanes[l] = u.mul_add(v, lanes[l]);
         }
     }
     let tail: f64 = a_tail
         .iter()
         .zip(b_tail)
-        .map(|(x, y)| (x - y) * (x - y))
+        .map(|(x, y)| {
+            let (u, v) = factors(*x, *y);
+            u * v
+        })
         .sum();
     lanes.iter().sum::<f64>() + tail
+}
+
+/// `sum_d (a_d - b_d)^2`.
+// multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
+// CPU check; the `unsafe` it generates is the macro's, none is written here.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+pub fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
+    lane_sum(a, b, |x, y| (x - y, x - y))
 }
 
 /// `sum_d a_d b_d`.
@@ -112,16 +123,7 @@ pub fn squared_distance(a: &[f64], b: &[f64]) -> f64 {
 // CPU check; the `unsafe` it generates is the macro's, none is written here.
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let (a_chunks, a_tail) = a.as_chunks::<SUM_LANES>();
-    let (b_chunks, b_tail) = b.as_chunks::<SUM_LANES>();
-    let mut lanes = [0.0; SUM_LANES];
-    for (x, y) in a_chunks.iter().zip(b_chunks) {
-        for l in 0..SUM_LANES {
-            lanes[l] = x[l].mul_add(y[l], lanes[l]);
-        }
-    }
-    let tail: f64 = a_tail.iter().zip(b_tail).map(|(x, y)| x * y).sum();
-    lanes.iter().sum::<f64>() + tail
+    lane_sum(a, b, |x, y| (x, y))
 }
 
 /// `sum_d |a_d|` and `sum_d a_d^2` together.
