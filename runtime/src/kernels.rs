@@ -249,30 +249,40 @@ pub fn gram<const D: usize>(gram: &mut [f64], w: &[f64]) {
     }
 }
 
-/// [`gram`] for any dimension, adding in the same order.
+/// [`gram`] for any dimension, adding in the same order: each entry of the lower triangle
+/// summed over the rows in registers, eight rows of a column at a time, then added to both
+/// of its places.
 // multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
 // CPU check; the `unsafe` it generates is the macro's, none is written here.
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 pub fn gram_any(gram: &mut [f64], w: &[f64], dim: usize) {
-    let mut out = vec![0.0; dim * dim];
-    for c in 0..dim {
-        let start = c & !3;
-        let column = &mut out[c * dim..(c + 1) * dim];
-        for row in w.chunks_exact(dim) {
-            let a = row[c];
-            for r in start..dim {
-                column[r] = a.mul_add(row[r], column[r]);
-            }
+    const WIDTH: usize = 8;
+    let mut add = |c: usize, r: usize, value: f64| {
+        gram[c * dim + r] += value;
+        if r != c {
+            gram[r * dim + c] += value;
         }
-    }
+    };
     for c in 0..dim {
-        for r in 0..dim {
-            let value = if r >= (c & !3) {
-                out[c * dim + r]
-            } else {
-                out[r * dim + c]
-            };
-            gram[c * dim + r] += value;
+        let mut r = c;
+        while r + WIDTH <= dim {
+            let mut sums = [0.0; WIDTH];
+            for row in w.chunks_exact(dim) {
+                let (a, part) = (row[c], &row[r..r + WIDTH]);
+                for (sum, value) in sums.iter_mut().zip(part) {
+                    *sum = a.mul_add(*value, *sum);
+                }
+            }
+            for (offset, sum) in sums.into_iter().enumerate() {
+                add(c, r + offset, sum);
+            }
+            r += WIDTH;
+        }
+        for r in r..dim {
+            let sum = w
+                .chunks_exact(dim)
+                .fold(0.0, |sum, row| row[c].mul_add(row[r], sum));
+            add(c, r, sum);
         }
     }
 }

@@ -15,6 +15,15 @@
 //! sum). A pair is skipped when its bound is more than [`MARGIN`] below the exact value of
 //! the datapoint's most likely component; its responsibility would be below `e^-60` (about
 //! 1e-26) of the largest, which [`responsibilities`] sets to zero anyway.
+//!
+//! During training with full covariances, a component of few datapoints has a covariance of
+//! low rank plus the regulariser, `Sigma = r I + U U^T` with `U = Y / sqrt(n)` of m < D
+//! columns (Eq. 8). The E-step then works in m dimensions ([`LowRank`]): with
+//! `C = r I_m + U^T U = R R^T`, `|Sigma| = r^(D - m) |C|`,
+//! `tr(Sigma^-1) = (D - m) / r + tr(C^-1)` and
+//! `d^T Sigma^-1 d = (|d|^2 - |R^-1 U^T d|^2) / r` (Woodbury), which costs O(D m) a pair and
+//! O(D m^2) a component instead of the O(D^3) factorisation and inversion of Sigma. The
+//! whole-body model (K = 75, D = 94, 500 datapoints) has 6 or 7 datapoints a component.
 
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
@@ -52,9 +61,32 @@ struct FullFrame {
     spreads: Vec<f64>,
 }
 
+/// A covariance `ridge I + Y Y^T / weight` given by the M-step's weighted, centred
+/// datapoints Y (D x m) of one component (Eq. 8), for the E-step that follows it. The
+/// identities of the module documentation hold for any m; they pay for m well below D.
+#[derive(Clone, Debug)]
+pub struct LowRank {
+    pub points: DMatrix<f64>,
+    pub weight: f64,
+    pub ridge: f64,
+}
+
+/// One frame of a model whose covariances are all [`LowRank`].
+struct LowRankFrame {
+    means: Vec<DVector<f64>>,
+    /// `U_i = Y_i / sqrt(n_i)`, D x m_i.
+    bases: Vec<DMatrix<f64>>,
+    /// `R_i^-1`, with `R_i R_i^T = r_i I + U_i^T U_i` (m_i x m_i, lower triangular).
+    whiteners: Vec<DMatrix<f64>>,
+    ridges: Vec<f64>,
+    /// An upper bound of the largest eigenvalue of each covariance: that of `C_i`.
+    spreads: Vec<f64>,
+}
+
 enum Frames {
     Tied(Vec<TiedFrame>),
     Full(Vec<FullFrame>),
+    LowRank(Vec<LowRankFrame>),
 }
 
 /// A model prepared for evaluation.
@@ -152,6 +184,48 @@ impl Evaluator {
         })
     }
 
+    /// [`Evaluator::new`] for a model with full covariances whose every covariance is
+    /// `factors[j][i]` (frame j, component i), as the M-step that made them gives them.
+    pub fn with_factors(
+        model: &TpGmm,
+        factors: &[Vec<LowRank>],
+        parallel: bool,
+    ) -> Result<Evaluator, TrainError> {
+        let k = model.priors.len();
+        let mut log_norms = vec![0.0; k];
+        let mut precision_traces = vec![0.0; k];
+        let mut frames = Vec::with_capacity(model.frames.len());
+        for (j, (frame, factors)) in model.frames.iter().zip(factors).enumerate() {
+            let dim = frame.means[0].len();
+            let prepared: Vec<Result<Factored, TrainError>> =
+                map_indices(k, parallel, |i| prepared_low_rank(&factors[i], i, j));
+            let mut bases = Vec::with_capacity(k);
+            let mut whiteners = Vec::with_capacity(k);
+            let mut spreads = Vec::with_capacity(k);
+            for (i, prepared) in prepared.into_iter().enumerate() {
+                let factored = prepared?;
+                log_norms[i] -= 0.5 * (dim as f64 * LN_2PI + factored.log_det);
+                precision_traces[i] += factored.trace;
+                bases.push(factored.basis);
+                whiteners.push(factored.whitener);
+                spreads.push(factored.spread);
+            }
+            frames.push(LowRankFrame {
+                means: frame.means.clone(),
+                bases,
+                whiteners,
+                ridges: factors.iter().map(|factor| factor.ridge).collect(),
+                spreads,
+            });
+        }
+        Ok(Evaluator {
+            frames: Frames::LowRank(frames),
+            log_norms,
+            precision_traces,
+            parallel,
+        })
+    }
+
     pub fn components(&self) -> usize {
         self.log_norms.len()
     }
@@ -179,7 +253,23 @@ impl Evaluator {
                 });
                 from_rows(&rows, n)
             }
+            Frames::LowRank(frames) => self.low_rank_values(frames, data, &self.log_norms),
         }
+    }
+
+    /// `constants[i] - 1/2 sum_j (Mahalanobis distance)` for every component and datapoint,
+    /// exactly, through the factors (see the module documentation).
+    fn low_rank_values(
+        &self,
+        frames: &[LowRankFrame],
+        data: &Observations,
+        constants: &[f64],
+    ) -> DMatrix<f64> {
+        let all: Vec<usize> = (0..data.points()).collect();
+        let rows: Vec<Vec<f64>> = map_indices(self.components(), self.parallel, |i| {
+            low_rank_values(frames, data, i, &all, constants[i])
+        });
+        from_rows(&rows, data.points())
     }
 
     /// `constants[i] - 1/2 sum_j (tied Mahalanobis distance)` for every component and
@@ -239,6 +329,16 @@ impl Evaluator {
                 self.tied_values(frames, data, &constants)
             }
             Frames::Full(frames) => self.pruned_log_joint(frames, data, log_priors),
+            Frames::LowRank(frames) => self.pruned(
+                data.points(),
+                log_priors,
+                |i, row| {
+                    for (frame, x) in frames.iter().zip(data.frames()) {
+                        subtract_spread_bounds(row, x, &frame.means[i], frame.spreads[i]);
+                    }
+                },
+                |i, columns, constant| low_rank_values(frames, data, i, columns, constant),
+            ),
         }
     }
 
@@ -248,20 +348,41 @@ impl Evaluator {
         data: &Observations,
         log_priors: &[f64],
     ) -> DMatrix<f64> {
-        let (k, n) = (self.components(), data.points());
+        self.pruned(
+            data.points(),
+            log_priors,
+            |i, row| {
+                for (frame, x) in frames.iter().zip(data.frames()) {
+                    subtract_distance_bounds(
+                        row,
+                        x,
+                        &frame.means[i],
+                        &frame.whiteners[i],
+                        frame.spreads[i],
+                    );
+                }
+            },
+            |i, columns, constant| full_values(frames, data, i, columns, constant),
+        )
+    }
+
+    /// `ln pi_i + sum_j ln N(...)` for every component and datapoint, with the pairs that
+    /// provably do not matter left at `-inf`: `bound(i, row)` subtracts lower bounds of
+    /// component i's halved distances from `row`, `exact(i, columns, constant)` gives its
+    /// exact values at the datapoints `columns`.
+    fn pruned(
+        &self,
+        n: usize,
+        log_priors: &[f64],
+        bound: impl Fn(usize, &mut [f64]) + Sync + Send,
+        exact: impl Fn(usize, &[usize], f64) -> Vec<f64> + Sync + Send,
+    ) -> DMatrix<f64> {
+        let k = self.components();
         let constants: Vec<f64> = (0..k).map(|i| log_priors[i] + self.log_norms[i]).collect();
         // Upper bounds of every pair's log joint density.
         let bounds: Vec<Vec<f64>> = map_indices(k, self.parallel, |i| {
             let mut row = vec![constants[i]; n];
-            for (frame, x) in frames.iter().zip(data.frames()) {
-                subtract_distance_bounds(
-                    &mut row,
-                    x,
-                    &frame.means[i],
-                    &frame.whiteners[i],
-                    frame.spreads[i],
-                );
-            }
+            bound(i, &mut row);
             row
         });
         let mut out = DMatrix::from_element(k, n, f64::NEG_INFINITY);
@@ -276,7 +397,7 @@ impl Evaluator {
         let chosen: Vec<Vec<usize>> = (0..k)
             .map(|i| (0..n).filter(|&t| first[t] == i).collect())
             .collect();
-        self.fill(frames, data, &constants, &chosen, &mut out);
+        self.fill(&exact, &constants, &chosen, &mut out);
         let best: Vec<f64> = (0..n).map(|t| out[(first[t], t)]).collect();
         // Then every other pair whose bound comes within the margin of that value.
         let candidates: Vec<Vec<usize>> = (0..k)
@@ -286,15 +407,14 @@ impl Evaluator {
                     .collect()
             })
             .collect();
-        self.fill(frames, data, &constants, &candidates, &mut out);
+        self.fill(&exact, &constants, &candidates, &mut out);
         out
     }
 
-    /// Exact values for the datapoints `columns[i]` of each component i.
+    /// Exact values for the datapoints `columns[i]` of each component i, by `exact`.
     fn fill(
         &self,
-        frames: &[FullFrame],
-        data: &Observations,
+        exact: &(impl Fn(usize, &[usize], f64) -> Vec<f64> + Sync + Send),
         constants: &[f64],
         columns: &[Vec<usize>],
         out: &mut DMatrix<f64>,
@@ -303,7 +423,7 @@ impl Evaluator {
             if columns[i].is_empty() {
                 Vec::new()
             } else {
-                full_values(frames, data, i, &columns[i], constants[i])
+                exact(i, &columns[i], constants[i])
             }
         });
         for (i, row) in values.iter().enumerate() {
@@ -311,6 +431,94 @@ impl Evaluator {
                 out[(i, t)] = value;
             }
         }
+    }
+}
+
+/// What the E-step needs of a covariance given by its factor (see [`LowRankFrame`]).
+struct Factored {
+    basis: DMatrix<f64>,
+    whitener: DMatrix<f64>,
+    /// `ln |Sigma|`.
+    log_det: f64,
+    /// `tr(Sigma^-1)`.
+    trace: f64,
+    spread: f64,
+}
+
+/// Component i's covariance in frame j from its factor, through
+/// `C = r I_m + U^T U = R R^T` (see the module documentation).
+fn prepared_low_rank(factor: &LowRank, i: usize, j: usize) -> Result<Factored, TrainError> {
+    let not_pd = TrainError::NotPositiveDefinite {
+        component: i + 1,
+        frame: j + 1,
+        cov_reg: f64::NAN,
+    };
+    let (dim, rank) = factor.points.shape();
+    let basis = &factor.points / factor.weight.sqrt();
+    let mut inner = crate::dense::product(&basis, Op::Transposed, &basis, Op::Plain);
+    for d in 0..rank {
+        inner[(d, d)] += factor.ridge;
+    }
+    let inner = crate::gaussian::symmetrize(inner);
+    let l = crate::dense::cholesky(&inner).ok_or(not_pd.clone())?;
+    let whitener = crate::dense::invert_lower(&l);
+    let free = dim as f64 - rank as f64;
+    let log_det = free * factor.ridge.ln() + 2.0 * l.diagonal().iter().map(|d| d.ln()).sum::<f64>();
+    let trace = free / factor.ridge + whitener.norm_squared();
+    if !(log_det.is_finite() && trace.is_finite()) {
+        return Err(not_pd);
+    }
+    // Sigma's eigenvalues are C's and r, which is one of C's bounds' terms.
+    let spread = spread_bound(&inner).max(factor.ridge);
+    Ok(Factored {
+        basis,
+        whitener,
+        log_det,
+        trace,
+        spread,
+    })
+}
+
+/// Component i's values at the datapoints `columns`, through its factors:
+/// `constant - 1/2 sum_j (|d|^2 - |R^-1 U^T d|^2) / r` with `d = x_t - mu_i` in frame j.
+fn low_rank_values(
+    frames: &[LowRankFrame],
+    data: &Observations,
+    i: usize,
+    columns: &[usize],
+    constant: f64,
+) -> Vec<f64> {
+    let mut values = vec![constant; columns.len()];
+    for (frame, x) in frames.iter().zip(data.frames()) {
+        let dim = x.nrows();
+        let mean = frame.means[i].as_slice();
+        let mut centred = DMatrix::zeros(dim, columns.len());
+        for (out, &t) in centred.as_mut_slice().chunks_exact_mut(dim).zip(columns) {
+            let point = &x.as_slice()[t * dim..(t + 1) * dim];
+            for ((out, p), m) in out.iter_mut().zip(point).zip(mean) {
+                *out = p - m;
+            }
+        }
+        let projected = crate::dense::product(&frame.bases[i], Op::Transposed, &centred, Op::Plain);
+        let whitened = crate::dense::product(&frame.whiteners[i], Op::Plain, &projected, Op::Plain);
+        let ridge = frame.ridges[i];
+        let pairs = centred.column_iter().zip(whitened.column_iter());
+        for (value, (d, w)) in values.iter_mut().zip(pairs) {
+            let (d, w) = (d.as_slice(), w.as_slice());
+            let (d, w) = (crate::kernels::dot(d, d), crate::kernels::dot(w, w));
+            // The difference is r d^T Sigma^-1 d > 0; rounding may only take it to zero.
+            *value -= 0.5 * ((d - w) / ridge).max(0.0);
+        }
+    }
+    values
+}
+
+/// `row[t] -= 1/2 |x_t - mean|^2 / spread`: a lower bound of each halved Mahalanobis
+/// distance, `spread` bounding the covariance's largest eigenvalue.
+fn subtract_spread_bounds(row: &mut [f64], x: &DMatrix<f64>, mean: &DVector<f64>, spread: f64) {
+    let dim = mean.len();
+    for (value, point) in row.iter_mut().zip(x.as_slice().chunks_exact(dim)) {
+        *value -= 0.5 * crate::kernels::squared_distance(point, mean.as_slice()) / spread;
     }
 }
 
@@ -626,5 +834,83 @@ mod tests {
         let joint = DMatrix::from_fn(3, 5, |i, t| -((i + 2 * t) as f64));
         let (gamma, penalised) = responsibilities(&joint).unwrap();
         assert!((without_penalties(&gamma, penalised, &[0.0; 3]) - penalised).abs() < 1e-12);
+    }
+
+    /// A two-frame model of full covariances `r I + Y_i Y_i^T / n_i` with few datapoints,
+    /// and the factors that give them.
+    fn low_rank_model() -> (TpGmm, Vec<Vec<LowRank>>, Observations) {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
+        let (dim, k, n) = (30, 3, 40);
+        let mut frames = Vec::new();
+        let mut factors = Vec::new();
+        let mut data = Vec::new();
+        for _ in 0..2 {
+            let mut means = Vec::new();
+            let mut covariances = Vec::new();
+            let mut frame_factors = Vec::new();
+            for i in 0..k {
+                let points = DMatrix::from_fn(dim, 3 + i, |_, _| rng.random_range(-1.0..1.0));
+                let (weight, ridge) = (2.5 + i as f64, 1e-3 * (i + 1) as f64);
+                let covariance =
+                    &points * points.transpose() / weight + DMatrix::identity(dim, dim) * ridge;
+                covariances.push(crate::gaussian::symmetrize(covariance));
+                means.push(DVector::from_fn(dim, |_, _| rng.random_range(-0.5..0.5)));
+                frame_factors.push(LowRank {
+                    points,
+                    weight,
+                    ridge,
+                });
+            }
+            frames.push(crate::gmm::FrameGaussians {
+                means,
+                covariances,
+                semi_tied: None,
+            });
+            factors.push(frame_factors);
+            data.push(DMatrix::from_fn(dim, n, |_, _| rng.random_range(-1.0..1.0)));
+        }
+        let model = TpGmm {
+            alpha: 0.0,
+            priors: vec![0.2, 0.3, 0.5],
+            frames,
+        };
+        (model, factors, Observations::new(data, vec![n]).unwrap())
+    }
+
+    #[test]
+    fn the_factored_e_step_equals_the_dense_one() {
+        let (model, factors, data) = low_rank_model();
+        let dense = Evaluator::new(&model, false).unwrap();
+        let factored = Evaluator::with_factors(&model, &factors, false).unwrap();
+        // ln |Sigma| and tr(Sigma^-1) through C = r I + U^T U against the Cholesky factor.
+        for (a, b) in dense.log_norms.iter().zip(&factored.log_norms) {
+            assert!((a - b).abs() < 1e-10 * a.abs(), "{a} {b}");
+        }
+        for (a, b) in dense
+            .precision_traces
+            .iter()
+            .zip(&factored.precision_traces)
+        {
+            assert!((a - b).abs() < 1e-10 * a, "{a} {b}");
+        }
+        // Every datapoint's density under every component (Woodbury against whitening).
+        let (a, b) = (dense.log_densities(&data), factored.log_densities(&data));
+        assert!((&a - &b).amax() < 1e-9 * a.amax(), "{}", (&a - &b).amax());
+        // The joint densities: the pairs the dense E-step computes agree, and the others
+        // are negligible by its margin.
+        let log_priors = [0.2f64.ln(), 0.3f64.ln(), 0.5f64.ln()];
+        let (a, b) = (
+            dense.log_joint(&data, &log_priors),
+            factored.log_joint(&data, &log_priors),
+        );
+        for (x, y) in a.iter().zip(b.iter()) {
+            if x.is_finite() {
+                assert!((x - y).abs() < 1e-9 * x.abs());
+            }
+        }
+        let (ra, ta) = responsibilities(&a).unwrap();
+        let (rb, tb) = responsibilities(&b).unwrap();
+        assert!((&ra - &rb).amax() < 1e-12 && (ta - tb).abs() < 1e-9 * ta.abs());
     }
 }

@@ -153,9 +153,23 @@ pub fn expectation(
     settings: &EmSettings,
     iteration: usize,
 ) -> Result<Expectation, TrainError> {
+    expectation_factored(data, model, None, settings, iteration)
+}
+
+/// [`expectation`] of a model whose covariances the M-step gave as `factors`, if any.
+fn expectation_factored(
+    data: &Observations,
+    model: &TpGmm,
+    factors: Option<&mstep::Factors>,
+    settings: &EmSettings,
+    iteration: usize,
+) -> Result<Expectation, TrainError> {
     let n = data.points() as f64;
-    let evaluator = Evaluator::new(model, settings.parallel)
-        .map_err(|error| with_regulariser(error, settings))?;
+    let evaluator = match factors {
+        Some(factors) => Evaluator::with_factors(model, factors, settings.parallel),
+        None => Evaluator::new(model, settings.parallel),
+    }
+    .map_err(|error| with_regulariser(error, settings))?;
     // The regulariser's penalty enters every datapoint's joint density with a component,
     // so the responsibilities are those of the penalised objective EM increases.
     let penalties = evaluator.penalties(settings.cov_reg);
@@ -198,6 +212,19 @@ pub fn em_iteration(
 /// The model after the initialisation: the M-step of hard responsibilities from k-means or
 /// k-bins, with B starting at `b0 I`.
 pub fn initial_model(data: &Observations, settings: &EmSettings) -> Result<TpGmm, TrainError> {
+    let (mut model, factors) = initial_factored(data, settings)?;
+    if let Some(factors) = &factors {
+        mstep::compose_from_factors(&mut model, factors);
+    }
+    Ok(model)
+}
+
+/// [`initial_model`], with its covariances as factors when the M-step gives them so (see
+/// [`mstep::m_step_factored`]).
+fn initial_factored(
+    data: &Observations,
+    settings: &EmSettings,
+) -> Result<(TpGmm, Option<mstep::Factors>), TrainError> {
     settings.validate()?;
     let (k, n) = (settings.k, data.points());
     if n < k {
@@ -205,7 +232,7 @@ pub fn initial_model(data: &Observations, settings: &EmSettings) -> Result<TpGmm
     }
     let labels = initial_labels(data, settings)?;
     let gamma = DMatrix::from_fn(k, n, |i, t| if labels[t] == i { 1.0 } else { 0.0 });
-    mstep::m_step(data, &gamma, settings, None, 0)
+    mstep::m_step_factored(data, &gamma, settings, None, 0)
 }
 
 /// Trains a model on `data` (Alg. 1 over P frames): EM from the initialisation until the
@@ -227,25 +254,31 @@ pub fn train_reporting(
     on_iteration: &mut dyn FnMut(usize, f64),
 ) -> Result<(TpGmm, TrainingReport), TrainError> {
     let started = Instant::now();
-    let start = initial_model(data, settings)?;
-    let (mut model, report) = em::run(
+    // Each model travels with the factors of its covariances, when its M-step gave them.
+    let start = initial_factored(data, settings)?;
+    let ((mut model, factors), report) = em::run(
         settings,
         start,
         started,
-        |model, iteration| {
-            let measured = expectation(data, model, settings, iteration)?;
+        |(model, factors), iteration| {
+            let measured =
+                expectation_factored(data, model, factors.as_ref(), settings, iteration)?;
             Ok(Measured {
                 log_likelihood: measured.log_likelihood,
                 objective: measured.objective,
                 posterior: measured.responsibilities,
             })
         },
-        |model, responsibilities, iteration| {
-            mstep::m_step(data, &responsibilities, settings, Some(model), iteration).map(Step::Next)
+        |(model, _), responsibilities, iteration| {
+            mstep::m_step_factored(data, &responsibilities, settings, Some(model), iteration)
+                .map(Step::Next)
         },
         on_iteration,
     )?;
-    model.compose_covariances();
+    match &factors {
+        Some(factors) => mstep::compose_from_factors(&mut model, factors),
+        None => model.compose_covariances(),
+    }
     Ok((model, report))
 }
 

@@ -20,7 +20,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::dense::Op;
 use crate::error::TrainError;
-use crate::gmm::estep::map_indices;
+use crate::gmm::estep::{LowRank, map_indices};
 use crate::gmm::semi_tied::{self, Scatter, SemiTied};
 use crate::gmm::{EmSettings, FrameGaussians, TpGmm};
 use crate::observations::Observations;
@@ -38,6 +38,28 @@ pub fn m_step(
     previous: Option<&TpGmm>,
     iteration: usize,
 ) -> Result<TpGmm, TrainError> {
+    let (mut model, factors) = m_step_factored(data, gamma, settings, previous, iteration)?;
+    if let Some(factors) = &factors {
+        compose_from_factors(&mut model, factors);
+    }
+    Ok(model)
+}
+
+/// Frames' covariances as [`LowRank`] factors, `factors[j][i]` for frame j and component i.
+pub type Factors = Vec<Vec<LowRank>>;
+
+/// [`m_step`], but when the covariances are full (alpha = 0), regularised, and each of at
+/// most `1 / LOW_RANK` of the dimensions' datapoints, it gives them as factors and leaves
+/// the model's covariances empty (see [`compose_from_factors`]): the E-step is cheaper from
+/// the factors (see [`crate::gmm::estep`]), and the covariances are needed only once
+/// training ends.
+pub fn m_step_factored(
+    data: &Observations,
+    gamma: &DMatrix<f64>,
+    settings: &EmSettings,
+    previous: Option<&TpGmm>,
+    iteration: usize,
+) -> Result<(TpGmm, Option<Factors>), TrainError> {
     let (k, n) = gamma.shape();
     let (weights, active) = supports(gamma);
     if let Some(i) = weights.iter().position(|&w| w.is_nan() || w <= MIN_WEIGHT) {
@@ -47,39 +69,110 @@ pub fn m_step(
         });
     }
     let priors: Vec<f64> = weights.iter().map(|w| w / n as f64).collect();
-    // Frames are independent given the responsibilities: each is one task when parallel.
     let frame_count = data.frame_count();
+    let components_in_parallel = settings.parallel && frame_count == 1;
+    // Every frame's means and weighted, centred datapoints Y_i (D x m_i).
+    let centred: Vec<Vec<(DVector<f64>, DMatrix<f64>)>> = (0..frame_count)
+        .map(|j| {
+            map_indices(k, components_in_parallel, |i| {
+                centred_points(data.frame(j), gamma, i, &active[i], weights[i])
+            })
+        })
+        .collect();
+    let ridge = settings.cov_reg;
+    let factored = settings.alpha == 0.0
+        && ridge > 0.0
+        && centred
+            .iter()
+            .flatten()
+            .all(|(_, y)| y.nrows() > DIRECT_DIM && y.ncols() * LOW_RANK <= y.nrows());
+    if factored {
+        return Ok(factored_model(centred, priors, &weights, settings));
+    }
+    // Frames are independent given the responsibilities: each is one task when parallel.
     let frames: Vec<Result<FrameGaussians, TrainError>> =
         map_indices(frame_count, settings.parallel && frame_count > 1, |j| {
-            let x = data.frame(j);
-            let components_in_parallel = settings.parallel && frame_count == 1;
-            let moments: Vec<(DVector<f64>, Scatter)> =
-                map_indices(k, components_in_parallel, |i| {
-                    let (mean, mut covariance, points) =
-                        weighted_moments(x, gamma, i, &active[i], weights[i]);
-                    let ridge = settings.cov_reg;
-                    for d in 0..covariance.nrows() {
-                        covariance[(d, d)] += ridge;
-                    }
-                    (
-                        mean,
-                        Scatter {
-                            covariance,
-                            points,
-                            weight: weights[i],
-                            ridge,
-                        },
-                    )
-                });
-            let (means, scatters): (Vec<_>, Vec<_>) = moments.into_iter().unzip();
+            let scatters: Vec<Scatter> = map_indices(k, components_in_parallel, |i| {
+                let points = &centred[j][i].1;
+                let mut covariance = sample_covariance(points, weights[i]);
+                for d in 0..covariance.nrows() {
+                    covariance[(d, d)] += ridge;
+                }
+                Scatter {
+                    covariance,
+                    // Kept where Eq. 9 may be cheaper from them (see `semi_tied`).
+                    points: (points.nrows() > DIRECT_DIM).then(|| points.clone()),
+                    weight: weights[i],
+                    ridge,
+                }
+            });
+            let means = centred[j].iter().map(|(mean, _)| mean.clone()).collect();
             tie(j, means, scatters, settings, previous, iteration)
         });
-    let frames = frames.into_iter().collect::<Result<Vec<_>, _>>()?;
-    Ok(TpGmm {
+    let model = TpGmm {
+        alpha: settings.alpha,
+        priors,
+        frames: frames.into_iter().collect::<Result<Vec<_>, _>>()?,
+    };
+    Ok((model, None))
+}
+
+/// A covariance is taken by its factor when its datapoints are at most this share of the
+/// dimensions (1 / 4): below, the E-step's O(D m) a pair beats the O(D^3 / 3) a component of
+/// factorising and inverting the covariance and the O(D^2 / 2) a pair of whitening with it.
+pub const LOW_RANK: usize = 4;
+
+/// The model of [`m_step_factored`]'s factored route: means, priors and factors, no
+/// covariances.
+fn factored_model(
+    centred: Vec<Vec<(DVector<f64>, DMatrix<f64>)>>,
+    priors: Vec<f64>,
+    weights: &[f64],
+    settings: &EmSettings,
+) -> (TpGmm, Option<Factors>) {
+    let mut frames = Vec::with_capacity(centred.len());
+    let mut factors = Vec::with_capacity(centred.len());
+    for frame in centred {
+        let (means, points): (Vec<_>, Vec<_>) = frame.into_iter().unzip();
+        frames.push(FrameGaussians {
+            means,
+            covariances: Vec::new(),
+            semi_tied: None,
+        });
+        factors.push(
+            points
+                .into_iter()
+                .zip(weights)
+                .map(|(points, &weight)| LowRank {
+                    points,
+                    weight,
+                    ridge: settings.cov_reg,
+                })
+                .collect(),
+        );
+    }
+    let model = TpGmm {
         alpha: settings.alpha,
         priors,
         frames,
-    })
+    };
+    (model, Some(factors))
+}
+
+/// Fills in the covariances `ridge I + Y Y^T / n` that [`m_step_factored`] gave as factors.
+pub fn compose_from_factors(model: &mut TpGmm, factors: &Factors) {
+    for (frame, factors) in model.frames.iter_mut().zip(factors) {
+        frame.covariances = factors
+            .iter()
+            .map(|factor| {
+                let mut covariance = sample_covariance(&factor.points, factor.weight);
+                for d in 0..covariance.nrows() {
+                    covariance[(d, d)] += factor.ridge;
+                }
+                covariance
+            })
+            .collect();
+    }
 }
 
 /// Each component's total responsibility `n_i` and the datapoints it holds (those with a
@@ -166,50 +259,114 @@ pub fn blend(semi_tied: &SemiTied, samples: &[DMatrix<f64>], alpha: f64) -> Vec<
 }
 
 /// Below this dimension the covariance's outer products are summed by a kernel of fixed
-/// size; above it, by one matrix product.
+/// size; above it, by a kernel of any size while the datapoints are few, else by one matrix
+/// product.
 const DIRECT_DIM: usize = 16;
 
-/// The weighted mean and sample covariance (Eq. 8) of component i over the datapoints
-/// `active` (those with a responsibility above zero).
-fn weighted_moments(
+/// Up to this many datapoints a component's covariance at a dimension above
+/// [`DIRECT_DIM`] is summed by [`crate::kernels::gram_any`], above by a matrix product and
+/// [`crate::gaussian::symmetrize`]: at D = 94 the two take about as long at 10 to 12
+/// datapoints, and the kernel half the time at 7 (the whole-body model's).
+const FEW_POINTS: usize = 12;
+
+/// The weighted mean (Eq. 8) of component i over the datapoints `active` (those with a
+/// responsibility above zero), and those datapoints weighted and centred,
+/// `sqrt(h_t) (x_t - mean)`, as the columns of a D x m matrix Y.
+fn centred_points(
     x: &DMatrix<f64>,
     gamma: &DMatrix<f64>,
     i: usize,
     active: &[usize],
     weight: f64,
-) -> (DVector<f64>, DMatrix<f64>, Option<DMatrix<f64>>) {
+) -> (DVector<f64>, DMatrix<f64>) {
     let dim = x.nrows();
     let k = gamma.nrows();
     let (points, responsibilities) = (x.as_slice(), gamma.as_slice());
     let mut mean = vec![0.0; dim];
-    // Rows `sqrt(h_t) (x_t - mean)`: the covariance is their Gram matrix over the weight.
     let mut rows = vec![0.0; active.len() * dim];
     let weighted = active.iter().map(|&t| (t, responsibilities[t * k + i]));
     crate::kernels::dispatch_dim!(dim, D => crate::kernels::centred_rows::<D>(&mut mean, &mut rows, points, weighted, weight),
         _ => crate::kernels::centred_rows_any(&mut mean, &mut rows, points, weighted, weight));
-    // The rows, read as the columns of a D x m matrix Y: S = Y Y^T / n.
-    let points = DMatrix::from_vec(dim, active.len(), rows);
+    (
+        DVector::from_vec(mean),
+        DMatrix::from_vec(dim, active.len(), rows),
+    )
+}
+
+/// The sample covariance `Y Y^T / n` of Eq. 8 from the weighted, centred datapoints Y
+/// (see [`centred_points`]), exactly symmetric.
+fn sample_covariance(points: &DMatrix<f64>, weight: f64) -> DMatrix<f64> {
+    let dim = points.nrows();
     let mut covariance = DMatrix::zeros(dim, dim);
-    if dim <= DIRECT_DIM {
+    if dim <= DIRECT_DIM || points.ncols() <= FEW_POINTS {
+        // Both kernels mirror the lower triangle, so the result is symmetric as it stands.
         crate::kernels::dispatch_dim!(dim, D => crate::kernels::gram::<D>(covariance.as_mut_slice(), points.as_slice()),
             _ => crate::kernels::gram_any(covariance.as_mut_slice(), points.as_slice(), dim));
         covariance /= weight;
-    } else {
-        crate::dense::gemm(
-            &mut covariance,
-            1.0 / weight,
-            &points,
-            Op::Plain,
-            &points,
-            Op::Transposed,
-            false,
-        );
+        return covariance;
     }
-    // The datapoints are kept where Eq. 9 may be cheaper from them (see `semi_tied`).
-    let points = (dim > DIRECT_DIM).then_some(points);
-    (
-        DVector::from_vec(mean),
-        crate::gaussian::symmetrize(covariance),
+    crate::dense::gemm(
+        &mut covariance,
+        1.0 / weight,
         points,
-    )
+        Op::Plain,
+        points,
+        Op::Transposed,
+        false,
+    );
+    crate::gaussian::symmetrize(covariance)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// `sum_t h_t (x_t - m)(x_t - m)^T / n` and the mean, summed plainly.
+    fn plain_moments(x: &DMatrix<f64>, h: &[f64]) -> (DVector<f64>, DMatrix<f64>) {
+        let n: f64 = h.iter().sum();
+        let mean = x
+            .column_iter()
+            .zip(h)
+            .map(|(c, h)| c * *h)
+            .sum::<DVector<f64>>()
+            / n;
+        let mut covariance = DMatrix::zeros(x.nrows(), x.nrows());
+        for (column, h) in x.column_iter().zip(h) {
+            let d = column - &mean;
+            covariance += &d * d.transpose() * *h;
+        }
+        (mean, covariance / n)
+    }
+
+    #[test]
+    fn moments_by_every_route_equal_the_plain_sums_and_are_symmetric() {
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        // Fixed-size kernel, the kernel of any size with few points, and the product.
+        for (dim, points) in [(6, 10), (20, 5), (20, FEW_POINTS + 9)] {
+            let x = DMatrix::from_fn(dim, points, |_, _| rng.random_range(-1.0..1.0));
+            // Component 1 of two; its responsibilities, some zero.
+            let gamma = DMatrix::from_fn(2, points, |i, t| {
+                let h = if t % 4 == 0 {
+                    0.0
+                } else {
+                    0.1 + (t % 7) as f64 / 7.0
+                };
+                if i == 1 { h } else { 1.0 - h }
+            });
+            let h: Vec<f64> = gamma.row(1).iter().copied().collect();
+            let active: Vec<usize> = (0..points).filter(|&t| h[t] > 0.0).collect();
+            let weight: f64 = h.iter().sum();
+            let (mean, points) = centred_points(&x, &gamma, 1, &active, weight);
+            let covariance = sample_covariance(&points, weight);
+            let (plain_mean, plain_covariance) = plain_moments(&x, &h);
+            assert!((&mean - plain_mean).amax() < 1e-14, "{dim} {points}");
+            assert!(
+                (&covariance - plain_covariance).amax() < 1e-14,
+                "{dim} {points}"
+            );
+            assert_eq!(covariance, covariance.transpose(), "{dim} {points}");
+        }
+    }
 }
