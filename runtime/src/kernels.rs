@@ -250,8 +250,9 @@ pub fn gram<const D: usize>(gram: &mut [f64], w: &[f64]) {
 }
 
 /// [`gram`] for any dimension, adding in the same order: each entry of the lower triangle
-/// summed over the rows in registers, eight rows of a column at a time, then added to both
-/// of its places.
+/// is summed over the rows of `w` in registers, eight entries of a column at a time, then
+/// added to its two places. Summing into a D x D block in memory instead costs a load and a
+/// store per multiply-add (at D = 94 and 7 rows, 62-100 against 22-38 us).
 // multiversion: the safe function dispatches once to an AVX2+FMA clone after a runtime
 // CPU check; the `unsafe` it generates is the macro's, none is written here.
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
