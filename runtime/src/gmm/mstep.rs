@@ -48,8 +48,8 @@ pub fn m_step(
 /// Frames' covariances as [`LowRank`] factors, `factors[j][i]` for frame j and component i.
 pub type Factors = Vec<Vec<LowRank>>;
 
-/// [`m_step`], but when the covariances are full (alpha = 0), regularised, and each of at
-/// most `1 / LOW_RANK` of the dimensions' datapoints, it gives them as factors and leaves
+/// [`m_step`], but when the covariances are full (alpha = 0), regularised, and each made of
+/// at most `D / LOW_RANK` datapoints, it gives them as factors and leaves
 /// the model's covariances empty (see [`compose_from_factors`]): the E-step is cheaper from
 /// the factors (see [`crate::gmm::estep`]), and the covariances are needed only once
 /// training ends.
