@@ -253,23 +253,14 @@ impl Evaluator {
                 });
                 from_rows(&rows, n)
             }
-            Frames::LowRank(frames) => self.low_rank_values(frames, data, &self.log_norms),
+            Frames::LowRank(frames) => {
+                let all: Vec<usize> = (0..n).collect();
+                let rows: Vec<Vec<f64>> = map_indices(self.components(), self.parallel, |i| {
+                    low_rank_values(frames, data, i, &all, self.log_norms[i])
+                });
+                from_rows(&rows, n)
+            }
         }
-    }
-
-    /// `constants[i] - 1/2 sum_j (Mahalanobis distance)` for every component and datapoint,
-    /// exactly, through the factors (see the module documentation).
-    fn low_rank_values(
-        &self,
-        frames: &[LowRankFrame],
-        data: &Observations,
-        constants: &[f64],
-    ) -> DMatrix<f64> {
-        let all: Vec<usize> = (0..data.points()).collect();
-        let rows: Vec<Vec<f64>> = map_indices(self.components(), self.parallel, |i| {
-            low_rank_values(frames, data, i, &all, constants[i])
-        });
-        from_rows(&rows, data.points())
     }
 
     /// `constants[i] - 1/2 sum_j (tied Mahalanobis distance)` for every component and
@@ -490,15 +481,7 @@ fn low_rank_values(
 ) -> Vec<f64> {
     let mut values = vec![constant; columns.len()];
     for (frame, x) in frames.iter().zip(data.frames()) {
-        let dim = x.nrows();
-        let mean = frame.means[i].as_slice();
-        let mut centred = DMatrix::zeros(dim, columns.len());
-        for (out, &t) in centred.as_mut_slice().chunks_exact_mut(dim).zip(columns) {
-            let point = &x.as_slice()[t * dim..(t + 1) * dim];
-            for ((out, p), m) in out.iter_mut().zip(point).zip(mean) {
-                *out = p - m;
-            }
-        }
+        let centred = centred_columns(x, &frame.means[i], columns);
         let projected = crate::dense::product(&frame.bases[i], Op::Transposed, &centred, Op::Plain);
         let whitened = crate::dense::product(&frame.whiteners[i], Op::Plain, &projected, Op::Plain);
         let ridge = frame.ridges[i];
@@ -599,19 +582,26 @@ fn full_values(
 ) -> Vec<f64> {
     let mut values = vec![constant; columns.len()];
     for (frame, x) in frames.iter().zip(data.frames()) {
-        let mean = &frame.means[i];
-        let mut centred = DMatrix::zeros(x.nrows(), columns.len());
-        for (c, &t) in columns.iter().enumerate() {
-            let mut column = centred.column_mut(c);
-            column.copy_from(&x.column(t));
-            column -= mean;
-        }
+        let centred = centred_columns(x, &frame.means[i], columns);
         let whitened = crate::dense::product(&frame.whiteners[i], Op::Plain, &centred, Op::Plain);
         for (value, column) in values.iter_mut().zip(whitened.column_iter()) {
             *value -= 0.5 * column.norm_squared();
         }
     }
     values
+}
+
+/// `x_t - mean` for the datapoints `columns` of `x`, one column each.
+fn centred_columns(x: &DMatrix<f64>, mean: &DVector<f64>, columns: &[usize]) -> DMatrix<f64> {
+    let dim = x.nrows();
+    let mut centred = DMatrix::zeros(dim, columns.len());
+    for (out, &t) in centred.as_mut_slice().chunks_exact_mut(dim).zip(columns) {
+        let point = &x.as_slice()[t * dim..(t + 1) * dim];
+        for ((out, p), m) in out.iter_mut().zip(point).zip(mean.iter()) {
+            *out = p - m;
+        }
+    }
+    centred
 }
 
 /// An upper bound of the largest eigenvalue of a symmetric positive definite matrix: the

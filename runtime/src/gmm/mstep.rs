@@ -80,6 +80,7 @@ pub fn m_step_factored(
         })
         .collect();
     let ridge = settings.cov_reg;
+    // Up to DIRECT_DIM the dense factorisations are cheap and the datapoints are not kept.
     let factored = settings.alpha == 0.0
         && ridge > 0.0
         && centred
