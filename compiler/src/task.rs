@@ -11,7 +11,9 @@ use std::path::PathBuf;
 use taskc_lang::Span;
 pub use taskc_runtime::frames::FrameKind;
 pub use taskc_runtime::layout::Space;
-pub use taskc_runtime::plan::{FrameSource, Init, Reproduce, Solver, Temporal, Topology};
+pub use taskc_runtime::plan::{
+    BasisUpdate, FrameSource, Init, Reproduce, Solver, Temporal, Topology,
+};
 
 use crate::source::FileId;
 
@@ -106,6 +108,7 @@ pub struct Model {
     pub max_iter: Option<usize>,
     pub tol: Option<f64>,
     pub b0: Option<f64>,
+    pub update: Option<BasisUpdate>,
     pub sweeps: Option<usize>,
     pub topology: Option<Topology>,
     pub temporal: Option<Temporal>,

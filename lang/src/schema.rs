@@ -58,6 +58,7 @@ const fn field(key: &'static str, shape: Shape, doc: &'static str) -> Field {
 pub const INIT_OPTIONS: &[&str] = &["kmeans", "kbins"];
 pub const TOPOLOGY_OPTIONS: &[&str] = &["left_right", "ergodic"];
 pub const TEMPORAL_OPTIONS: &[&str] = &["hsmm", "hmm", "none"];
+pub const UPDATE_OPTIONS: &[&str] = &["rows", "newton"];
 pub const REPRODUCE_OPTIONS: &[&str] = &["lqt", "gmr", "gmr_lqt"];
 pub const SOLVER_OPTIONS: &[&str] = &["riccati", "batch", "qp"];
 pub const FRAME_SOURCES: &[&str] = &["columns", "constant", "pose", "identity"];
@@ -308,9 +309,14 @@ const SEMI_TIED: &[Field] = &[
         "Initial scale of B = b0 I (the paper uses 0.1).",
     ),
     field(
+        "update",
+        Shape::Choice(UPDATE_OPTIONS),
+        "How each EM iteration moves B: `rows` (row by row in closed form, Eq. 5, the paper's; default) or `newton` (quasi-Newton steps on all of B, far fewer EM iterations in many dimensions).",
+    ),
+    field(
         "sweeps",
         Shape::Integer,
-        "Row-by-row sweeps over B per EM iteration.",
+        "Row-by-row sweeps over B (or quasi-Newton steps) per EM iteration. Default 1 for `rows`, 5 for `newton`.",
     ),
 ];
 

@@ -6,7 +6,7 @@ use taskc_runtime::caps;
 
 use crate::check::Place;
 use crate::check::values::{Checker, Dim};
-use crate::task::{Init, Model, Temporal, Topology};
+use crate::task::{BasisUpdate, Init, Model, Temporal, Topology};
 
 /// The largest covariance regulariser: a variance of 10^6 (a metre squared in millimetres)
 /// is more than any coordinate of a demonstration spreads, so a larger one erases what the
@@ -88,6 +88,10 @@ pub(crate) fn check(
 
     let semi_tied = table.and_then(|table| table.table("semi_tied"));
     let b0 = checker.optional(semi_tied, "b0", &mut ok, |c, e| c.positive(e, Dim::Plain));
+    let update = checker.optional(semi_tied, "update", &mut ok, |c, e| match c.name(e)? {
+        "newton" => Some(BasisUpdate::Newton),
+        _ => Some(BasisUpdate::Rows),
+    });
     let sweeps = checker.optional(semi_tied, "sweeps", &mut ok, |c, e| {
         c.count(e, Dim::Plain, 1, 1000)
     });
@@ -117,6 +121,7 @@ pub(crate) fn check(
         max_iter: max_iter.map(|v| v as usize),
         tol,
         b0,
+        update,
         sweeps: sweeps.map(|v| v as usize),
         topology,
         temporal,

@@ -79,7 +79,8 @@ pub fn model_plan(task: &Task, training_lengths: &[usize]) -> Result<ModelPlan, 
     set(&mut em.max_iter, m.max_iter);
     set(&mut em.tol, m.tol);
     set(&mut em.b0, m.b0);
-    set(&mut em.sweeps, m.sweeps);
+    set(&mut em.update, m.update);
+    em.sweeps = m.sweeps.unwrap_or_else(|| em.update.default_sweeps());
     set(&mut plan.topology, m.topology);
     plan.em.init = m
         .init
@@ -416,8 +417,16 @@ pub fn defaults(
     note(m.tol.is_none(), format!("model.em.tol = {:e}", em.tol));
     note(m.b0.is_none(), format!("model.semi_tied.b0 = {}", em.b0));
     note(
+        m.update.is_none(),
+        format!("model.semi_tied.update = {}", em.update.name()),
+    );
+    note(
         m.sweeps.is_none(),
-        format!("model.semi_tied.sweeps = {}", em.sweeps),
+        format!(
+            "model.semi_tied.sweeps = {} (the {} update's)",
+            em.sweeps,
+            em.update.name()
+        ),
     );
     note(
         plan.spec.temporal != taskc_runtime::plan::Temporal::None && m.topology.is_none(),

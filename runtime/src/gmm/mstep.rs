@@ -24,6 +24,7 @@ use crate::gmm::estep::{LowRank, map_indices};
 use crate::gmm::semi_tied::{self, Scatter, SemiTied};
 use crate::gmm::{EmSettings, FrameGaussians, TpGmm};
 use crate::observations::Observations;
+use crate::plan::BasisUpdate;
 
 /// A component with less total responsibility than this has lost its support.
 pub const MIN_WEIGHT: f64 = 1e-8;
@@ -222,16 +223,24 @@ fn tie(
     }
     let dim = means[0].len();
     let previous = previous.and_then(|model| model.frames[j].semi_tied.as_ref());
-    let fitted = match previous {
-        None => semi_tied::update(
-            DMatrix::identity(dim, dim) * settings.b0,
+    let start = || DMatrix::identity(dim, dim) * settings.b0;
+    let fitted = match (settings.update, previous) {
+        (BasisUpdate::Newton, previous) => semi_tied::newton::maximise(
+            previous.map_or_else(start, |previous| previous.b.clone()),
             &scatters,
-            settings.sweeps,
+            semi_tied::newton::Stop {
+                // A step that gains a hundredth of EM's tolerance is not worth its cost.
+                tol: settings.tol * 1e-2,
+                max_steps: settings.sweeps,
+            },
         ),
-        Some(previous) if iteration.is_multiple_of(FRESH_INVERSE_EVERY) => {
+        (BasisUpdate::Rows, None) => semi_tied::update(start(), &scatters, settings.sweeps),
+        (BasisUpdate::Rows, Some(previous)) if iteration.is_multiple_of(FRESH_INVERSE_EVERY) => {
             semi_tied::update(previous.b.clone(), &scatters, settings.sweeps)
         }
-        Some(previous) => semi_tied::update_carried(previous, &scatters, settings.sweeps),
+        (BasisUpdate::Rows, Some(previous)) => {
+            semi_tied::update_carried(previous, &scatters, settings.sweeps)
+        }
     };
     let semi_tied = fitted.map_err(|_| TrainError::SingularBasis { frame: j + 1 })?;
     let covariances = if settings.alpha < 1.0 {

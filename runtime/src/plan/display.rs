@@ -4,7 +4,8 @@ use std::fmt;
 
 use crate::layout::{Layout, Space};
 use crate::plan::{
-    Bound, FramePlan, FrameSource, Program, Reproduce, Role, ScenePlan, Temporal, TrainingPlan,
+    BasisUpdate, Bound, FramePlan, FrameSource, Program, Reproduce, Role, ScenePlan, Temporal,
+    TrainingPlan,
 };
 
 fn space_text(space: Space) -> String {
@@ -97,8 +98,15 @@ impl fmt::Display for TrainingPlan {
         )?;
         writeln!(
             f,
-            "    EM: {} to {} iterations, tolerance {:e}; B = {} I, {} sweep(s) per iteration",
-            em.min_iter, em.max_iter, em.tol, em.b0, em.sweeps
+            "    EM: {} to {} iterations, tolerance {:e}; B = {} I, {} per iteration",
+            em.min_iter,
+            em.max_iter,
+            em.tol,
+            em.b0,
+            match em.update {
+                BasisUpdate::Rows => format!("{} sweep(s) over its rows", em.sweeps),
+                BasisUpdate::Newton => format!("{} quasi-Newton step(s)", em.sweeps),
+            }
         )?;
         let d_max = m
             .d_max

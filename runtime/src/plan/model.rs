@@ -75,6 +75,41 @@ impl Temporal {
     }
 }
 
+/// How each EM iteration moves the semi-tied basis B (Alg. 1, lines 6-13): both maximise
+/// the same auxiliary function, so they share its optimum but not the path to it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BasisUpdate {
+    /// Row by row in closed form (Eqs. 5-7), as the paper and its code do: `sweeps` sweeps
+    /// per iteration.
+    #[default]
+    Rows,
+    /// All of B at once by quasi-Newton steps ([`crate::gmm::semi_tied::newton`]): `sweeps`
+    /// steps per iteration. Where the rows creep (many dimensions, few datapoints per
+    /// component: the whole-body model) EM needs far fewer iterations.
+    Newton,
+}
+
+impl BasisUpdate {
+    /// The name a task file uses.
+    pub fn name(self) -> &'static str {
+        match self {
+            BasisUpdate::Rows => "rows",
+            BasisUpdate::Newton => "newton",
+        }
+    }
+
+    /// Sweeps (or steps) per EM iteration when the task does not say: one sweep, as in the
+    /// paper's code; five quasi-Newton steps, the fewest that took the whole-body model to
+    /// convergence in the least time (EXPERIMENTS.md).
+    pub fn default_sweeps(self) -> usize {
+        match self {
+            BasisUpdate::Rows => 1,
+            BasisUpdate::Newton => 5,
+        }
+    }
+}
+
 /// The range of the tying factor alpha of Eq. 10, the one place it is written.
 pub const ALPHA_RANGE: std::ops::RangeInclusive<f64> = 0.0..=1.0;
 
@@ -96,7 +131,10 @@ pub struct EmSettings {
     pub tol: f64,
     /// B starts at `b0 I`.
     pub b0: f64,
-    /// Row-by-row sweeps over B per EM iteration.
+    /// How B moves in each EM iteration.
+    #[serde(default)]
+    pub update: BasisUpdate,
+    /// Row-by-row sweeps over B (or quasi-Newton steps) per EM iteration.
     pub sweeps: usize,
     /// Spread the E-step and the M-step over the rayon pool. The results are bit-identical
     /// to a sequential run, so this is how training runs, not what it learns, and no plan
@@ -122,7 +160,8 @@ impl EmSettings {
             max_iter: 100,
             tol: 1e-4,
             b0: 0.1,
-            sweeps: 1,
+            update: BasisUpdate::Rows,
+            sweeps: BasisUpdate::Rows.default_sweeps(),
             parallel: false,
         }
     }

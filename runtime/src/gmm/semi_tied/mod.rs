@@ -16,6 +16,8 @@
 
 use std::cell::OnceCell;
 
+pub mod newton;
+
 use nalgebra::{DMatrix, DVector};
 
 /// A frame's shared basis and the components' diagonal factors.
