@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use taskc_compiler::task::{
-    ControlWeight, FrameSource, Init, LimitTarget, SceneKind, Solver, Space, Task,
+    BasisUpdate, ControlWeight, FrameSource, Init, LimitTarget, SceneKind, Solver, Space, Task,
 };
 use taskc_compiler::{MemoryLoader, check_path};
 
@@ -219,4 +219,23 @@ fn one_mistake_gives_one_diagnostic() {
     let bad_space = BASE.replace("quat }", "quaternion }")
         + "controller { limits { orientation = { abs = 1 } } }\n";
     assert_eq!(codes(&bad_space), ["E0109"]);
+}
+
+/// The checker's names for the semi-tied basis update are the schema's options, and each
+/// means the runtime update that prints under the same name.
+#[test]
+fn every_basis_update_option_names_the_runtime_update() {
+    for name in taskc_lang::schema::UPDATE_OPTIONS {
+        let source = BASE.replace(
+            "model { k = 3 }",
+            &format!("model {{ k = 3\n semi_tied {{ update = {name} }} }}"),
+        );
+        let update: BasisUpdate = task(&source, "").model.update.expect("an update");
+        assert_eq!(update.name(), *name);
+    }
+    let unknown = BASE.replace(
+        "model { k = 3 }",
+        "model { k = 3\n semi_tied { update = lbfgs } }",
+    );
+    assert_eq!(codes(&unknown).len(), 1);
 }

@@ -56,7 +56,8 @@ pub fn maximise(b: DMatrix<f64>, scatters: &[Scatter], stop: Stop) -> Result<Sem
         let gradient = moments.gradient(&current, scatters, &weights);
         let direction = direction(&gradient, &current.diagonals, &weights);
         let slope = gradient.dot(&direction);
-        if !(slope < 0.0) {
+        // No descent direction (or a NaN slope): B is as good as these steps make it.
+        if slope.is_nan() || slope >= 0.0 {
             break;
         }
         let Some(next) = line_search(&current, &direction, slope, &moments, scatters, &weights)
@@ -220,11 +221,11 @@ impl Moments {
             Moments::Covariances(_) => {
                 // (sum_i diag(w_i / diag_i) B S_i) B^T.
                 let mut sum = DMatrix::zeros(dim, dim);
-                for i in 0..scatters.len() {
+                for (i, &weight) in weights.iter().enumerate() {
                     let block = point.projected.columns(i * dim, dim);
                     for (e, column) in block.column_iter().enumerate() {
                         for (d, value) in column.iter().enumerate() {
-                            sum[(d, e)] += weights[i] / point.diagonals[(d, i)] * value;
+                            sum[(d, e)] += weight / point.diagonals[(d, i)] * value;
                         }
                     }
                 }
