@@ -10,27 +10,6 @@ use taskc_runtime::Coded;
 use crate::output::{Format, stdout, table_number};
 use crate::pipeline::{Failure, lower};
 
-/// One row of Table I of Tanwani & Calinon (RA-L 2016): alpha, train MSE, test MSE,
-/// covariance parameters, training seconds.
-type PaperRow = (f64, f64, f64, usize, f64);
-
-/// The paper's Table I for its two tasks.
-fn paper_rows(task: &str) -> &'static [PaperRow] {
-    match task {
-        "valve" => &[
-            (0.0, 0.0021, 0.0146, 1470, 2.45),
-            (0.5, 0.0038, 0.0119, 1470, 5.40),
-            (1.0, 0.0040, 0.0119, 588, 9.78),
-        ],
-        "pick_place" => &[
-            (0.0, 0.0023, 0.0138, 1470, 2.21),
-            (0.5, 0.0028, 0.0129, 1470, 4.73),
-            (1.0, 0.0033, 0.0127, 588, 10.21),
-        ],
-        _ => &[],
-    }
-}
-
 /// The most trials `--trials` runs per side of the range and alpha.
 const MAX_TRIALS: usize = 100_000;
 
@@ -161,7 +140,7 @@ fn json_row(
 }
 
 fn table(task: &str, rows: &[(f64, Result<EvalRow, EvalError>)]) -> String {
-    let paper = paper_rows(task);
+    let paper = taskc_eval::table::paper_table(task);
     let mut out = format!(
         "task `{task}`: train on the train split, reproduce every demonstration from its frames and first state\n\n"
     );
@@ -196,10 +175,11 @@ fn table(task: &str, rows: &[(f64, Result<EvalRow, EvalError>)]) -> String {
         if let (Some(inside), Some(beyond)) = (row.success_inside, row.success_beyond) {
             out += &format!("   {:>13.0}%   {:>5.0}%", inside * 100.0, beyond * 100.0);
         }
-        if let Some(&(_, train, test, params, seconds)) =
-            paper.iter().find(|paper| paper.0 == row.alpha)
-        {
-            out += &format!("  |  {train:>16.4}   {test:>8.4}   {params:>11}   {seconds:>7.2}");
+        if let Some(paper) = paper.iter().find(|paper| paper.alpha == row.alpha) {
+            out += &format!(
+                "  |  {:>16.4}   {:>8.4}   {:>11}   {:>7.2}",
+                paper.train_mse, paper.test_mse, paper.cov_params, paper.train_seconds
+            );
         }
         out += "\n";
     }

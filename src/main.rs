@@ -9,6 +9,7 @@ mod eval_cmd;
 mod fmt_cmd;
 mod output;
 mod pipeline;
+mod plot_cmd;
 mod progress;
 mod run_cmd;
 mod sim_cmd;
@@ -83,6 +84,13 @@ enum Command {
     /// Model selection: train every K and alpha, reproduce both splits, and report the
     /// errors, BIC and the correlation of the components, marking the best rows.
     Sweep(sweep_cmd::Options),
+    /// Draw the task's figures as SVG files: the components in each frame, adapted to a
+    /// situation, the reproduction, the forward variable, the durations, the correlation of
+    /// Eq. 11, a sweep, Table I.
+    Plot(plot_cmd::Options),
+    /// One self-contained HTML page: the task's summary, Table I or a sweep when given,
+    /// and every figure.
+    Report(plot_cmd::ReportOptions),
     /// The bundled simulator: demonstrations by its teacher, whole-body motion.
     Sim {
         #[command(subcommand)]
@@ -141,6 +149,8 @@ fn main() -> ExitCode {
         } => pipeline_result(compile_cmd::run(&task, format, output.as_deref()), format),
         Command::Train(options) => pipeline_result(train_cmd::run(&options), options.format),
         Command::Run(options) => pipeline_result(run_cmd::run(&options), options.format),
+        Command::Plot(options) => pipeline_result(plot_cmd::plot(&options), options.format),
+        Command::Report(options) => pipeline_result(plot_cmd::report(&options), options.format),
         Command::Sim {
             command: SimCommand::Demos(options),
         } => pipeline_result(sim_cmd::demos(&options), options.format),

@@ -1,6 +1,6 @@
 //! `taskc run TASK --model MODEL (--demo N | --frames FILE [--hold-last]) [--start FILE]
 //! [--takeover STEPS] [--solver riccati|batch|qp] [--horizon DURATION] [-o TRAJ]
-//! [--gains FILE] [--format text|json]`, and `taskc run TASK --sim [--initial-angle DEG]`:
+//! [--gains FILE] [--states FILE] [--format text|json]`, and `taskc run TASK --sim [--initial-angle DEG]`:
 //! the same in the task's simulator scene.
 
 use std::path::{Path, PathBuf};
@@ -23,6 +23,16 @@ pub enum SolverArg {
     Riccati,
     Batch,
     Qp,
+}
+
+impl SolverArg {
+    pub fn solver(self) -> Solver {
+        match self {
+            SolverArg::Riccati => Solver::Riccati,
+            SolverArg::Batch => Solver::Batch,
+            SolverArg::Qp => Solver::Qp,
+        }
+    }
 }
 
 /// The arguments of `taskc run`.
@@ -58,6 +68,10 @@ pub struct Options {
     /// Also write the controller's time-varying gains (JSON; Riccati solver).
     #[arg(long, value_name = "FILE")]
     pub gains: Option<PathBuf>,
+    /// Also write the plan per step as CSV: `t`, the planned `state`, and the rescaled
+    /// forward variable `h.1` ... `h.K` (each row sums to 1).
+    #[arg(long, value_name = "FILE")]
+    pub states: Option<PathBuf>,
     /// Run in the task's simulator scene: its frames, the arm at home; execute the motion
     /// with the simulated arm and print the scene's success report (exit 1 on failure).
     #[arg(long, conflicts_with_all = ["frames", "start", "takeover"])]
@@ -88,11 +102,7 @@ pub fn run(options: &Options) -> Result<(), Failure> {
     let lowered = &compiled.lowered;
     let mut program = lowered.program.clone();
     if let Some(solver) = options.solver {
-        program.controller.solver = match solver {
-            SolverArg::Riccati => Solver::Riccati,
-            SolverArg::Batch => Solver::Batch,
-            SolverArg::Qp => Solver::Qp,
-        };
+        program.controller.solver = solver.solver();
     }
     if options.gains.is_some() && program.controller.solver != Solver::Riccati {
         return Err("--gains needs the Riccati solver: the batch and QP solvers give a motion, not feedback gains".to_string().into());
@@ -131,6 +141,9 @@ pub fn run(options: &Options) -> Result<(), Failure> {
     if let Some(path) = &options.gains {
         emit(Some(path), &trajectory::gains_json(&program, &reproduction))?;
     }
+    if let Some(path) = &options.states {
+        emit(Some(path), &trajectory::states_csv(&program, &reproduction))?;
+    }
     emit(
         options.output.as_deref(),
         &trajectory::to_csv(&program, &reproduction),
@@ -152,6 +165,9 @@ fn check_run_outputs(options: &Options, inputs: &[PathBuf], model: &Path) -> Res
     }
     if let Some(path) = &options.gains {
         outputs.push(("--gains", path));
+    }
+    if let Some(path) = &options.states {
+        outputs.push(("--states", path));
     }
     check_outputs(&read, &outputs)
 }
@@ -239,6 +255,12 @@ fn run_in_scene(
         emit(
             Some(path),
             &trajectory::gains_json(program, &run.reproduction),
+        )?;
+    }
+    if let Some(path) = &options.states {
+        emit(
+            Some(path),
+            &trajectory::states_csv(program, &run.reproduction),
         )?;
     }
     if let Some(path) = &options.output {

@@ -36,6 +36,52 @@ pub struct EvalRow {
     pub correlation: Vec<nalgebra::DMatrix<f64>>,
 }
 
+/// One row of Table I of Tanwani & Calinon (RA-L 2016).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PaperRow {
+    pub alpha: f64,
+    pub train_mse: f64,
+    pub test_mse: f64,
+    pub cov_params: usize,
+    /// Training time in seconds (MATLAB, their machine).
+    pub train_seconds: f64,
+}
+
+const fn paper_row(
+    alpha: f64,
+    train_mse: f64,
+    test_mse: f64,
+    cov_params: usize,
+    train_seconds: f64,
+) -> PaperRow {
+    PaperRow {
+        alpha,
+        train_mse,
+        test_mse,
+        cov_params,
+        train_seconds,
+    }
+}
+
+/// The paper's Table I for its two tasks (`valve`, `pick_place`); empty for any other.
+pub fn paper_table(task: &str) -> &'static [PaperRow] {
+    const VALVE: [PaperRow; 3] = [
+        paper_row(0.0, 0.0021, 0.0146, 1470, 2.45),
+        paper_row(0.5, 0.0038, 0.0119, 1470, 5.40),
+        paper_row(1.0, 0.0040, 0.0119, 588, 9.78),
+    ];
+    const PICK_PLACE: [PaperRow; 3] = [
+        paper_row(0.0, 0.0023, 0.0138, 1470, 2.21),
+        paper_row(0.5, 0.0028, 0.0129, 1470, 4.73),
+        paper_row(1.0, 0.0033, 0.0127, 588, 10.21),
+    ];
+    match task {
+        "valve" => &VALVE,
+        "pick_place" => &PICK_PLACE,
+        _ => &[],
+    }
+}
+
 /// The mean squared error of a reproduction against its demonstration, as the author
 /// defines it: the mean over time steps and over the layout's values (positions and
 /// quaternion coefficients, not rates). Each reproduced quaternion is compared in the

@@ -500,6 +500,22 @@ pub struct StatePlan {
 }
 
 impl StatePlan {
+    /// The occupancy rescaled to sum to one at every step: Eq. 15's rescaled forward
+    /// variable `h_t,i` (the GMR's responsibilities for `temporal = none`). A step with no
+    /// finite positive mass (which the planners never give) is all zeros.
+    pub fn shares(&self) -> DMatrix<f64> {
+        let mut shares = self
+            .occupancy
+            .map(|v| if v.is_finite() && v > 0.0 { v } else { 0.0 });
+        for mut column in shares.column_iter_mut() {
+            let total: f64 = column.iter().sum();
+            if total > 0.0 {
+                column /= total;
+            }
+        }
+        shares
+    }
+
     /// The step-wise reference `(mu^_t, Sigma^_t)` of Eq. 16 from the adapted components.
     pub fn reference(&self, components: &[Gaussian]) -> Vec<Gaussian> {
         self.states

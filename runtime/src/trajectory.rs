@@ -86,6 +86,27 @@ pub fn to_csv(program: &Program, reproduction: &Reproduction) -> String {
     String::from_utf8(writer.into_inner().expect(failed)).expect("CSV of numbers is UTF-8")
 }
 
+/// The plan of a reproduction as CSV (`taskc run --states`): one row per step, time in
+/// seconds from 0, the planned state (1-based, as the trajectory's `state` column), and the
+/// rescaled forward variable `h_t,i` of every state (`h.1` ... `h.K`), which sums to one.
+pub fn states_csv(program: &Program, reproduction: &Reproduction) -> String {
+    let shares = reproduction.plan.shares();
+    let mut writer = csv::Writer::from_writer(Vec::new());
+    let failed = "writing CSV to memory cannot fail";
+    let mut header = vec!["t".to_string(), "state".to_string()];
+    header.extend((1..=shares.nrows()).map(|i| format!("h.{i}")));
+    writer.write_record(header).expect(failed);
+    for (t, column) in shares.column_iter().enumerate() {
+        let mut record = vec![
+            format_number(t as f64 * program.spec.dt),
+            (reproduction.plan.states[t] + 1).to_string(),
+        ];
+        record.extend(column.iter().map(|&h| format_number(h)));
+        writer.write_record(record).expect(failed);
+    }
+    String::from_utf8(writer.into_inner().expect(failed)).expect("CSV of numbers is UTF-8")
+}
+
 /// The shortest text that reads back to the same number.
 fn format_number(value: f64) -> String {
     let text = format!("{value}");
