@@ -46,6 +46,59 @@ fn plot_writes_every_figure_that_applies_and_lists_them() {
     }
 }
 
+/// A situation from a frames file, and two models' correlations side by side.
+#[test]
+fn plot_from_a_frames_file_and_of_two_models() {
+    let dir = tempfile::tempdir().unwrap();
+    let tied = train("tasks/valve.task", dir.path());
+    let full = dir.path().join("full.json");
+    let output = taskc(&[
+        "train",
+        "tasks/valve.task",
+        "--alpha",
+        "0",
+        "-o",
+        full.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    let out = dir.path().to_str().unwrap();
+    let output = taskc(&[
+        "plot",
+        "tasks/valve.task",
+        "--model",
+        &tied,
+        "--frames",
+        "data/baxter_valve/demo_1.csv",
+        "--what",
+        "model,states",
+        "-o",
+        out,
+    ]);
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    let svg = std::fs::read_to_string(dir.path().join("model.svg")).unwrap();
+    assert!(svg.contains("the frames of data/baxter_valve/demo_1.csv"));
+    let output = taskc(&[
+        "plot",
+        "tasks/valve.task",
+        "--model",
+        full.to_str().unwrap(),
+        "--model",
+        &tied,
+        "--what",
+        "correlation",
+        "-o",
+        out,
+    ]);
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output.stderr));
+    let svg = std::fs::read_to_string(dir.path().join("correlation.svg")).unwrap();
+    for label in [
+        "alpha = 0, frame `valve_start`",
+        "alpha = 1, frame `valve_goal`",
+    ] {
+        assert!(svg.contains(label), "{label}");
+    }
+}
+
 #[test]
 fn plot_requests_that_cannot_apply_exit_1_with_the_reason() {
     let dir = tempfile::tempdir().unwrap();
