@@ -4,8 +4,9 @@
 #
 #   bash fuzz/run.sh [SECONDS_PER_TARGET] [TARGET ...]     # default: 25 s, every target
 #
-# Works on stable Rust: cargo-fuzz builds with `--sanitizer none`, which needs no -Z flag
-# (coverage instrumentation is stable codegen options; only the sanitizers are nightly).
+# Works on stable Rust: the targets are built as `cargo fuzz build --sanitizer none` builds
+# them, which needs no -Z flag (coverage instrumentation is stable codegen options; only the
+# sanitizers are nightly), and cargo-fuzz itself is not needed.
 # Before fuzzing, each target runs its saved regressions in tests/fixtures/fuzz/<target>/.
 # Extra libFuzzer flags can be given in FUZZ_FLAGS, e.g. FUZZ_FLAGS=-runs=100000.
 set -euo pipefail
@@ -29,21 +30,28 @@ if ! command -v cargo >/dev/null 2>&1; then
     echo "cargo is not installed; fuzzing needs a Rust toolchain (rustup.rs)" >&2
     exit 1
 fi
-if ! command -v cargo-fuzz >/dev/null 2>&1; then
-    echo "== installing cargo-fuzz"
-    cargo install cargo-fuzz --locked
-fi
-
 bash fuzz/seed.sh
 
-# One build for every target: they share all their dependencies. cargo fuzz builds for the
-# host triple explicitly, in release (with the assertions fuzz/Cargo.toml turns on). Its
-# default of one codegen unit makes the targets up to ~3x faster but the build several
-# minutes longer; for short runs 16 units are the better deal, for a long campaign set
-# FUZZ_CODEGEN_UNITS=1.
+# One build for every target: they share all their dependencies. This is the build
+# `cargo fuzz build --sanitizer none` runs (cargo-fuzz 0.13's flags: libFuzzer's coverage
+# instrumentation, `--cfg fuzzing`, for the host triple named explicitly so that build
+# scripts stay uninstrumented, in release with the assertions fuzz/Cargo.toml turns on),
+# without installing cargo-fuzz, which would take a fresh CI machine a minute or two.
+# cargo-fuzz's default of one codegen unit makes the targets up to ~3x faster but the
+# build several minutes longer; for short runs 16 units are the better deal, for a long
+# campaign set FUZZ_CODEGEN_UNITS=1. `cargo fuzz build --sanitizer none` in fuzz/ builds
+# the same binaries.
 echo "== building the fuzz targets"
-(cd fuzz && cargo fuzz build --sanitizer none --codegen-units "${FUZZ_CODEGEN_UNITS:-16}")
 host=$(rustc -vV | sed -n 's/^host: //p')
+flags="-Cpasses=sancov-module -Cllvm-args=-sanitizer-coverage-level=4"
+flags+=" -Cllvm-args=-sanitizer-coverage-inline-8bit-counters -Cllvm-args=-sanitizer-coverage-pc-table"
+flags+=" -Cllvm-args=-sanitizer-coverage-trace-compares --cfg fuzzing"
+flags+=" -Cllvm-args=-simplifycfg-branch-fold-threshold=0"
+case $host in
+    *-linux-*) flags+=" -Cllvm-args=-sanitizer-coverage-stack-depth" ;;
+esac
+flags+=" -Ccodegen-units=${FUZZ_CODEGEN_UNITS:-16}"
+RUSTFLAGS="$flags" cargo build --manifest-path fuzz/Cargo.toml --target "$host" --release --bins
 bin_dir=fuzz/target/$host/release
 
 status=0

@@ -1,0 +1,77 @@
+from os import PathLike
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+_Path = Union[str, "PathLike[str]"]
+_Array = npt.NDArray[np.float64]
+_Frame = Tuple[npt.ArrayLike, npt.ArrayLike]
+_Frames = Union[Dict[str, _Frame], Sequence[_Frame]]
+
+class Error(Exception):
+    code: Optional[str]
+    diagnostics: List["Diagnostic"]
+
+class TaskError(Error): ...
+class ModelError(Error): ...
+class TrainError(Error): ...
+class RunError(Error): ...
+class DataError(Error): ...
+
+class Diagnostic:
+    code: str
+    severity: str
+    file: str
+    line: int
+    column: int
+    end_line: int
+    end_column: int
+    message: str
+    help: Optional[str]
+
+class Trajectory:
+    array: _Array
+    columns: List[str]
+    states: npt.NDArray[np.int64]
+    forward: _Array
+    def __len__(self) -> int: ...
+
+class Task:
+    name: str
+    dt: float
+    columns: List[str]
+    demonstrations: List[int]
+    @classmethod
+    def load(cls, path: _Path) -> "Task": ...
+    def frames(self) -> List[Tuple[str, str, List[str]]]: ...
+    def check(self) -> List[Diagnostic]: ...
+    def compile(self) -> Dict[str, Any]: ...
+    def train(self, alpha: Optional[float] = None, progress: bool = False) -> "Model": ...
+    def eval(self, alphas: Sequence[float] = (0.0, 0.5, 1.0)) -> List[Dict[str, Any]]: ...
+
+class Model:
+    k: int
+    dim: int
+    alpha: float
+    temporal: str
+    frame_names: List[str]
+    @classmethod
+    def load(cls, path: _Path, task: Union[Task, _Path, None] = None) -> "Model": ...
+    def save(self, path: _Path) -> None: ...
+    def priors(self) -> _Array: ...
+    def means(self, frame: Union[str, int] = 0) -> _Array: ...
+    def covariances(self, frame: Union[str, int] = 0) -> _Array: ...
+    def semi_tied(self, frame: Union[str, int] = 0) -> Optional[Tuple[_Array, _Array]]: ...
+    def durations(self) -> Optional[_Array]: ...
+    def transitions(self) -> Optional[_Array]: ...
+    def adapt(self, frames: _Frames) -> Tuple[_Array, _Array]: ...
+    def reproduce(
+        self,
+        frames: Optional[_Frames] = None,
+        start: Optional[npt.ArrayLike] = None,
+        horizon: Optional[int] = None,
+        solver: Optional[str] = None,
+        takeover: Optional[int] = None,
+        demo: Optional[int] = None,
+    ) -> Trajectory: ...
