@@ -636,6 +636,34 @@ mod tests {
     use super::*;
     use crate::gmm::TpGmm;
 
+    /// Shares do not change when a step's occupancy is scaled (the rescaling of Eq. 15), sum
+    /// to one, keep the argmax, and leave a step without mass empty.
+    #[test]
+    fn shares_are_the_occupancy_rescaled_per_step() {
+        let occupancy = DMatrix::from_column_slice(
+            3,
+            3,
+            &[1.0, 3.0, 0.0, 2e-300, 6e-300, 2e-300, 0.0, 0.0, 0.0],
+        );
+        let plan = StatePlan {
+            states: vec![1, 1, 0],
+            occupancy: occupancy.clone(),
+        };
+        let shares = plan.shares();
+        assert_eq!(shares.column(0).as_slice(), &[0.25, 0.75, 0.0]);
+        assert!((shares[(1, 1)] - 0.6).abs() < 1e-15);
+        assert_eq!(shares.column(2).as_slice(), &[0.0, 0.0, 0.0]);
+        let scaled = StatePlan {
+            states: plan.states.clone(),
+            occupancy: &occupancy * 7.5,
+        };
+        assert!((scaled.shares() - &shares).amax() < 1e-15);
+        for t in 0..2 {
+            assert!((shares.column(t).sum() - 1.0).abs() < 1e-15);
+            assert_eq!(argmax(shares.column(t).as_slice()), plan.states[t]);
+        }
+    }
+
     /// An HSMM of K states on a chain (or with the given transitions), with these
     /// durations; the emissions are unused by the planner.
     pub fn chain(
