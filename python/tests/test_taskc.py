@@ -177,3 +177,62 @@ def test_ctrl_c_during_training_raises_keyboard_interrupt(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         task.train()
     assert time.monotonic() - started < 2.0
+
+
+def _valve_arrays(numbers):
+    """The valve recordings as arrays: values then rates, and each demonstration's frames
+    (per step, as the recordings hold them)."""
+    demos, frames = [], []
+    for number in numbers:
+        with open(ROOT / "data" / "baxter_valve" / f"demo_{number}.csv") as f:
+            rows = list(csv.DictReader(f))
+        columns = ["x", "y", "z", "qw", "qx", "qy", "qz", "dx", "dy", "dz", "dqw", "dqx", "dqy", "dqz"]
+        demos.append(np.array([[float(r[c]) for c in columns] for r in rows]))
+        per_demo = {}
+        for name in ("valve_start", "valve_goal"):
+            p = np.array([[float(r[f"{name}.p.{a}"]) for a in "xyz"] for r in rows])
+            q = np.array([[float(r[f"{name}.q.{a}"]) for a in "wxyz"] for r in rows])
+            per_demo[name] = (p[0], q[0])
+        frames.append(per_demo)
+    return demos, frames
+
+
+def test_the_array_route_equals_the_task_file_route(model):
+    demos, frames = _valve_arrays([1, 2, 3, 4])
+    fitted = taskc.TPSemiTiedHSMM(
+        7,
+        alpha=1,
+        dt=0.1,
+        layout=[("position", 3), ("orientation", "quat")],
+        frames={"valve_start": "pose", "valve_goal": "pose"},
+        init="kbins",
+        seed=1,
+        cov_reg=1e-4,
+        topology="left_right",
+        em={"min_iter": 5, "max_iter": 100, "tol": 1e-5},
+        semi_tied={"b0": 0.1, "sweeps": 1},
+        hsmm={"d_max": "100 steps", "duration_floor": "1 steps"},
+        controller={"horizon": "200 steps", "r": 9, "q_reg": 2e-3, "solver": "riccati"},
+    ).fit(demos, frames)
+    for frame in ("valve_start", "valve_goal"):
+        np.testing.assert_array_equal(fitted.model_.means(frame), model.means(frame))
+        np.testing.assert_array_equal(fitted.model_.covariances(frame), model.covariances(frame))
+    np.testing.assert_array_equal(fitted.model_.durations(), model.durations())
+    demos5, frames5 = _valve_arrays([5])
+    by_arrays = fitted.reproduce(frames5[0], start=demos5[0][0], horizon=200)
+    by_task = model.reproduce(frames=frames5[0], start=demos5[0][0], horizon=200)
+    np.testing.assert_array_equal(by_arrays.array[:, 1:], by_task.array[:, 1:])
+
+
+def test_the_array_route_checks_settings_as_the_task_file_does():
+    demos, frames = _valve_arrays([1, 2])
+    with pytest.raises(taskc.TaskError) as caught:
+        taskc.TPSemiTiedHSMM(0, layout=[("position", 3), ("orientation", "quat")],
+                             frames={"valve_start": "pose", "valve_goal": "pose"}).fit(demos, frames)
+    assert caught.value.code is not None and "k" in str(caught.value)
+    with pytest.raises(taskc.TaskError) as caught:
+        taskc.TPSemiTiedHSMM(3, alpha=2.0, layout=[("position", 3), ("orientation", "quat")],
+                             frames={"valve_start": "pose", "valve_goal": "pose"}).fit(demos, frames)
+    assert "alpha" in str(caught.value)
+    with pytest.raises(ValueError, match="columns"):
+        taskc.TPSemiTiedHSMM(3, layout=[("position", 3)]).fit([np.zeros((10, 5))])

@@ -32,6 +32,7 @@ from ._taskc import Model as _Model
 from ._taskc import Task as _Task
 
 __all__ = [
+    "TPSemiTiedHSMM",
     "DataError",
     "Diagnostic",
     "Error",
@@ -246,3 +247,6 @@ class Model:
 
     def __repr__(self):
         return repr(self._native)
+
+
+from ._arrays import TPSemiTiedHSMM  # noqa: E402

@@ -75,3 +75,34 @@ class Model:
         takeover: Optional[int] = None,
         demo: Optional[int] = None,
     ) -> Trajectory: ...
+
+class TPSemiTiedHSMM:
+    task_: Task
+    model_: Model
+    def __init__(
+        self,
+        k: int,
+        alpha: float = 1.0,
+        *,
+        dt: float = 0.1,
+        layout: Optional[Sequence[Tuple[str, Union[int, str]]]] = None,
+        frames: Optional[Dict[str, str]] = None,
+        derivatives: int = 1,
+        init: Optional[str] = None,
+        temporal: Optional[str] = None,
+        topology: Optional[str] = None,
+        cov_reg: Optional[float] = None,
+        seed: Optional[int] = None,
+        em: Optional[Dict[str, Any]] = None,
+        semi_tied: Optional[Dict[str, Any]] = None,
+        hsmm: Optional[Dict[str, Any]] = None,
+        controller: Optional[Dict[str, Any]] = None,
+    ) -> None: ...
+    def fit(self, demos: Sequence[npt.ArrayLike], frames: Optional[Sequence[Dict[str, _Frame]]] = None) -> "TPSemiTiedHSMM": ...
+    def reproduce(
+        self,
+        frames: Optional[_Frames] = None,
+        start: Optional[npt.ArrayLike] = None,
+        horizon: Optional[int] = None,
+        solver: Optional[str] = None,
+    ) -> Trajectory: ...

@@ -1,0 +1,175 @@
+"""The array route: a task-parameterized semi-tied HSMM fitted to NumPy arrays, without a
+task file. The settings are written as a task file in a temporary folder, next to the
+demonstrations as CSV, and compiled by the same checker, so they are validated with the
+task file's own codes and messages."""
+
+import pathlib
+import tempfile
+
+import numpy as _np
+
+from ._taskc import TaskError
+
+
+def _value(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, _np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, _np.floating)):
+        return repr(float(v))
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    return str(v)
+
+
+def _section(name, settings):
+    if not settings:
+        return ""
+    inner = ", ".join(f"{key} = {_value(value)}" for key, value in settings.items())
+    return f"  {name} {{ {inner} }}\n"
+
+
+class TPSemiTiedHSMM:
+    """A TP semi-tied HSMM in the style of scikit-learn.
+
+    ``layout``: the state's blocks as (name, space) with space an int n (R^n) or "quat";
+    default one block ``x`` of the demonstrations' width. ``frames``: name -> kind
+    (``pose``, ``pose2``, ``affine``); default a single identity frame. The other keywords
+    are the task file's model settings (``em``, ``semi_tied``, ``hsmm`` as dicts of their
+    keys, e.g. ``hsmm={"d_max": "100 steps"}``) and ``controller`` its controller's.
+    """
+
+    def __init__(self, k, alpha=1.0, *, dt=0.1, layout=None, frames=None, derivatives=1,
+                 init=None, temporal=None, topology=None, cov_reg=None, seed=None,
+                 em=None, semi_tied=None, hsmm=None, controller=None):
+        self.k = k
+        self.alpha = alpha
+        self.dt = dt
+        self.layout = layout
+        self.frames = dict(frames or {})
+        self.derivatives = derivatives
+        self.init = init
+        self.temporal = temporal
+        self.topology = topology
+        self.cov_reg = cov_reg
+        self.seed = seed
+        self.em = em
+        self.semi_tied = semi_tied
+        self.hsmm = hsmm
+        self.controller = controller
+
+    def _blocks(self, width):
+        if self.layout is None:
+            return [("x", width)]
+        return [(name, 4 if space == "quat" else int(space)) for name, space in self.layout]
+
+    def _source(self, blocks, rates, varying):
+        spaces = {name: ("quat" if (dict(self.layout or []).get(name) == "quat") else f"R{dim}") for name, dim in blocks}
+        lines = ["task arrays", f"dt = {_value(float(self.dt))} s", f"derivatives = {_value(self.derivatives)}", "state {"]
+        lines += [f"  {name} = {spaces[name]}" for name, _ in blocks]
+        lines.append("}")
+        if self.frames:
+            for name, kind in self.frames.items():
+                extra = ", varying = true" if name in varying else ""
+                lines.append(f"frame {name} {{ kind = {kind}, from = columns{extra} }}")
+        else:
+            lines.append("frame world { from = identity }")
+        columns = ", ".join(f"{name} = [{', '.join(f'{name}_{i + 1}' for i in range(dim))}]" for name, dim in blocks)
+        lines += ["demos {", '  files = "demo_*.csv"', f"  columns {{ {columns} }}"]
+        if rates:
+            rate_columns = ", ".join(
+                f"{name} = [{', '.join(f'{name}_{i + 1}_rate' for i in range(dim))}]" for name, dim in blocks
+            )
+            lines.append(f"  rate_columns {{ {rate_columns} }}")
+        lines += ["}", "model {", f"  k = {_value(self.k)}", f"  alpha = {_value(self.alpha)}"]
+        for key in ("init", "seed", "cov_reg", "topology", "temporal"):
+            value = getattr(self, key)
+            if value is not None:
+                lines.append(f"  {key} = {_value(value)}")
+        source = "\n".join(lines) + "\n"
+        source += _section("em", self.em) + _section("semi_tied", self.semi_tied) + _section("hsmm", self.hsmm)
+        source += "}\n"
+        if self.controller:
+            source += "controller {\n" + "".join(f"  {key} = {_value(v)}\n" for key, v in self.controller.items()) + "}\n"
+        return source
+
+    def fit(self, demos, frames=None):
+        """Fits the model to ``demos`` (a list of T_i x n arrays of the state's values, or
+        T_i x 2n with their rates after them) seen from ``frames`` (a list, one dict per
+        demonstration, name -> frame as ``Model.reproduce`` takes them). Returns self."""
+        from . import Task, _frame_values
+
+        demos = [_np.atleast_2d(_np.asarray(d, dtype=float)) for d in demos]
+        if not demos:
+            raise ValueError("fit needs at least one demonstration")
+        widths = {d.shape[1] for d in demos}
+        if len(widths) != 1:
+            raise ValueError(f"the demonstrations have {sorted(widths)} columns; they must all have the same")
+        width = widths.pop()
+        blocks = self._blocks(width)
+        n = sum(dim for _, dim in blocks)
+        if width not in (n, 2 * n):
+            raise ValueError(f"the demonstrations have {width} columns; the layout has {n} values ({2 * n} with rates)")
+        rates = width == 2 * n
+        frames = frames if frames is not None else [{} for _ in demos]
+        if len(frames) != len(demos):
+            raise ValueError(f"{len(frames)} frame sets for {len(demos)} demonstrations")
+        varying = {
+            name for per_demo in frames for name, value in per_demo.items()
+            if any(_np.ndim(part) == 2 for part in value)
+        }
+        header = [f"{name}_{i + 1}" for name, dim in blocks for i in range(dim)]
+        if rates:
+            header += [f"{name}_{i + 1}_rate" for name, dim in blocks for i in range(dim)]
+        with tempfile.TemporaryDirectory(prefix="taskc-") as folder:
+            folder = pathlib.Path(folder)
+            for number, (demo, per_demo) in enumerate(zip(demos, frames), start=1):
+                columns, blocks_of_values = list(header), [demo]
+                missing = set(self.frames) - set(per_demo)
+                if missing:
+                    raise ValueError(f"demonstration {number}: the frames {', '.join(sorted(missing))} are missing")
+                euclidean = sum(dim for name, dim in blocks if dict(self.layout or []).get(name) != "quat")
+                for name, kind in self.frames.items():
+                    names = _frame_columns(name, kind, euclidean if kind == "affine" else 0)
+                    values = _frame_values(name, kind, names, per_demo[name])
+                    if values.shape[0] == 1:
+                        values = _np.repeat(values, demo.shape[0], axis=0)
+                    if values.shape[0] != demo.shape[0]:
+                        raise ValueError(
+                            f"demonstration {number}: frame `{name}` has {values.shape[0]} steps, the demonstration {demo.shape[0]}"
+                        )
+                    columns += names
+                    blocks_of_values.append(values)
+                table = _np.concatenate(blocks_of_values, axis=1)
+                _np.savetxt(folder / f"demo_{number}.csv", table, delimiter=",", header=",".join(columns), comments="", fmt="%.17g")
+            path = folder / "arrays.task"
+            path.write_text(self._source(blocks, rates, varying))
+            try:
+                self.task_ = Task.load(path)
+            except TaskError as error:
+                messages = "; ".join(
+                    f"[{d.code}] {d.message}" + (f" ({d.help})" if d.help else "") for d in error.diagnostics
+                )
+                error.args = (messages or str(error),)
+                raise
+        self.model_ = self.task_.train()
+        return self
+
+    def reproduce(self, frames=None, start=None, horizon=None, solver=None):
+        """Reproduces the fitted skill in ``frames`` (name -> frame) from ``start``."""
+        if not hasattr(self, "model_"):
+            raise ValueError("fit the model first")
+        if not self.frames:
+            frames = frames or {}
+        return self.model_.reproduce(frames=frames, start=start, horizon=horizon, solver=solver)
+
+
+def _frame_columns(name, kind, dim):
+    if kind == "pose":
+        return [f"{name}.{s}" for s in ("p.x", "p.y", "p.z", "q.w", "q.x", "q.y", "q.z")]
+    if kind == "pose2":
+        return [f"{name}.{s}" for s in ("p.x", "p.y", "theta")]
+    return [f"{name}.b.{i}" for i in range(1, dim + 1)] + [
+        f"{name}.A.{r}.{c}" for r in range(1, dim + 1) for c in range(1, dim + 1)
+    ]
