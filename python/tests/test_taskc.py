@@ -159,24 +159,35 @@ def test_the_example_runs():
 
 
 def test_ctrl_c_during_training_raises_keyboard_interrupt(tmp_path):
-    """The whole-body task with the row-by-row update trains for seconds; an interrupt
-    after 0.2 s ends the call at once with KeyboardInterrupt."""
-    import _thread
+    """The whole-body task with the row-by-row update and up to 2,000 EM iterations trains
+    for half a minute or more; a SIGINT after 0.3 s ends the call at once with
+    KeyboardInterrupt, and meanwhile other Python threads run (the timer's does)."""
+    import signal
     import threading
     import time
 
     source = (ROOT / "tasks" / "dance.task").read_text()
-    source = source.replace("semi_tied { update = newton }", "semi_tied { update = rows }")
+    source = source.replace("semi_tied { update = newton }", "semi_tied { update = rows }\n  em { max_iter = 2000 }")
     source = source.replace('"../data/dance/', f'"{ROOT / "data" / "dance"}/')
     slow = tmp_path / "dance.task"
     slow.write_text(source)
     task = taskc.Task.load(slow)
-    timer = threading.Timer(0.2, _thread.interrupt_main)
-    timer.start()
+    fired = []
+
+    def interrupt():
+        fired.append(time.monotonic())
+        os.kill(os.getpid(), signal.SIGINT)
+
+    timer = threading.Timer(0.3, interrupt)
     started = time.monotonic()
-    with pytest.raises(KeyboardInterrupt):
-        task.train()
-    assert time.monotonic() - started < 2.0
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            task.train()
+    finally:
+        timer.cancel()
+    assert fired, "the timer's thread never ran while training"
+    assert time.monotonic() - started < 3.0
 
 
 def _valve_arrays(numbers):
