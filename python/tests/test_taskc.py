@@ -178,6 +178,10 @@ def test_ctrl_c_during_training_raises_keyboard_interrupt(tmp_path):
         fired.append(time.monotonic())
         os.kill(os.getpid(), signal.SIGINT)
 
+    # Python turns SIGINT into KeyboardInterrupt only when it started with the signal not
+    # ignored; a script run in the background (as CI may run this) starts with it ignored,
+    # so the handler a terminal session has is installed for the test.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.3, interrupt)
     started = time.monotonic()
     timer.start()
@@ -186,6 +190,7 @@ def test_ctrl_c_during_training_raises_keyboard_interrupt(tmp_path):
             task.train()
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     assert fired, "the timer's thread never ran while training"
     assert time.monotonic() - started < 3.0
 
