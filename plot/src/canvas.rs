@@ -74,12 +74,17 @@ pub fn chart<'a, 'b>(
     Ok(chart)
 }
 
-/// A curve through `points` in `role`'s style.
-pub fn curve(chart: &mut Chart, points: Vec<(f64, f64)>, role: Role) -> Result<(), PlotError> {
-    let points: Vec<(f64, f64)> = points
+/// The points with both coordinates finite: plotters cannot place the others.
+fn finite(points: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    points
         .into_iter()
         .filter(|(x, y)| x.is_finite() && y.is_finite())
-        .collect();
+        .collect()
+}
+
+/// A curve through `points` in `role`'s style.
+pub fn curve(chart: &mut Chart, points: Vec<(f64, f64)>, role: Role) -> Result<(), PlotError> {
+    let points = finite(points);
     if points.len() >= 2 {
         chart.draw_series(std::iter::once(PathElement::new(points, role.style())))?;
     }
@@ -93,10 +98,7 @@ pub fn labelled_curve(
     role: Role,
     label: &str,
 ) -> Result<(), PlotError> {
-    let points: Vec<(f64, f64)> = points
-        .into_iter()
-        .filter(|(x, y)| x.is_finite() && y.is_finite())
-        .collect();
+    let points = finite(points);
     let style = role.style();
     chart
         .draw_series(std::iter::once(PathElement::new(points, style)))?
