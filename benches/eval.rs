@@ -1,6 +1,8 @@
 //! `taskc eval tasks/valve.task` as the command runs it: compile the task and read the eight
 //! valve demonstrations, then train and reproduce for alpha = 0, 0.5 and 1 (target: the
-//! whole evaluation under 1 s).
+//! whole evaluation under 1 s). Also the two calls the Python package's benchmark
+//! (python/benches/bench.py) holds itself to: training at alpha = 1 (`task.train()`) and
+//! one reproduction in test demonstration 5's situation (`model.reproduce(demo=5)`).
 
 use std::hint::black_box;
 use std::path::Path;
@@ -36,6 +38,18 @@ fn eval_valve(c: &mut Criterion) {
     group.bench_function("valve, train alpha 1", |b| {
         b.iter(|| {
             skill::train(&lowered.plan, &lowered.demonstrations, Some(1.0)).expect("training runs")
+        })
+    });
+    let trained = skill::train(&lowered.plan, &lowered.demonstrations, Some(1.0))
+        .expect("training runs")
+        .model;
+    let demo = &lowered.demonstrations[&5];
+    let situation = skill::situation_of(demo, 1);
+    let horizon = demo.trajectory.ncols();
+    group.bench_function("valve, reproduce demo 5", |b| {
+        b.iter(|| {
+            skill::reproduce(&lowered.program, &trained, black_box(&situation), horizon)
+                .expect("reproduction runs")
         })
     });
     group.finish();

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::json;
 use taskc_compiler::Lowered;
-use taskc_compiler::lower::settings::{HorizonProblem, horizon_problem};
+use taskc_compiler::lower::settings::reproduction_horizon_problem;
 use taskc_runtime::data::{CsvTable, frames_of, states_of};
 use taskc_runtime::frames::FramePoses;
 use taskc_runtime::plan::{Program, Reproduce, Solver};
@@ -288,27 +288,9 @@ fn run_in_scene(
 
 /// The checks of the task's horizon, for the horizon and solver of this run.
 fn check_horizon(horizon: usize, lowered: &Lowered, program: &Program) -> Result<(), Failure> {
-    let longest = lowered
-        .demonstrations
-        .values()
-        .map(|demo| demo.trajectory.ncols())
-        .max()
-        .unwrap_or(0);
-    let n = program.spec.layout.value_dim();
-    match horizon_problem(
-        horizon,
-        program.controller.solver,
-        n,
-        longest,
-        program.spec.dt,
-    ) {
+    match reproduction_horizon_problem(horizon, lowered, program) {
         None => Ok(()),
-        Some(HorizonProblem::Absurd { reason, help }) => {
-            Err(format!("the horizon {reason}: {help}").into())
-        }
-        Some(HorizonProblem::Resource { what, help }) => {
-            Err(format!("this run needs too much: {what}; {help}").into())
-        }
+        Some(problem) => Err(problem.message().into()),
     }
 }
 
@@ -373,27 +355,9 @@ fn situation(
 
 /// The scene's report as JSON: the scene, the steps, and every criterion.
 fn scene_json(scene: &Scene, horizon: usize, report: &taskc_sim::report::Report) -> String {
-    let criteria: Vec<serde_json::Value> = report
-        .criteria
-        .iter()
-        .map(|criterion| {
-            json!({
-                "name": criterion.name,
-                "passed": criterion.passed,
-                "value": criterion.value,
-                "limit": criterion.limit,
-                "at_least": criterion.at_least,
-                "unit": criterion.unit,
-            })
-        })
-        .collect();
-    let value = json!({
-        "scene": scene.describe(),
-        "steps": horizon,
-        "success": report.success(),
-        "criteria": criteria,
-    });
-    serde_json::to_string_pretty(&value).expect("a report is plain data") + "\n"
+    serde_json::to_string_pretty(&report.summary(scene.describe(), horizon))
+        .expect("a report is plain data")
+        + "\n"
 }
 
 /// What was reproduced, and how far it is from the demonstration: one line on standard

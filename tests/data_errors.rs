@@ -135,3 +135,29 @@ fn a_dangling_link_among_the_demonstrations_is_an_error_naming_it() {
     assert!(lowered, "{rendered}");
     assert!(codes.is_empty(), "{rendered}");
 }
+
+/// A demonstration file the runtime's CSV reader refuses carries the code the compiler
+/// reports for it, which the Python package raises for the same fault in arrays.
+#[test]
+fn the_runtime_reader_codes_its_errors_as_the_compiler_does() {
+    let mut checked = 0;
+    for dir in fixtures() {
+        let (_, codes, _) = compile(&dir);
+        for entry in std::fs::read_dir(&dir).expect("fixture directory") {
+            let path = entry.expect("fixture entry").path();
+            if path.extension().is_none_or(|ext| ext != "csv") {
+                continue;
+            }
+            if let Err(error) = taskc_runtime::data::CsvTable::read(&path) {
+                assert!(
+                    codes.contains(&error.code()),
+                    "{}: the reader says {} ({error}), the compiler {codes:?}",
+                    path.display(),
+                    error.code()
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 5, "only {checked} fixture files fail to read");
+}

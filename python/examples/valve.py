@@ -20,3 +20,5 @@ means, covariances = model.adapt(
 H, diagonals = model.semi_tied("valve_start")
 assert np.allclose(H @ np.diag(diagonals[0]) @ H.T, model.covariances("valve_start")[0])
 print("adapted means", means.shape, "covariances", covariances.shape)
+train, test = model.score([1, 2, 3, 4]), model.score([5, 6, 7, 8])
+print(f"log-likelihood per datapoint: {train:.2f} on the training demonstrations, {test:.2f} on the test ones")

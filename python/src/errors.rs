@@ -6,8 +6,10 @@
 use std::path::Path;
 
 use pyo3::create_exception;
-use pyo3::exceptions::PyException;
+use pyo3::exceptions::{PyException, PyValueError};
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyDict, PyTuple, PyType};
 use taskc_compiler::Compilation;
 use taskc_lang::{RenderStyle, Severity, line_col, render};
 use taskc_runtime::Coded;
@@ -32,12 +34,50 @@ create_exception!(
 );
 create_exception!(taskc, TrainError, Error, "Training failed.");
 create_exception!(taskc, RunError, Error, "A reproduction failed.");
-create_exception!(
-    taskc,
-    DataError,
-    Error,
-    "Data given from Python (frames, states) that cannot be used."
-);
+
+/// `taskc.DataError`: data or arguments given from Python that cannot be used. It is a
+/// `taskc.Error` and a `ValueError` (what NumPy and scikit-learn users catch), so it is made
+/// at import with both bases, which `create_exception!` cannot give.
+static DATA_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+
+/// Makes `taskc.DataError`; called once, from the module's initialisation.
+pub fn data_error_type(py: Python<'_>) -> PyResult<&Bound<'_, PyType>> {
+    DATA_ERROR
+        .get_or_try_init(py, || {
+            let bases = PyTuple::new(py, [py.get_type::<Error>(), py.get_type::<PyValueError>()])?;
+            let namespace = PyDict::new(py);
+            namespace.set_item("__module__", "taskc")?;
+            namespace.set_item(
+                "__doc__",
+                "Data or arguments given from Python (arrays, frames, states, numbers) that \
+                 cannot be used; also a ValueError. `.code` is its code.",
+            )?;
+            let made = py
+                .get_type::<PyType>()
+                .call1(("DataError", bases, namespace))?;
+            Ok(made.cast_into::<PyType>()?.unbind())
+        })
+        .map(|made| made.bind(py))
+}
+
+/// A `DataError` with its code (docs/errors.md) and message.
+pub fn data(py: Python<'_>, code: &str, message: impl Into<String>) -> PyErr {
+    let kind = match data_error_type(py) {
+        Ok(kind) => kind.clone(),
+        Err(error) => return error,
+    };
+    let error = PyErr::from_type(kind, message.into());
+    let _ = error.value(py).setattr("code", code);
+    let _ = error
+        .value(py)
+        .setattr("diagnostics", Vec::<Diagnostic>::new());
+    error
+}
+
+/// A runtime data error (a frame or state given as arrays) as a `DataError`.
+pub fn data_of(py: Python<'_>, error: &taskc_runtime::data::DataError) -> PyErr {
+    data(py, error.code(), error.to_string())
+}
 
 /// One diagnostic of a task file: 1-based line and column.
 #[pyclass(module = "taskc", frozen, get_all)]

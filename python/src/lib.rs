@@ -7,6 +7,7 @@
 mod errors;
 mod model;
 mod task;
+mod worker;
 
 use pyo3::prelude::*;
 
@@ -22,7 +23,7 @@ fn _taskc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ModelError", py.get_type::<errors::ModelError>())?;
     m.add("TrainError", py.get_type::<errors::TrainError>())?;
     m.add("RunError", py.get_type::<errors::RunError>())?;
-    m.add("DataError", py.get_type::<errors::DataError>())?;
+    m.add("DataError", errors::data_error_type(py)?)?;
     m.add_class::<errors::Diagnostic>()?;
     m.add_class::<task::Task>()?;
     m.add_class::<model::Model>()?;

@@ -7,20 +7,24 @@ use std::sync::Arc;
 use nalgebra::{DMatrix, DVector};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2};
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use taskc_compiler::lower::settings::{HorizonProblem, horizon_problem};
+use taskc_compiler::lower::settings::reproduction_horizon_problem;
+use taskc_runtime::Coded;
 use taskc_runtime::data::{CsvTable, frames_of, states_of};
+use taskc_runtime::error::TrainError;
 use taskc_runtime::frames::{Frame, FramePoses};
 use taskc_runtime::gmm::TpGmm;
 use taskc_runtime::layout::Layout;
 use taskc_runtime::model_file::ModelFile;
+use taskc_runtime::observations::Observations;
 use taskc_runtime::plan::{Program, Solver};
 use taskc_runtime::skill::{self, Learned, Reproduction, Situation, Skill, situation_of};
 use taskc_runtime::{pog, trajectory};
+use taskc_sim::scene::Scene;
 
-use crate::errors::{self, DataError, ModelError, RunError};
-use crate::task::{Compiled, Task, interruptible};
+use crate::errors::{self, ModelError, RunError};
+use crate::task::{Compiled, Task};
+use crate::worker::{interruptible, released};
 
 /// A trained skill, from `Task.train` or `Model.load`.
 #[pyclass(module = "taskc", frozen)]
@@ -54,28 +58,38 @@ impl Model {
             if index < self.frame_names.len() {
                 return Ok(index);
             }
-            return Err(PyValueError::new_err(format!(
-                "frame {index}: the model has frames 0 to {}",
-                self.frame_names.len() - 1
-            )));
+            return Err(errors::data(
+                frame.py(),
+                "E0602",
+                format!(
+                    "frame {index}: the model has frames 0 to {}",
+                    self.frame_names.len() - 1
+                ),
+            ));
         }
         let name: String = frame.extract()?;
         self.frame_names
             .iter()
             .position(|n| *n == name)
             .ok_or_else(|| {
-                PyValueError::new_err(format!(
-                    "the model has no frame `{name}`; its frames are {}",
-                    self.frame_names.join(", ")
-                ))
+                errors::data(
+                    frame.py(),
+                    "E0602",
+                    format!(
+                        "the model has no frame `{name}`; its frames are {}",
+                        self.frame_names.join(", ")
+                    ),
+                )
             })
     }
 
-    fn compiled(&self, what: &str) -> PyResult<&Arc<Compiled>> {
+    fn compiled(&self, py: Python<'_>, what: &str) -> PyResult<&Arc<Compiled>> {
         self.task.as_ref().ok_or_else(|| {
-            PyValueError::new_err(format!(
-                "{what} needs the task: load the model with `Model.load(path, task)`"
-            ))
+            errors::data(
+                py,
+                "E0603",
+                format!("{what} needs the task: load the model with `Model.load(path, task)`"),
+            )
         })
     }
 }
@@ -96,30 +110,37 @@ fn stack(matrices: &[DMatrix<f64>]) -> Array3<f64> {
 
 /// A table of named columns from Python (`header`, `rows`: one row per step) as the CSV
 /// table the runtime reads frames and states from.
-fn table(name: &str, header: Vec<String>, rows: PyReadonlyArray2<'_, f64>) -> PyResult<CsvTable> {
+fn table(
+    py: Python<'_>,
+    name: &str,
+    header: Vec<String>,
+    rows: PyReadonlyArray2<'_, f64>,
+) -> PyResult<CsvTable> {
     let rows = rows.as_array();
     if rows.ncols() != header.len() {
-        return Err(PyValueError::new_err(format!(
-            "{name}: {} columns of values for {} names",
-            rows.ncols(),
-            header.len()
-        )));
+        return Err(errors::data(
+            py,
+            "E0601",
+            format!(
+                "{name}: {} columns of values for {} names",
+                rows.ncols(),
+                header.len()
+            ),
+        ));
     }
     if rows.nrows() == 0 {
-        return Err(PyValueError::new_err(format!("{name}: no rows")));
+        return Err(errors::data(py, "E0601", format!("{name}: no rows")));
     }
     let path = PathBuf::from(format!("<{name}>"));
     // A file's values are checked as they are parsed; these never were.
     for (r, row) in rows.outer_iter().enumerate() {
         if let Some(c) = row.iter().position(|v| !v.is_finite()) {
-            return Err(DataError::new_err(
-                taskc_runtime::data::DataError::NotFinite {
-                    path,
-                    row: r + 1,
-                    column: header[c].clone(),
-                }
-                .to_string(),
-            ));
+            let error = taskc_runtime::data::DataError::NotFinite {
+                path,
+                row: r + 1,
+                column: header[c].clone(),
+            };
+            return Err(errors::data_of(py, &error));
         }
     }
     Ok(CsvTable {
@@ -127,10 +148,6 @@ fn table(name: &str, header: Vec<String>, rows: PyReadonlyArray2<'_, f64>) -> Py
         header,
         rows: rows.outer_iter().map(|row| row.to_vec()).collect(),
     })
-}
-
-fn data_error(py: Python<'_>, error: impl std::fmt::Display) -> PyErr {
-    errors::coded::<DataError>(py, None, error.to_string())
 }
 
 #[pymethods]
@@ -298,6 +315,14 @@ impl Model {
         })
     }
 
+    /// The initial state probabilities (K,) of the HMM or HSMM; None for a mixture.
+    fn initial<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.skill
+            .model
+            .hmm()
+            .map(|hmm| Array1::from(hmm.initial.clone()).into_pyarray(py))
+    }
+
     /// The transitions between states (K x K, row to column): the HSMM's, without
     /// self-transitions, or the HMM's; None for a mixture.
     fn transitions<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
@@ -318,13 +343,13 @@ impl Model {
         header: Vec<String>,
         rows: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray3<f64>>)> {
-        let compiled = self.compiled("adapt")?;
+        let compiled = self.compiled(py, "adapt")?;
         let spec = &compiled.lowered.program.spec;
-        let frames =
-            frames_of(&table("frames", header, rows)?, spec).map_err(|e| data_error(py, e))?;
+        let frames = frames_of(&table(py, "frames", header, rows)?, spec)
+            .map_err(|e| errors::data_of(py, &e))?;
         let first: Vec<Frame> = frames.iter().map(|poses| poses.at(0).clone()).collect();
         let adapted = pog::adapt(self.emissions(), &spec.layout, &first)
-            .map_err(|error| errors::coded::<RunError>(py, None, error.to_string()))?;
+            .map_err(|error| errors::runtime::<RunError>(py, &error, None))?;
         let means: Vec<DVector<f64>> = adapted.iter().map(|g| g.mean.clone()).collect();
         let covariances: Vec<DMatrix<f64>> = adapted.iter().map(|g| g.covariance.clone()).collect();
         Ok((
@@ -351,51 +376,47 @@ impl Model {
         horizon: Option<usize>,
         solver: Option<String>,
     ) -> PyResult<Trajectory> {
-        let compiled = Arc::clone(self.compiled("reproduce")?);
+        let compiled = Arc::clone(self.compiled(py, "reproduce")?);
         let lowered = &compiled.lowered;
-        let mut program: Program = lowered.program.clone();
-        if let Some(name) = solver {
-            program.controller.solver = match name.as_str() {
-                "riccati" => Solver::Riccati,
-                "batch" => Solver::Batch,
-                "qp" => Solver::Qp,
-                other => {
-                    return Err(PyValueError::new_err(format!(
-                        "solver `{other}`: the solvers are riccati, batch and qp"
-                    )));
-                }
-            };
-        }
+        let program = with_solver(py, &lowered.program, solver)?;
         let (situation, length) = match (demo, frames) {
             (Some(number), None) => {
                 let count = lowered.demonstrations.len();
                 let demo = lowered.demonstrations.get(&number).ok_or_else(|| {
-                    PyValueError::new_err(format!(
-                        "demo {number}: the task has demonstrations 1 to {count}"
-                    ))
+                    errors::data(
+                        py,
+                        "E0603",
+                        format!("demo {number}: the task has demonstrations 1 to {count}"),
+                    )
                 })?;
                 let steps = takeover.unwrap_or(1);
                 let length = demo.trajectory.ncols();
                 if steps == 0 || steps >= length {
-                    return Err(PyValueError::new_err(format!(
-                        "takeover {steps}: the operator's motion must be 1 to {} steps of the demonstration's {length}",
-                        length - 1
-                    )));
+                    return Err(errors::data(
+                        py,
+                        "E0603",
+                        format!(
+                            "takeover {steps}: the operator's motion must be 1 to {} steps of the demonstration's {length}",
+                            length - 1
+                        ),
+                    ));
                 }
                 (situation_of(demo, steps), Some(length))
             }
             (None, Some((header, rows))) => {
                 if takeover.is_some() {
-                    return Err(PyValueError::new_err(
+                    return Err(errors::data(
+                        py,
+                        "E0603",
                         "takeover takes the first steps of `demo`; with frames, give the motion so far as `start`",
                     ));
                 }
                 let spec = &program.spec;
-                let frames: Vec<FramePoses> = frames_of(&table("frames", header, rows)?, spec)
-                    .map_err(|e| data_error(py, e))?;
+                let frames: Vec<FramePoses> = frames_of(&table(py, "frames", header, rows)?, spec)
+                    .map_err(|e| errors::data_of(py, &e))?;
                 let observed = match start {
-                    Some((header, rows)) => states_of(&table("start", header, rows)?, spec)
-                        .map_err(|e| data_error(py, e))?,
+                    Some((header, rows)) => states_of(&table(py, "start", header, rows)?, spec)
+                        .map_err(|e| errors::data_of(py, &e))?,
                     None => vec![
                         skill::default_start(&program, &self.skill.model, &frames).map_err(
                             |e| errors::runtime::<RunError>(py, &e, Some(&compiled.compilation)),
@@ -405,26 +426,161 @@ impl Model {
                 (Situation { frames, observed }, None)
             }
             (Some(_), Some(_)) => {
-                return Err(PyValueError::new_err(
+                return Err(errors::data(
+                    py,
+                    "E0603",
                     "give the situation as `demo` or as `frames`, not both",
                 ));
             }
             (None, None) => {
-                return Err(PyValueError::new_err(
+                return Err(errors::data(
+                    py,
+                    "E0603",
                     "give the situation: `demo=N` or `frames=...`",
                 ));
             }
         };
         let horizon = horizon.or(length).unwrap_or(program.controller.horizon);
-        check_horizon(horizon, &compiled, &program)?;
+        if let Some(problem) = reproduction_horizon_problem(horizon, &compiled.lowered, &program) {
+            return Err(errors::data(py, problem.code(), problem.message()));
+        }
+        let reproduction = if is_quick(&program, &self.skill.model, horizon) {
+            released(py, || {
+                skill::reproduce(&program, &self.skill.model, &situation, horizon)
+            })
+        } else {
+            let skill = Arc::clone(&self.skill);
+            let shared = Arc::new(program.clone());
+            interruptible(py, move || {
+                skill::reproduce(&shared, &skill.model, &situation, horizon)
+            })?
+        }
+        .map_err(|error| errors::runtime::<RunError>(py, &error, Some(&compiled.compilation)))?;
+        Ok(Trajectory::of(&program, &reproduction))
+    }
+
+    /// For python/benches/bench.py: the seconds of each of `repeats` calls of
+    /// `skill::reproduce` in demonstration `demo`'s situation, timed in Rust on this thread:
+    /// what `reproduce(demo=demo)` does, without Python's side of it.
+    fn _time_reproduce(&self, py: Python<'_>, demo: usize, repeats: usize) -> PyResult<Vec<f64>> {
+        let compiled = self.compiled(py, "_time_reproduce")?;
+        let lowered = &compiled.lowered;
+        let demo = lowered.demonstrations.get(&demo).ok_or_else(|| {
+            errors::data(
+                py,
+                "E0603",
+                format!("demo {demo}: the task has no such demonstration"),
+            )
+        })?;
+        let situation = situation_of(demo, 1);
+        let horizon = demo.trajectory.ncols();
+        released(py, || {
+            (0..repeats)
+                .map(|_| {
+                    let started = std::time::Instant::now();
+                    let reproduction =
+                        skill::reproduce(&lowered.program, &self.skill.model, &situation, horizon);
+                    let seconds = started.elapsed().as_secs_f64();
+                    std::hint::black_box(reproduction).map(|_| seconds)
+                })
+                .collect::<Result<Vec<f64>, _>>()
+        })
+        .map_err(|error| errors::runtime::<RunError>(py, &error, None))
+    }
+
+    /// Reproduces the skill in the task's scene, executes it on the simulated arm and checks
+    /// it (`taskc run --sim`): `(report, trajectory, joints, dt)` with the report as the
+    /// JSON text of `taskc run --sim --format json`, and the arm's joint angles (N x 7,
+    /// rad) at the execution's finer steps of `dt` seconds.
+    #[pyo3(signature = (initial_angle=None, horizon=None, solver=None))]
+    #[allow(clippy::type_complexity)]
+    fn simulate_json<'py>(
+        &self,
+        py: Python<'py>,
+        initial_angle: Option<f64>,
+        horizon: Option<usize>,
+        solver: Option<String>,
+    ) -> PyResult<(String, Trajectory, Bound<'py, PyArray2<f64>>, f64)> {
+        let compiled = Arc::clone(self.compiled(py, "simulate")?);
+        let program = with_solver(py, &compiled.lowered.program, solver)?;
+        let scene = scene_of(py, &program, initial_angle)?;
+        let horizon = horizon.unwrap_or(program.controller.horizon);
+        if let Some(problem) = reproduction_horizon_problem(horizon, &compiled.lowered, &program) {
+            return Err(errors::data(py, problem.code(), problem.message()));
+        }
         let skill = Arc::clone(&self.skill);
         let program = Arc::new(program);
         let shared = Arc::clone(&program);
-        let reproduction = interruptible(py, move || {
-            skill::reproduce(&shared, &skill.model, &situation, horizon)
+        let run = interruptible(py, move || {
+            let arm = taskc_sim::Arm::baxter_right();
+            taskc_eval::run_scene(&shared, &skill.model, &scene, &arm, horizon)
+                .map(|run| (run, scene.describe()))
         })?
         .map_err(|error| errors::runtime::<RunError>(py, &error, Some(&compiled.compilation)))?;
-        Ok(Trajectory::of(&program, &reproduction))
+        let (run, described) = run;
+        let report = run.report.summary(described, horizon);
+        let joints = &run.execution.joints;
+        let dof = joints.first().map_or(0, |q| q.len());
+        let angles = Array2::from_shape_fn((joints.len(), dof), |(t, j)| joints[t][j]);
+        Ok((
+            serde_json::to_string(&report).expect("a report is plain data"),
+            Trajectory::of(&program, &run.reproduction),
+            angles.into_pyarray(py),
+            run.execution.dt,
+        ))
+    }
+
+    /// The log-likelihood of demonstrations `numbers` of `task` (default all of them) under
+    /// the model's temporal model (`Learned::log_likelihood`), and their number of
+    /// datapoints. The task must have the model's layout and frames.
+    #[pyo3(signature = (task, numbers=None))]
+    fn log_likelihood_of(
+        &self,
+        py: Python<'_>,
+        task: &Task,
+        numbers: Option<Vec<usize>>,
+    ) -> PyResult<(f64, usize)> {
+        let compiled = Arc::clone(&task.inner);
+        let spec = &compiled.lowered.plan.spec;
+        if spec.layout != self.layout || spec.frame_names() != self.frame_names {
+            return Err(errors::data(
+                py,
+                "E0602",
+                format!(
+                    "the data have the layout and frames of task `{}` ({} values; frames {}), the model those of `{}` ({} values; frames {})",
+                    spec.task,
+                    spec.layout.dim(),
+                    spec.frame_names().join(", "),
+                    self.task_name,
+                    self.layout.dim(),
+                    self.frame_names.join(", ")
+                ),
+            ));
+        }
+        let all = &compiled.lowered.demonstrations;
+        let numbers = numbers.unwrap_or_else(|| all.keys().copied().collect());
+        let mut demos = Vec::with_capacity(numbers.len());
+        for number in &numbers {
+            let demo = all.get(number).ok_or_else(|| {
+                errors::data(
+                    py,
+                    "E0603",
+                    format!(
+                        "demo {number}: the task has demonstrations 1 to {}",
+                        all.len()
+                    ),
+                )
+            })?;
+            demos.push(demo.clone());
+        }
+        let skill = Arc::clone(&self.skill);
+        let layout = self.layout.clone();
+        let scored = interruptible(py, move || {
+            let data = Observations::from_demonstrations(&layout, &demos)?;
+            let total = skill.model.log_likelihood(&data)?;
+            Ok::<_, TrainError>((total, data.points()))
+        })?;
+        scored.map_err(|error| errors::data(py, error.code(), error.to_string()))
     }
 
     fn __repr__(&self) -> String {
@@ -439,30 +595,80 @@ impl Model {
     }
 }
 
-fn check_horizon(horizon: usize, compiled: &Compiled, program: &Program) -> PyResult<()> {
-    let longest = compiled
-        .lowered
-        .demonstrations
-        .values()
-        .map(|demo| demo.trajectory.ncols())
-        .max()
-        .unwrap_or(0);
-    let n = program.spec.layout.value_dim();
-    match horizon_problem(
-        horizon,
-        program.controller.solver,
-        n,
-        longest,
-        program.spec.dt,
-    ) {
-        None => Ok(()),
-        Some(HorizonProblem::Absurd { reason, help }) => Err(PyValueError::new_err(format!(
-            "the horizon {reason}: {help}"
-        ))),
-        Some(HorizonProblem::Resource { what, help }) => Err(PyValueError::new_err(format!(
-            "this reproduction needs too much: {what}; {help}"
-        ))),
+/// The work of a reproduction without the QP below which it runs on the caller's thread:
+/// the HSMM plan's `K d_max T` plus the Riccati recursion's `T n^3` (the valve's, K = 7,
+/// d_max = 100, T = 200, n = 14, is 0.7 million, 0.5 ms); 30 million is some 20 ms.
+const QUICK_WORK: u64 = 30_000_000;
+
+/// Whether a reproduction is bounded to a few milliseconds (see [`QUICK_WORK`]).
+fn is_quick(program: &Program, model: &Learned, horizon: usize) -> bool {
+    if program.controller.solver == Solver::Qp {
+        return false;
     }
+    let (t, n) = (horizon as u64, program.spec.layout.value_dim() as u64);
+    let k = model.states() as u64;
+    let d_max = model.hsmm().map_or(1, |hsmm| hsmm.d_max as u64);
+    let solve = match program.controller.solver {
+        Solver::Batch => t.saturating_mul(n).saturating_pow(3),
+        _ => t.saturating_mul(n.saturating_pow(3)),
+    };
+    k.saturating_mul(d_max)
+        .saturating_mul(t)
+        .saturating_add(solve)
+        <= QUICK_WORK
+}
+
+/// The task's program, with the solver named `solver` instead of its own if one is.
+fn with_solver(py: Python<'_>, program: &Program, solver: Option<String>) -> PyResult<Program> {
+    let mut program = program.clone();
+    if let Some(name) = solver {
+        program.controller.solver = match name.as_str() {
+            "riccati" => Solver::Riccati,
+            "batch" => Solver::Batch,
+            "qp" => Solver::Qp,
+            other => {
+                return Err(errors::data(
+                    py,
+                    "E0603",
+                    format!("solver `{other}`: the solvers are riccati, batch and qp"),
+                ));
+            }
+        };
+    }
+    Ok(program)
+}
+
+/// The task's scene, with the valve's initial angle `initial_angle` (degrees) if given.
+fn scene_of(py: Python<'_>, program: &Program, initial_angle: Option<f64>) -> PyResult<Scene> {
+    let Some(plan) = &program.scene else {
+        return Err(errors::data(
+            py,
+            "E0603",
+            format!(
+                "task `{}` has no scene to simulate; add one, e.g. `scene {{ valve {{ initial_angle = 90 deg }} }}`",
+                program.spec.task
+            ),
+        ));
+    };
+    let mut scene = Scene::from_plan(plan);
+    if let Some(degrees) = initial_angle {
+        let Scene::Valve(valve) = &mut scene else {
+            return Err(errors::data(
+                py,
+                "E0603",
+                "initial_angle sets the valve's angle, but this task's scene is the pick-and-place",
+            ));
+        };
+        if !degrees.is_finite() {
+            return Err(errors::data(
+                py,
+                "E0603",
+                format!("initial_angle is {degrees}, but must be a number of degrees"),
+            ));
+        }
+        valve.initial_angle = degrees.to_radians();
+    }
+    Ok(scene)
 }
 
 /// A reproduction: `array` (T x C, the columns of `taskc run`'s trajectory file, `t` and

@@ -2,8 +2,6 @@
 
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::mpsc;
-use std::time::Duration;
 
 use pyo3::prelude::*;
 use serde_json::json;
@@ -15,6 +13,7 @@ use taskc_runtime::skill::{self, Skill};
 
 use crate::errors::{self, TaskError, TrainError};
 use crate::model::Model;
+use crate::worker::interruptible;
 
 /// What a task keeps: the files it was compiled from (to locate runtime errors in) and the
 /// lowered plans with the demonstrations.
@@ -175,6 +174,24 @@ impl Task {
         Ok(Model::new(skill, Some(Arc::clone(&self.inner))))
     }
 
+    /// For python/benches/bench.py: the seconds of each of `repeats` calls of `skill::train`
+    /// at `alpha`, timed in Rust on this thread: what `train(alpha)` does without Python's
+    /// side of it (the worker thread, the model object).
+    fn _time_train(&self, py: Python<'_>, alpha: f64, repeats: usize) -> PyResult<Vec<f64>> {
+        let lowered = &self.inner.lowered;
+        py.detach(|| {
+            (0..repeats)
+                .map(|_| {
+                    let started = std::time::Instant::now();
+                    let skill = skill::train(&lowered.plan, &lowered.demonstrations, Some(alpha));
+                    let seconds = started.elapsed().as_secs_f64();
+                    std::hint::black_box(skill).map(|_| seconds)
+                })
+                .collect::<Result<Vec<f64>, _>>()
+        })
+        .map_err(|error| errors::runtime::<TrainError>(py, &error, Some(&self.inner.compilation)))
+    }
+
     /// Table I as JSON text: for each alpha, train on the train split and reproduce every
     /// demonstration; the rows of `taskc eval --format json`.
     #[pyo3(signature = (alphas=vec![0.0, 0.5, 1.0]))]
@@ -183,9 +200,11 @@ impl Task {
             .iter()
             .find(|alpha| !taskc_runtime::plan::ALPHA_RANGE.contains(*alpha))
         {
-            return Err(pyo3::exceptions::PyValueError::new_err(format!(
-                "alphas has {alpha}, but a tying factor is between 0 and 1"
-            )));
+            return Err(errors::data(
+                py,
+                "E0603",
+                format!("alphas has {alpha}, but a tying factor is between 0 and 1"),
+            ));
         }
         let inner = Arc::clone(&self.inner);
         let rows = interruptible(py, move || {
@@ -229,38 +248,5 @@ pub fn frame_dim(
             .map(|block| block.space.dim())
             .sum(),
         _ => 0,
-    }
-}
-
-/// Runs `work` on a thread of its own with the interpreter released, checking for Ctrl-C
-/// every 50 ms: an interrupt raises KeyboardInterrupt at once (the work finishes in the
-/// background and is dropped).
-pub fn interruptible<T: Send + 'static>(
-    py: Python<'_>,
-    work: impl FnOnce() -> T + Send + 'static,
-) -> PyResult<T> {
-    let (sender, receiver) = mpsc::channel();
-    std::thread::spawn(move || {
-        let _ = sender.send(work());
-    });
-    // `detach` runs its closure without the interpreter, so what it borrows must be
-    // shareable: a receiver is only sendable, hence the lock (never contended).
-    let receiver = std::sync::Mutex::new(receiver);
-    loop {
-        let waited = py.detach(|| {
-            let receiver = receiver
-                .lock()
-                .unwrap_or_else(|poisoned| poisoned.into_inner());
-            receiver.recv_timeout(Duration::from_millis(50))
-        });
-        match waited {
-            Ok(value) => return Ok(value),
-            Err(mpsc::RecvTimeoutError::Timeout) => py.check_signals()?,
-            Err(mpsc::RecvTimeoutError::Disconnected) => {
-                return Err(pyo3::exceptions::PyRuntimeError::new_err(
-                    "taskc's worker thread stopped without a result (a bug: please report it)",
-                ));
-            }
-        }
     }
 }

@@ -117,6 +117,13 @@ def test_a_bad_task_file_raises_task_error_with_every_diagnostic(tmp_path):
     assert "bad.task" in str(error)
 
 
+def test_bad_demonstration_data_raise_task_error_with_the_data_code():
+    with pytest.raises(taskc.TaskError) as caught:
+        taskc.Task.load(ROOT / "tests" / "fixtures" / "data" / "E0205_nan" / "task.task")
+    assert caught.value.code == "E0205"
+    assert caught.value.diagnostics[0].file.endswith(".csv")
+
+
 def test_bad_data_and_arrays_raise_documented_exceptions(tmp_path, valve, model):
     frames = {name: (np.zeros(3), np.array([1.0, 0, 0, 0])) for name in model.frame_names}
     bad_quaternion = dict(frames)
@@ -252,3 +259,171 @@ def test_the_array_route_checks_settings_as_the_task_file_does():
     assert "alpha" in str(caught.value)
     with pytest.raises(ValueError, match="columns"):
         taskc.TPSemiTiedHSMM(3, layout=[("position", 3)]).fit([np.zeros((10, 5))])
+
+
+def _tp_affine_arrays():
+    """PbDlib's 2-D demonstrations (values and finite-difference rates) and their affine
+    frames (A, b), constant over each demonstration."""
+    demos, frames = [], []
+    for number in range(1, 5):
+        with open(ROOT / "data" / "pbdlib_tp" / f"demo_{number}.csv") as f:
+            rows = list(csv.DictReader(f))
+        x = np.array([[float(r["x"]), float(r["y"])] for r in rows])
+        rates = np.gradient(x, 0.01, axis=0)
+        demos.append(np.hstack([x, rates]))
+        first = rows[0]
+        per_demo = {}
+        for name in ("start", "goal"):
+            a = np.array([[float(first[f"{name}.A.{r}.{c}"]) for c in (1, 2)] for r in (1, 2)])
+            b = np.array([float(first[f"{name}.b.{i}"]) for i in (1, 2)])
+            per_demo[name] = (a, b)
+        frames.append(per_demo)
+    return demos, frames
+
+
+def _seen_from(demo, a, b):
+    """Each datapoint (position, velocity) in an affine frame: A^-1 (x - b), A^-1 dx."""
+    inverse = np.linalg.inv(a)
+    return np.hstack([(demo[:, :2] - b) @ inverse.T, demo[:, 2:] @ inverse.T])
+
+
+def _log_gaussian(points, mean, covariance):
+    difference = points - mean
+    _, log_det = np.linalg.slogdet(covariance)
+    mahalanobis = np.einsum("ti,ij,tj->t", difference, np.linalg.inv(covariance), difference)
+    return -0.5 * (mahalanobis + log_det + len(mean) * np.log(2 * np.pi))
+
+
+def _log_emissions(model, demo, per_demo):
+    """ln prod_j N(xi^(j) | mu_i^(j), Sigma_i^(j)), T x K, from the model's arrays alone."""
+    total = np.zeros((len(demo), model.k))
+    for name in model.frame_names:
+        seen = _seen_from(demo, *per_demo[name])
+        means, covariances = model.means(name), model.covariances(name)
+        for i in range(model.k):
+            total[:, i] += _log_gaussian(seen, means[i], covariances[i])
+    return total
+
+
+def _fitted(temporal):
+    demos, frames = _tp_affine_arrays()
+    model = taskc.TPSemiTiedHSMM(
+        3, alpha=1.0, dt=0.01, layout=[("position", 2)], frames={"start": "affine", "goal": "affine"},
+        init="kbins", topology="left_right", temporal=temporal,
+    ).fit(demos, frames)
+    return model, demos, frames
+
+
+def test_score_of_a_mixture_equals_numpy_on_the_models_arrays():
+    """tasks/tp_gmr.task: a TP-GMM over (time, x, y), the affine frames acting on x, y."""
+    task = taskc.Task.load(ROOT / "tasks" / "tp_gmr.task")
+    model = task.train()
+    assert model.temporal == "none"
+    demos, frames = _tp_affine_arrays()
+    expected, points = 0.0, 0
+    for demo, per_demo in zip(demos, frames):
+        time = np.arange(len(demo))[:, None] * task.dt
+        total = np.zeros((len(demo), model.k))
+        for name in model.frame_names:
+            a, b = per_demo[name]
+            seen = np.hstack([time, (demo[:, :2] - b) @ np.linalg.inv(a).T])
+            for i in range(model.k):
+                total[:, i] += _log_gaussian(seen, model.means(name)[i], model.covariances(name)[i])
+        joint = total + np.log(model.priors())
+        peak = joint.max(axis=1, keepdims=True)
+        expected += np.sum(peak[:, 0] + np.log(np.exp(joint - peak).sum(axis=1)))
+        points += len(demo)
+    score = model.score()
+    assert np.isfinite(score)
+    assert abs(score - expected / points) <= 1e-9 * abs(expected / points)
+    assert model.score(demos=[2]) != score
+
+
+def test_score_of_an_hmm_equals_a_numpy_forward_pass():
+    fitted, demos, frames = _fitted("hmm")
+    model = fitted.model_
+    initial, transitions = model.initial(), model.transitions()
+    expected = 0.0
+    for demo, per_demo in zip(demos, frames):
+        log_emissions = _log_emissions(model, demo, per_demo)
+        # The forward pass in the log domain: ln alpha_t(j).
+        with np.errstate(divide="ignore"):
+            log_alpha = np.log(initial) + log_emissions[0]
+            log_a = np.log(transitions)
+            for t in range(1, len(demo)):
+                stacked = log_alpha[:, None] + log_a
+                peak = stacked.max(axis=0)
+                finite = np.where(np.isfinite(peak), peak, 0.0)
+                log_alpha = finite + np.log(np.exp(stacked - finite).sum(axis=0)) + log_emissions[t]
+        peak = log_alpha.max()
+        expected += peak + np.log(np.exp(log_alpha - peak).sum())
+    score = fitted.score(demos, frames)
+    points = sum(len(d) for d in demos)
+    assert abs(score - expected / points) <= 1e-9 * abs(expected / points)
+
+
+def test_the_hsmm_score_lies_near_the_hmms_and_falls_on_reversed_data():
+    fitted, demos, frames = _fitted("hsmm")
+    score = fitted.score(demos, frames)
+    assert np.isfinite(score)
+    # A left-right model shown its demonstrations backwards explains them far worse.
+    backwards = [np.hstack([d[::-1, :2], -d[::-1, 2:]]) for d in demos]
+    assert fitted.score(backwards, frames) < score - 1.0
+    with pytest.raises(taskc.DataError) as caught:
+        fitted.score([d[:, :3] for d in demos], frames)
+    assert caught.value.code == "E0601"
+
+
+def test_simulate_runs_the_skill_in_the_scene(tmp_path):
+    path = ROOT / "tasks" / "valve_sim.task"
+    task = taskc.Task.load(path)
+    simulation = task.simulate()
+    model = tmp_path / "valve_sim.model.json"
+    run_cli("train", path, "-o", model)
+    cli = json.loads(run_cli("run", path, "--model", model, "--sim", "--format", "json"))
+    assert simulation.report == cli
+    assert taskc.Model.load(model, task).simulate().report == cli
+    assert simulation.success and simulation.failed() == []
+    steps = len(simulation.trajectory)
+    assert simulation.joints.shape[1] == 7
+    duration = (len(simulation.joints) - 1) * simulation.joints_dt
+    assert abs(duration - (steps - 1) * task.dt) <= simulation.joints_dt
+    turned = task.simulate(model=None, initial_angle=30)
+    assert turned.scene != simulation.scene
+    with pytest.raises(taskc.DataError) as caught:
+        taskc.Task.load(VALVE).simulate(model=None)
+    assert caught.value.code == "E0603" and "no scene" in str(caught.value)
+
+
+def test_every_code_a_data_error_carries_is_documented(valve, model):
+    docs = (ROOT / "docs" / "errors.md").read_text()
+    frames = {name: (np.zeros(3), np.array([1.0, 0, 0, 0])) for name in model.frame_names}
+    calls = [
+        lambda: model.reproduce(frames={**frames, model.frame_names[0]: (np.zeros(2), np.ones(4))}),
+        lambda: model.reproduce(frames={model.frame_names[0]: frames[model.frame_names[0]]}),
+        lambda: model.reproduce(frames={**frames, "elsewhere": frames[model.frame_names[0]]}),
+        lambda: model.reproduce(frames={**frames, model.frame_names[0]: "not a pose"}),
+        lambda: model.reproduce(frames={**frames, model.frame_names[0]: (np.zeros(3), ["a", 0, 0, 0])}),
+        lambda: model.reproduce(frames=frames, start=np.zeros(5)),
+        lambda: model.reproduce(frames=frames, start=np.zeros((2, 2, 7))),
+        lambda: model.reproduce(frames=frames, horizon=1),
+        lambda: model.reproduce(frames=frames, horizon=10**7),
+        lambda: model.reproduce(frames={**frames, model.frame_names[0]: (np.zeros(3), np.array([2.0, 0, 0, 0]))}),
+        lambda: model.reproduce(frames={**frames, model.frame_names[0]: (np.array([np.inf, 0, 0]), np.ones(4) / 2)}),
+        lambda: model.reproduce(demo=1, takeover=10**6),
+        lambda: model.reproduce(demo=1, solver="magic"),
+        lambda: model.means(7),
+        lambda: model.score(demos=[99]),
+        lambda: valve.eval(alphas=[2.0]),
+        lambda: taskc.TPSemiTiedHSMM(3).fit([]),
+        lambda: taskc.TPSemiTiedHSMM(3).reproduce(),
+    ]
+    seen = set()
+    for call in calls:
+        with pytest.raises(taskc.DataError) as caught:
+            call()
+        error = caught.value
+        assert isinstance(error, ValueError) and isinstance(error, taskc.Error)
+        assert error.code and f"## {error.code}:" in docs, (error.code, str(error))
+        seen.add(error.code)
+    assert {"E0601", "E0602", "E0603", "E0205", "E0209", "E0213"} <= seen, seen

@@ -3,7 +3,9 @@
 //! - HSMM planning, K = 7, T = 200, d_max = 100, transitions and durations only (<= 0.1 ms;
 //!   pbdlib-python's duration-only forward variable 3 ms);
 //! - one Baum-Welch iteration on the valve demonstrations 1-4 (4 x 200 points, D = 14,
-//!   P = 2, K = 7, alpha = 1) (<= 1 ms; pbdlib-python's HMM, 2-4 dimensions, 31-36 ms).
+//!   P = 2, K = 7, alpha = 1) (<= 1 ms, and 20x faster than hmmlearn's full-covariance
+//!   `GaussianHMM` on the same points in one frame, `benches/peers/hmm_peers.py`;
+//!   pbdlib-python's HMM, 2-4 dimensions, 31-36 ms).
 
 #[path = "../tests/common/mod.rs"]
 mod common;

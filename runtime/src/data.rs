@@ -100,6 +100,28 @@ pub enum DataError {
     TooShort { path: PathBuf, rows: usize },
 }
 
+impl DataError {
+    /// The code docs/errors.md gives the problem: the compiler reports a demonstration
+    /// file's error with the same one, and the Python package raises it for data given as
+    /// arrays.
+    pub fn code(&self) -> &'static str {
+        match self {
+            DataError::Unreadable { .. } => "E0202",
+            DataError::MissingColumn { .. } => "E0203",
+            DataError::Ragged { .. } => "E0204",
+            DataError::NotANumber { .. } | DataError::NotFinite { .. } => "E0205",
+            DataError::NotUnit { .. } => "E0206",
+            DataError::VaryingFrame { .. } => "E0210",
+            DataError::Empty { .. } | DataError::TooShort { .. } => "E0211",
+            DataError::DuplicateColumn { .. } => "E0212",
+            DataError::TooLarge { .. } => "E0213",
+            DataError::Huge { .. } => "E0214",
+            DataError::MissingFrameColumns { .. } => "E0217",
+            DataError::Frame { .. } => "E0218",
+        }
+    }
+}
+
 /// A CSV file read as numbers: the header and the rows.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CsvTable {

@@ -10,7 +10,7 @@
 
 use std::time::Instant;
 
-use nalgebra::{DMatrix, DMatrixView, DVector};
+use nalgebra::{DMatrix, DMatrixView};
 
 use crate::em::{self, Measured, Step, Termination, TrainingReport};
 use crate::error::TrainError;
@@ -96,45 +96,43 @@ struct Forward {
     log_likelihood: f64,
 }
 
-fn forward(
-    log_emissions: DMatrixView<'_, f64>,
-    initial: &[f64],
-    transitions: &DMatrix<f64>,
-) -> Option<Forward> {
+fn forward(log_emissions: DMatrixView<'_, f64>, initial: &[f64], links: &Links) -> Option<Forward> {
     let (k, length) = log_emissions.shape();
     let mut emissions = DMatrix::zeros(k, length);
     let mut shifts = vec![0.0; length];
-    for t in 0..length {
+    for (t, scaled) in emissions.as_mut_slice().chunks_exact_mut(k).enumerate() {
         let column = log_emissions.column(t);
         let max = column.max();
         if !max.is_finite() {
             return None;
         }
         shifts[t] = max;
-        for i in 0..k {
-            emissions[(i, t)] = (column[i] - max).exp();
+        for (value, log) in scaled.iter_mut().zip(column.iter()) {
+            *value = exp_or_zero(log - max);
         }
     }
     let mut alpha = DMatrix::zeros(k, length);
     let mut scales = vec![0.0; length];
     let mut log_likelihood = 0.0;
     for t in 0..length {
+        let (before, now) = alpha.as_mut_slice().split_at_mut(t * k);
+        let now = &mut now[..k];
+        let previous = before.get(before.len().saturating_sub(k)..).unwrap_or(&[]);
+        let emitted = &emissions.as_slice()[t * k..(t + 1) * k];
         for j in 0..k {
             let incoming = if t == 0 {
                 initial[j]
             } else {
-                (0..k)
-                    .map(|i| alpha[(i, t - 1)] * transitions[(i, j)])
-                    .sum()
+                links.into[j].iter().map(|&(i, a)| previous[i] * a).sum()
             };
-            alpha[(j, t)] = incoming * emissions[(j, t)];
+            now[j] = incoming * emitted[j];
         }
-        let scale: f64 = alpha.column(t).sum();
+        let scale: f64 = now.iter().sum();
         if !(scale > 0.0 && scale.is_finite()) {
             return None;
         }
         scales[t] = scale;
-        alpha.column_mut(t).unscale_mut(scale);
+        now.iter_mut().for_each(|value| *value /= scale);
         log_likelihood += scale.ln() + shifts[t];
     }
     Some(Forward {
@@ -143,6 +141,47 @@ fn forward(
         scales,
         log_likelihood,
     })
+}
+
+/// `e^x`, with 0 for an `x` so negative that the result is 0 anyway: the exponential's
+/// underflow path is slow, and a far less likely state's emission takes it at every step.
+fn exp_or_zero(x: f64) -> f64 {
+    // Below -745.14, e^x is less than half the smallest subnormal and rounds to 0.
+    if x < -745.2 { 0.0 } else { x.exp() }
+}
+
+/// The transitions that can happen, `a_ij != 0`, into each state and out of each: a
+/// left-right chain allows two of K per state, and the passes skip the others. Skipping
+/// a zero term leaves every sum as it was, bit for bit.
+struct Links {
+    /// `into[j]`: `(i, a_ij)` in increasing `i`.
+    into: Vec<Vec<(usize, f64)>>,
+    /// `out_of[i]`: `(j, a_ij)` in increasing `j`.
+    out_of: Vec<Vec<(usize, f64)>>,
+}
+
+impl Links {
+    fn of(transitions: &DMatrix<f64>) -> Links {
+        let k = transitions.nrows();
+        let nonzero =
+            |i: usize, j: usize| (transitions[(i, j)] != 0.0).then(|| transitions[(i, j)]);
+        Links {
+            into: (0..k)
+                .map(|j| {
+                    (0..k)
+                        .filter_map(|i| nonzero(i, j).map(|a| (i, a)))
+                        .collect()
+                })
+                .collect(),
+            out_of: (0..k)
+                .map(|i| {
+                    (0..k)
+                        .filter_map(|j| nonzero(i, j).map(|a| (j, a)))
+                        .collect()
+                })
+                .collect(),
+        }
+    }
 }
 
 /// The log emissions (K x N) of every demonstration, their lengths, and the chain's
@@ -168,19 +207,34 @@ impl<'a> Chain<'a> {
 
 /// The log-likelihood of every demonstration together, from the scaled forward pass alone.
 fn forward_log_likelihood(chain: &Chain<'_>) -> Option<f64> {
+    let links = Links::of(chain.transitions);
     let mut total = 0.0;
     let mut offset = 0;
     for &length in chain.lengths {
         let part = chain.log_emissions.columns(offset, length);
-        total += forward(part, chain.initial, chain.transitions)?.log_likelihood;
+        total += forward(part, chain.initial, &links)?.log_likelihood;
         offset += length;
     }
     Some(total)
 }
 
+/// The log-likelihood `ln p(xi_1..T)` of every demonstration of `data` together under
+/// `model`: the forward pass of Eq. 11's HMM (scaled, with the log-domain pass behind it
+/// where the scaled one underflows); `-inf` when no state sequence the transitions allow
+/// explains the data.
+pub fn log_likelihood(model: &Hmm, data: &Observations) -> Result<f64, TrainError> {
+    let evaluator = Evaluator::new(&model.emissions, false)?;
+    let log_emissions = evaluator.log_densities(data);
+    let chain = Chain::of(model, data, &log_emissions);
+    Ok(forward_log_likelihood(&chain)
+        .or_else(|| forward_backward_log(&chain).map(|posteriors| posteriors.log_likelihood))
+        .unwrap_or(f64::NEG_INFINITY))
+}
+
 /// Scaled forward-backward on the log emissions (K x N) of every demonstration.
 fn forward_backward(chain: &Chain<'_>) -> Option<Posteriors> {
     let (k, n) = chain.log_emissions.shape();
+    let links = Links::of(chain.transitions);
     let mut out = Posteriors::zeros(k, n);
     let mut offset = 0;
     for &length in chain.lengths {
@@ -192,32 +246,25 @@ fn forward_backward(chain: &Chain<'_>) -> Option<Posteriors> {
         } = forward(
             chain.log_emissions.columns(offset, length),
             chain.initial,
-            chain.transitions,
+            &links,
         )?;
         out.log_likelihood += part;
-        let mut beta = DMatrix::from_element(k, length, 1.0);
-        for t in (0..length.saturating_sub(1)).rev() {
-            for i in 0..k {
-                let value: f64 = (0..k)
-                    .map(|j| chain.transitions[(i, j)] * emissions[(j, t + 1)] * beta[(j, t + 1)])
-                    .sum();
-                beta[(i, t)] = value / scales[t + 1];
+        let beta = backward(&emissions, &scales, &links);
+        let (alpha, beta, emissions) = (alpha.as_slice(), beta.as_slice(), emissions.as_slice());
+        let states = &mut out.states.as_mut_slice()[offset * k..(offset + length) * k];
+        for (t, column) in states.chunks_exact_mut(k).enumerate() {
+            for (i, value) in column.iter_mut().enumerate() {
+                *value = alpha[t * k + i] * beta[t * k + i];
             }
+            let total: f64 = column.iter().sum();
+            column.iter_mut().for_each(|value| *value /= total);
         }
-        for t in 0..length {
-            let mut column: DVector<f64> = alpha.column(t).component_mul(&beta.column(t));
-            let total = column.sum();
-            column /= total;
-            out.states.set_column(offset + t, &column);
-            if t + 1 < length {
-                for i in 0..k {
-                    for j in 0..k {
-                        out.transitions[(i, j)] += alpha[(i, t)]
-                            * chain.transitions[(i, j)]
-                            * emissions[(j, t + 1)]
-                            * beta[(j, t + 1)]
-                            / scales[t + 1];
-                    }
+        for t in 0..length.saturating_sub(1) {
+            let next = (t + 1) * k;
+            for (i, row) in links.out_of.iter().enumerate() {
+                for &(j, a) in row {
+                    out.transitions[(i, j)] +=
+                        alpha[t * k + i] * a * emissions[next + j] * beta[next + j] / scales[t + 1];
                 }
             }
         }
@@ -225,6 +272,26 @@ fn forward_backward(chain: &Chain<'_>) -> Option<Posteriors> {
         offset += length;
     }
     Some(out)
+}
+
+/// The scaled backward variables of one demonstration (K x T), from its scaled emissions
+/// and the forward pass's scales.
+fn backward(emissions: &DMatrix<f64>, scales: &[f64], links: &Links) -> DMatrix<f64> {
+    let (k, length) = emissions.shape();
+    let emissions = emissions.as_slice();
+    let mut beta = DMatrix::from_element(k, length, 1.0);
+    let values = beta.as_mut_slice();
+    for t in (0..length.saturating_sub(1)).rev() {
+        let next = (t + 1) * k;
+        for i in 0..k {
+            let value: f64 = links.out_of[i]
+                .iter()
+                .map(|&(j, a)| a * emissions[next + j] * values[next + j])
+                .sum();
+            values[t * k + i] = value / scales[t + 1];
+        }
+    }
+    beta
 }
 
 /// Forward-backward in the log domain. It is slower than the scaled recursion but cannot

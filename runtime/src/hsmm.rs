@@ -32,9 +32,10 @@
 //! A state with no outgoing transition (the last of a left-right model) starts a new segment
 //! of itself when one ends: it lasts until the horizon.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DMatrixView, DVector};
 
 use crate::caps::{MAX_D_MAX, MAX_PLANNING_VALUES, MAX_PLANNING_WORK};
+use crate::error::TrainError;
 use crate::gaussian::{Gaussian, LN_2PI};
 use crate::hmm::{Hmm, viterbi};
 use crate::observations::Observations;
@@ -412,6 +413,9 @@ impl Forward {
             .map(|(occupancy, weight)| occupancy * weight)
             .sum();
         if !(total > 0.0 && total.is_finite()) {
+            // No state the forward variable can be in explains the observation: its
+            // likelihood is zero (to double precision), and the plan goes on unweighted.
+            self.log_scale = f64::NEG_INFINITY;
             return;
         }
         self.log_scale += max + total.ln();
@@ -463,6 +467,37 @@ impl Forward {
     pub fn log_scale(&self) -> f64 {
         self.log_scale
     }
+}
+
+/// The log-likelihood `ln p(xi_1..T)` of every demonstration of `data` under the HSMM: the
+/// explicit-duration forward recursion of Eq. 15 weighed by each step's emissions, the sum
+/// of its log scale factors. A demonstration's last segment may go on past its end (it is
+/// censored, not ended there). `-inf` when no segmentation the durations and transitions
+/// allow explains the data (to double precision).
+pub fn log_likelihood(hsmm: &Hsmm, data: &Observations) -> Result<f64, TrainError> {
+    let evaluator = crate::gmm::Evaluator::new(&hsmm.hmm.emissions, false)?;
+    let log_emissions = evaluator.log_densities(data);
+    let mut total = 0.0;
+    let mut offset = 0;
+    for &length in data.lengths() {
+        total += sequence_log_likelihood(hsmm, log_emissions.columns(offset, length));
+        offset += length;
+    }
+    Ok(total)
+}
+
+/// `ln p(xi_1..T)` of one sequence, from its log emissions (K x T).
+fn sequence_log_likelihood(hsmm: &Hsmm, log_emissions: DMatrixView<'_, f64>) -> f64 {
+    let mut forward = Forward::new(hsmm);
+    let mut column = vec![0.0; log_emissions.nrows()];
+    for emissions in log_emissions.column_iter() {
+        column
+            .iter_mut()
+            .zip(emissions.iter())
+            .for_each(|(c, e)| *c = *e);
+        forward.step(Some(&column));
+    }
+    forward.log_scale()
 }
 
 /// `target += scale source`.
@@ -965,6 +1000,52 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The likelihood of a fully observed sequence is the sum over every segmentation of
+    /// its weight (the brute force's occupancy at the last step, summed over the states);
+    /// an observation no reachable state explains gives `-inf`.
+    #[test]
+    fn the_sequence_likelihood_is_the_sum_over_all_segmentations() {
+        let ergodic = DMatrix::from_row_slice(3, 3, &[0.0, 0.7, 0.3, 0.4, 0.0, 0.6, 0.5, 0.5, 0.0]);
+        let cases = [
+            (chain(&[(1.5, 0.8), (2.0, 1.0)], 3, None), 6),
+            (
+                chain(&[(2.0, 0.7), (1.2, 0.5), (2.5, 1.5)], 3, Some(ergodic)),
+                5,
+            ),
+            (chain(&[(1.0, 2.0), (3.0, 0.9), (2.0, 0.3)], 2, None), 5),
+        ];
+        for (index, (mut hsmm, steps)) in cases.into_iter().enumerate() {
+            if hsmm.states() == 3 {
+                hsmm.hmm.initial = vec![0.2, 0.5, 0.3];
+            }
+            let k = hsmm.states();
+            let emissions: Vec<Vec<f64>> = (0..steps)
+                .map(|t| {
+                    (0..k)
+                        .map(|i| -(((i + 2 * t) % 3) as f64) - 0.25 * t as f64)
+                        .collect()
+                })
+                .collect();
+            let matrix = DMatrix::from_fn(k, steps, |i, t| emissions[t][i]);
+            let expected = brute_force(&hsmm, &emissions, steps)
+                .column(steps - 1)
+                .sum()
+                .ln();
+            let found = sequence_log_likelihood(&hsmm, matrix.columns(0, steps));
+            assert!(
+                (found - expected).abs() < 1e-12,
+                "case {index}: {found} vs {expected}"
+            );
+        }
+        // A chain that starts in state 0, shown an observation only state 1 explains.
+        let hsmm = chain(&[(3.0, 0.5), (3.0, 0.5)], 4, None);
+        let impossible = DMatrix::from_row_slice(2, 1, &[f64::NEG_INFINITY, 0.0]);
+        assert_eq!(
+            sequence_log_likelihood(&hsmm, impossible.columns(0, 1)),
+            f64::NEG_INFINITY
+        );
     }
 
     #[test]

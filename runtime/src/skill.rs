@@ -84,6 +84,18 @@ impl Learned {
     pub fn states(&self) -> usize {
         self.emissions().components()
     }
+
+    /// The log-likelihood of `data` (every demonstration together) under the temporal
+    /// model: the mixture's `sum_t ln sum_i pi_i prod_j N(xi_t^(j) | ...)` (the denominator
+    /// of Eq. 12), the HMM's forward pass, or the HSMM's explicit-duration
+    /// forward pass (Eq. 15 with the emissions). No regulariser's penalty enters it.
+    pub fn log_likelihood(&self, data: &Observations) -> Result<f64, TrainError> {
+        match self {
+            Learned::Mixture(mixture) => mixture.log_likelihood(data),
+            Learned::Hmm(hmm) => hmm::log_likelihood(hmm, data),
+            Learned::Hsmm(hsmm) => hsmm::log_likelihood(hsmm, data),
+        }
+    }
 }
 
 /// What a training stage reports as it goes: the stage, the iteration, the objective.

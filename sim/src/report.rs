@@ -2,8 +2,9 @@
 
 use std::fmt;
 
-/// One criterion: passed or not, what was measured, and the limit it was held to.
-#[derive(Debug, Clone, PartialEq)]
+/// One criterion: passed or not, what was measured, and the limit it was held to; its JSON
+/// form is a criterion of `taskc run --sim --format json`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Criterion {
     pub name: &'static str,
     pub passed: bool,
@@ -84,6 +85,27 @@ impl Report {
     pub fn criterion(&self, name: &str) -> Option<&Criterion> {
         self.criteria.iter().find(|c| c.name == name)
     }
+
+    /// The report of a run of `steps` steps in the scene `scene` (its description), in the
+    /// form `taskc run --sim --format json` prints.
+    pub fn summary(&self, scene: String, steps: usize) -> Summary<'_> {
+        Summary {
+            scene,
+            steps,
+            success: self.success(),
+            criteria: &self.criteria,
+        }
+    }
+}
+
+/// A run in a scene as its JSON report has it: the scene, the steps, success, every
+/// criterion.
+#[derive(Debug, serde::Serialize)]
+pub struct Summary<'a> {
+    pub scene: String,
+    pub steps: usize,
+    pub success: bool,
+    pub criteria: &'a [Criterion],
 }
 
 impl fmt::Display for Report {

@@ -379,6 +379,49 @@ pub fn horizon_problem(
     None
 }
 
+impl HorizonProblem {
+    /// The code of the task file's check of the same problem in `controller.horizon`.
+    pub fn code(&self) -> &'static str {
+        match self {
+            HorizonProblem::Absurd { .. } => "E0209",
+            HorizonProblem::Resource { .. } => "E0213",
+        }
+    }
+
+    /// The problem as one sentence, for a horizon given to a reproduction.
+    pub fn message(&self) -> String {
+        match self {
+            HorizonProblem::Absurd { reason, help } => format!("the horizon {reason}: {help}"),
+            HorizonProblem::Resource { what, help } => {
+                format!("this reproduction needs too much: {what}; {help}")
+            }
+        }
+    }
+}
+
+/// The checks of [`horizon_problem`] for a reproduction of `program` over `horizon` steps
+/// (as `taskc run --horizon` or Python's `reproduce(horizon=...)` asks), against the longest
+/// of the task's demonstrations.
+pub fn reproduction_horizon_problem(
+    horizon: usize,
+    lowered: &crate::Lowered,
+    program: &taskc_runtime::plan::Program,
+) -> Option<HorizonProblem> {
+    let longest = lowered
+        .demonstrations
+        .values()
+        .map(|demo| demo.trajectory.ncols())
+        .max()
+        .unwrap_or(0);
+    horizon_problem(
+        horizon,
+        program.controller.solver,
+        program.spec.layout.value_dim(),
+        longest,
+        program.spec.dt,
+    )
+}
+
 /// The settings `task` leaves out, each with the value the plans took for it.
 pub fn defaults(
     task: &Task,

@@ -28,6 +28,7 @@ from ._taskc import (
     TrainError,
     Trajectory,
 )
+from ._errors import _data_error
 from ._taskc import Model as _Model
 from ._taskc import Task as _Task
 
@@ -39,6 +40,7 @@ __all__ = [
     "Model",
     "ModelError",
     "RunError",
+    "Simulation",
     "Task",
     "TaskError",
     "TrainError",
@@ -46,29 +48,41 @@ __all__ = [
 ]
 
 
+def _floats(name, kind, part, value):
+    try:
+        return _np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise _data_error("E0601", f"frame `{name}` ({kind}): its {part} is not an array of numbers") from None
+
+
 def _frame_values(name, kind, columns, value):
     """One frame's values as rows (steps) of its columns, in the columns' order."""
+    parts_of = {"pose": ("position", "quaternion"), "pose2": ("position", "theta")}.get(kind, ("A", "b"))
+    if not isinstance(value, (tuple, list)) or len(value) != 2:
+        raise _data_error(
+            "E0601", f"frame `{name}` ({kind}): give it as a pair ({parts_of[0]}, {parts_of[1]})"
+        )
+    first, second = (_floats(name, kind, part, v) for part, v in zip(parts_of, value))
     if kind == "pose":
-        position, quaternion = value
-        parts = [_np.asarray(position, dtype=float), _np.asarray(quaternion, dtype=float)]
+        parts = [first, second]
     elif kind == "pose2":
-        position, theta = value
-        theta = _np.asarray(theta, dtype=float)
-        parts = [_np.asarray(position, dtype=float), theta[..., None]]
+        parts = [first, second[..., None]]
     else:
-        a, b = value
-        a = _np.asarray(a, dtype=float)
-        parts = [_np.asarray(b, dtype=float), a.reshape(a.shape[:-2] + (-1,))]
+        if first.ndim < 2:
+            raise _data_error("E0601", f"frame `{name}` (affine): A must be a d x d matrix, or T x d x d")
+        parts = [second, first.reshape(first.shape[:-2] + (-1,))]
     if any(p.ndim not in (1, 2) for p in parts) or len({p.ndim for p in parts}) != 1:
-        raise ValueError(
+        raise _data_error(
+            "E0601",
             f"frame `{name}` ({kind}): give its parts as arrays of one value each, "
-            "or with a leading axis of steps for all of them"
+            "or with a leading axis of steps for all of them",
         )
     rows = _np.concatenate([_np.atleast_2d(p) for p in parts], axis=1)
     if rows.shape[1] != len(columns):
-        raise ValueError(
+        raise _data_error(
+            "E0601",
             f"frame `{name}` ({kind}): {rows.shape[1]} values, but it has {len(columns)} "
-            f"({', '.join(columns)})"
+            f"({', '.join(columns)})",
         )
     return rows
 
@@ -80,18 +94,20 @@ def _frames_table(task_frames, frames):
     if isinstance(frames, dict):
         unknown = set(frames) - {n for n, _, _ in task_frames}
         if unknown:
-            raise ValueError(
+            raise _data_error(
+                "E0602",
                 f"no frame named {', '.join(sorted(unknown))}; the task's frames are "
                 f"{', '.join(n for n, _, _ in task_frames)}"
             )
         missing = [n for n, _, _ in needed if n not in frames]
         if missing:
-            raise ValueError(f"the frames {', '.join(missing)} are missing")
+            raise _data_error("E0602", f"the frames {', '.join(missing)} are missing")
         values = [frames[n] for n, _, _ in needed]
     else:
         values = list(frames)
         if len(values) != len(needed):
-            raise ValueError(
+            raise _data_error(
+                "E0602",
                 f"{len(values)} frames given; the task needs {len(needed)} "
                 f"({', '.join(n for n, _, _ in needed)})"
             )
@@ -99,7 +115,7 @@ def _frames_table(task_frames, frames):
     steps = max((b.shape[0] for b in blocks), default=1)
     for (n, _, _), b in zip(needed, blocks):
         if b.shape[0] not in (1, steps):
-            raise ValueError(f"frame `{n}` has {b.shape[0]} steps, others {steps}")
+            raise _data_error("E0601", f"frame `{n}` has {b.shape[0]} steps, others {steps}")
     rows = [b if b.shape[0] == steps else _np.repeat(b, steps, axis=0) for b in blocks]
     header = [c for _, _, cols in needed for c in cols]
     table = _np.concatenate(rows, axis=1) if rows else _np.zeros((1, 0))
@@ -139,6 +155,14 @@ class Task:
     def train(self, alpha=None, progress=False):
         """Trains on the training split; Ctrl-C raises KeyboardInterrupt."""
         return Model(self._native.train(alpha, progress), self)
+
+    def simulate(self, model=None, initial_angle=None, horizon=None, solver=None):
+        """The skill in the task's scene (``taskc run --sim``): reproduced with ``model``
+        (default: trained now), executed by the simulated arm and checked. ``initial_angle``
+        (degrees) turns the valve's start; returns a ``Simulation``."""
+        if model is None:
+            model = self.train()
+        return model.simulate(initial_angle=initial_angle, horizon=horizon, solver=solver)
 
     def eval(self, alphas=(0.0, 0.5, 1.0)):
         """Table I: the rows of ``taskc eval --format json``."""
@@ -193,13 +217,36 @@ class Model:
         """Each state's (mean, std) duration in steps, K x 2; None without an HSMM."""
         return self._native.durations()
 
+    def initial(self):
+        """The initial state probabilities (K,); None for a mixture."""
+        return self._native.initial()
+
     def transitions(self):
         """K x K transitions (the HSMM's without self-transitions, or the HMM's)."""
         return self._native.transitions()
 
+    def score(self, demos=None):
+        """The mean log-likelihood per datapoint of the task's demonstrations ``demos``
+        (their numbers; default all) under the model: of the mixture, the HMM's forward
+        pass, or the HSMM's explicit-duration forward pass."""
+        if self._task is None:
+            raise _data_error("E0603", "score needs the task: load the model with Model.load(path, task)")
+        numbers = None if demos is None else [int(d) for d in demos]
+        total, points = self._native.log_likelihood_of(self._task._native, numbers)
+        return total / points
+
+    def simulate(self, initial_angle=None, horizon=None, solver=None):
+        """Reproduces the skill in the task's scene, executes it on the simulated arm and
+        checks it (``taskc run --sim``); returns a ``Simulation``."""
+        if self._task is None:
+            raise _data_error("E0603", "simulate needs the task: load the model with Model.load(path, task)")
+        angle = None if initial_angle is None else float(initial_angle)
+        report, trajectory, joints, dt = self._native.simulate_json(angle, horizon, solver)
+        return Simulation(_json.loads(report), trajectory, joints, dt)
+
     def _table(self, frames):
         if self._task is None:
-            raise ValueError("this needs the task: load the model with Model.load(path, task)")
+            raise _data_error("E0603", "this needs the task: load the model with Model.load(path, task)")
         return _frames_table(self._task.frames(), frames)
 
     def adapt(self, frames):
@@ -214,18 +261,20 @@ class Model:
         ``demo``'s (its first ``takeover`` steps observed); over ``horizon`` steps."""
         if demo is not None:
             if frames is not None or start is not None:
-                raise ValueError("give the situation as `demo` or as `frames` (and `start`), not both")
+                raise _data_error("E0603", "give the situation as `demo` or as `frames` (and `start`), not both")
             return self._native.reproduce_with(
                 demo=int(demo), takeover=takeover, horizon=horizon, solver=solver
             )
         if frames is None:
-            raise ValueError("give the situation: frames=... or demo=N")
+            raise _data_error("E0603", "give the situation: frames=... or demo=N")
         if self._task is None:
-            raise ValueError("reproduce needs the task: load the model with Model.load(path, task)")
+            raise _data_error("E0603", "reproduce needs the task: load the model with Model.load(path, task)")
         header, rows = self._table(frames)
         start_table = None
         if start is not None:
-            states = _np.atleast_2d(_np.asarray(start, dtype=float))
+            states = _np.atleast_2d(_floats("start", "state", "value", start))
+            if states.ndim != 2:
+                raise _data_error("E0601", "start must be one state, or the motion so far as rows of states")
             columns = self._task.columns
             with_rates = columns + self._task._native.rate_columns
             if states.shape[1] == len(columns):
@@ -233,7 +282,8 @@ class Model:
             elif states.shape[1] == len(with_rates) and len(with_rates) > len(columns):
                 start_table = (with_rates, _np.ascontiguousarray(states))
             else:
-                raise ValueError(
+                raise _data_error(
+                    "E0601",
                     f"start has {states.shape[1]} values a row; the task's state has "
                     f"{len(columns)} ({', '.join(columns)}), or {len(with_rates)} with its rates"
                 )
@@ -247,6 +297,31 @@ class Model:
 
     def __repr__(self):
         return repr(self._native)
+
+
+class Simulation:
+    """A run in the task's scene: ``success``, ``criteria`` (each a dict of name, passed,
+    value, limit, at_least, unit), ``report`` (the JSON of ``taskc run --sim --format
+    json`` as a dict), ``trajectory`` (the reproduction), ``joints`` (N x 7, the arm's
+    joint angles in radians) and ``joints_dt`` (their time step: the arm executes the
+    motion at finer steps than the task's)."""
+
+    def __init__(self, report, trajectory, joints, joints_dt):
+        self.report = report
+        self.scene = report["scene"]
+        self.success = report["success"]
+        self.criteria = report["criteria"]
+        self.trajectory = trajectory
+        self.joints = joints
+        self.joints_dt = joints_dt
+
+    def failed(self):
+        """The names of the criteria that failed."""
+        return [c["name"] for c in self.criteria if not c["passed"]]
+
+    def __repr__(self):
+        verdict = "success" if self.success else "failed: " + ", ".join(self.failed())
+        return f"Simulation({self.scene}, {self.report['steps']} steps, {verdict})"
 
 
 from ._arrays import TPSemiTiedHSMM  # noqa: E402

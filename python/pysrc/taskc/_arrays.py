@@ -9,6 +9,7 @@ import tempfile
 import numpy as _np
 
 from ._taskc import TaskError
+from ._errors import _data_error
 
 
 def _value(v):
@@ -98,23 +99,43 @@ class TPSemiTiedHSMM:
         """Fits the model to ``demos`` (a list of T_i x n arrays of the state's values, or
         T_i x 2n with their rates after them) seen from ``frames`` (a list, one dict per
         demonstration, name -> frame as ``Model.reproduce`` takes them). Returns self."""
+        self.task_ = self._task_of(demos, frames)
+        self.model_ = self.task_.train()
+        return self
+
+    def score(self, demos, frames=None):
+        """The mean log-likelihood per datapoint of ``demos`` seen from ``frames`` (as
+        ``fit`` takes them) under the fitted model: of the mixture (``temporal="none"``),
+        the HMM's forward pass, or the HSMM's explicit-duration forward pass."""
+        self._fitted()
+        task = self._task_of(demos, frames)
+        total, points = self.model_._native.log_likelihood_of(task._native)
+        return total / points
+
+    def _fitted(self):
+        if not hasattr(self, "model_"):
+            raise _data_error("E0603", "this TPSemiTiedHSMM is not fitted yet: call fit(demos, frames) first")
+
+    def _task_of(self, demos, frames):
+        """The demonstrations written as CSV files beside a task file of these settings, in
+        a temporary folder, and compiled: a TaskError carries the checker's diagnostics."""
         from . import Task, _frame_values
 
         demos = [_np.atleast_2d(_np.asarray(d, dtype=float)) for d in demos]
         if not demos:
-            raise ValueError("fit needs at least one demonstration")
+            raise _data_error("E0201", "no demonstrations: give at least one array")
         widths = {d.shape[1] for d in demos}
-        if len(widths) != 1:
-            raise ValueError(f"the demonstrations have {sorted(widths)} columns; they must all have the same")
+        if len(widths) != 1 or any(d.ndim != 2 for d in demos):
+            raise _data_error("E0601", f"the demonstrations have {sorted(widths)} columns; they must be 2-D arrays with the same number")
         width = widths.pop()
         blocks = self._blocks(width)
         n = sum(dim for _, dim in blocks)
         if width not in (n, 2 * n):
-            raise ValueError(f"the demonstrations have {width} columns; the layout has {n} values ({2 * n} with rates)")
+            raise _data_error("E0601", f"the demonstrations have {width} columns; the layout has {n} values ({2 * n} with rates)")
         rates = width == 2 * n
         frames = frames if frames is not None else [{} for _ in demos]
         if len(frames) != len(demos):
-            raise ValueError(f"{len(frames)} frame sets for {len(demos)} demonstrations")
+            raise _data_error("E0602", f"{len(frames)} frame sets for {len(demos)} demonstrations")
         varying = {
             name for per_demo in frames for name, value in per_demo.items()
             if any(_np.ndim(part) == 2 for part in value)
@@ -125,41 +146,49 @@ class TPSemiTiedHSMM:
         with tempfile.TemporaryDirectory(prefix="taskc-") as folder:
             folder = pathlib.Path(folder)
             for number, (demo, per_demo) in enumerate(zip(demos, frames), start=1):
-                columns, blocks_of_values = list(header), [demo]
-                missing = set(self.frames) - set(per_demo)
-                if missing:
-                    raise ValueError(f"demonstration {number}: the frames {', '.join(sorted(missing))} are missing")
-                euclidean = sum(dim for name, dim in blocks if dict(self.layout or []).get(name) != "quat")
-                for name, kind in self.frames.items():
-                    names = _frame_columns(name, kind, euclidean if kind == "affine" else 0)
-                    values = _frame_values(name, kind, names, per_demo[name])
-                    if values.shape[0] == 1:
-                        values = _np.repeat(values, demo.shape[0], axis=0)
-                    if values.shape[0] != demo.shape[0]:
-                        raise ValueError(
-                            f"demonstration {number}: frame `{name}` has {values.shape[0]} steps, the demonstration {demo.shape[0]}"
-                        )
-                    columns += names
-                    blocks_of_values.append(values)
-                table = _np.concatenate(blocks_of_values, axis=1)
-                _np.savetxt(folder / f"demo_{number}.csv", table, delimiter=",", header=",".join(columns), comments="", fmt="%.17g")
+                table = self._demo_table(number, demo, per_demo, blocks, _frame_values)
+                _np.savetxt(folder / f"demo_{number}.csv", table[1], delimiter=",",
+                            header=",".join(header + table[0]), comments="", fmt="%.17g")
             path = folder / "arrays.task"
             path.write_text(self._source(blocks, rates, varying))
             try:
-                self.task_ = Task.load(path)
+                return Task.load(path)
             except TaskError as error:
                 messages = "; ".join(
                     f"[{d.code}] {d.message}" + (f" ({d.help})" if d.help else "") for d in error.diagnostics
                 )
                 error.args = (messages or str(error),)
                 raise
-        self.model_ = self.task_.train()
-        return self
+
+    def _demo_table(self, number, demo, per_demo, blocks, frame_values):
+        """Demonstration ``number``'s frame columns and its whole table (values, rates,
+        frames), each frame repeated over the steps when it is constant."""
+        unknown = set(per_demo) - set(self.frames)
+        if unknown:
+            raise _data_error("E0602", f"demonstration {number}: no frame named {', '.join(sorted(unknown))}; "
+                              f"the frames are {', '.join(self.frames) or 'none'}")
+        missing = set(self.frames) - set(per_demo)
+        if missing:
+            raise _data_error("E0602", f"demonstration {number}: the frames {', '.join(sorted(missing))} are missing")
+        euclidean = sum(dim for name, dim in blocks if dict(self.layout or []).get(name) != "quat")
+        columns, blocks_of_values = [], [demo]
+        for name, kind in self.frames.items():
+            names = _frame_columns(name, kind, euclidean if kind == "affine" else 0)
+            values = frame_values(name, kind, names, per_demo[name])
+            if values.shape[0] == 1:
+                values = _np.repeat(values, demo.shape[0], axis=0)
+            if values.shape[0] != demo.shape[0]:
+                raise _data_error(
+                    "E0601",
+                    f"demonstration {number}: frame `{name}` has {values.shape[0]} steps, the demonstration {demo.shape[0]}",
+                )
+            columns += names
+            blocks_of_values.append(values)
+        return columns, _np.concatenate(blocks_of_values, axis=1)
 
     def reproduce(self, frames=None, start=None, horizon=None, solver=None):
         """Reproduces the fitted skill in ``frames`` (name -> frame) from ``start``."""
-        if not hasattr(self, "model_"):
-            raise ValueError("fit the model first")
+        self._fitted()
         if not self.frames:
             frames = frames or {}
         return self.model_.reproduce(frames=frames, start=start, horizon=horizon, solver=solver)
