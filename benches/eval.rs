@@ -24,7 +24,7 @@ fn eval_valve(c: &mut Criterion) {
                 &lowered.program,
                 &lowered.demonstrations,
                 &[0.0, 0.5, 1.0],
-                0,
+                taskc_eval::Trials::default(),
             )
             .into_iter()
             .map(|(_, row)| row.expect("evaluation runs"))

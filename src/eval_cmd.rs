@@ -1,10 +1,11 @@
-//! `taskc eval TASK [--alphas 0,0.5,1] [--trials N] [--format text|json]`: Table I of the
-//! paper, and with a scene the success rates of the skill in unseen situations.
+//! `taskc eval TASK [--alphas 0,0.5,1] [--trials N [--takeover]] [--format text|json]`: Table I
+//! of the paper, and with a scene the success rates of the skill in unseen situations and of
+//! takeovers.
 
 use std::path::Path;
 
 use serde_json::json;
-use taskc_eval::{EvalError, EvalRow};
+use taskc_eval::{EvalError, EvalRow, Trials};
 use taskc_runtime::Coded;
 
 use crate::output::{Format, stdout, table_number};
@@ -41,24 +42,35 @@ pub fn parse_alphas(text: &str) -> Result<Vec<f64>, String> {
 pub fn run(
     task: &Path,
     alphas: &str,
-    trials: usize,
+    trials: Trials,
     correlation: bool,
     format: Format,
 ) -> Result<(), Failure> {
-    if trials > MAX_TRIALS {
-        return Err(format!("--trials is {trials}, but at most {MAX_TRIALS} are run").into());
+    if trials.count > MAX_TRIALS {
+        return Err(format!(
+            "--trials is {}, but at most {MAX_TRIALS} are run",
+            trials.count
+        )
+        .into());
+    }
+    if trials.takeover && trials.count == 0 {
+        return Err(
+            "--takeover runs takeover trials: give their number with --trials N"
+                .to_string()
+                .into(),
+        );
     }
     let alphas = parse_alphas(alphas)?;
     let compiled = lower(task, format)?;
     let lowered = &compiled.lowered;
-    if trials > 0 && lowered.program.scene.is_none() {
+    if trials.count > 0 && lowered.program.scene.is_none() {
         return Err(format!(
             "--trials runs the skill in the task's scene, but task `{}` has none; add one, e.g. `scene {{ valve {{ initial_angle = 90 deg }} }}`",
             lowered.plan.spec.task
         )
         .into());
     }
-    let bar = crate::progress::Bar::new(alphas.len() as u64 * (1 + 2 * trials as u64));
+    let bar = crate::progress::Bar::new(alphas.len() as u64 * (1 + trials.steps() as u64));
     let rows = taskc_eval::evaluate_with(
         &lowered.plan,
         &lowered.program,
@@ -147,9 +159,15 @@ fn table(task: &str, rows: &[(f64, Result<EvalRow, EvalError>)]) -> String {
     let trials = rows
         .iter()
         .any(|(_, row)| row.as_ref().is_ok_and(|row| row.success_inside.is_some()));
+    let takeover = rows
+        .iter()
+        .any(|(_, row)| row.as_ref().is_ok_and(|row| row.success_takeover.is_some()));
     out += "alpha   train MSE   test MSE   cov. params   train s   iterations";
     if trials {
         out += "   success inside   beyond";
+    }
+    if takeover {
+        out += "   takeover   phase (of max)   as hindsight";
     }
     if !paper.is_empty() {
         out += "  |  paper: train MSE   test MSE   cov. params   train s";
@@ -174,6 +192,20 @@ fn table(task: &str, rows: &[(f64, Result<EvalRow, EvalError>)]) -> String {
         );
         if let (Some(inside), Some(beyond)) = (row.success_inside, row.success_beyond) {
             out += &format!("   {:>13.0}%   {:>5.0}%", inside * 100.0, beyond * 100.0);
+        }
+        if let (Some(success), Some(phase), Some(most), Some(hindsight)) = (
+            row.success_takeover,
+            row.takeover_recognition,
+            row.takeover_segmentation,
+            row.takeover_hindsight,
+        ) {
+            out += &format!(
+                "   {:>7.0}%   {:>4.0}% ({:>3.0}%)   {:>11.0}%",
+                success * 100.0,
+                phase * 100.0,
+                most * 100.0,
+                hindsight * 100.0
+            );
         }
         if let Some(paper) = paper.iter().find(|paper| paper.alpha == row.alpha) {
             out += &format!(

@@ -73,6 +73,11 @@ enum Command {
         /// demonstrated range and N beyond it, and report the success rates.
         #[arg(long, value_name = "N", default_value_t = 0)]
         trials: usize,
+        /// With --trials N: also N takeover trials, in which the teacher demonstrates an
+        /// unseen situation up to a random step and the skill recognises the phase and
+        /// finishes; reports their success rate and how often the phase was recognised.
+        #[arg(long, requires = "trials")]
+        takeover: bool,
         /// Also report Eq. 11's correlation between the components of every frame: its mean
         /// off-diagonal magnitude, and with `--format json` the matrix.
         #[arg(long)]
@@ -161,10 +166,20 @@ fn main() -> ExitCode {
             task,
             alphas,
             trials,
+            takeover,
             correlation,
             format,
         } => pipeline_result(
-            eval_cmd::run(&task, &alphas, trials, correlation, format),
+            eval_cmd::run(
+                &task,
+                &alphas,
+                taskc_eval::Trials {
+                    count: trials,
+                    takeover,
+                },
+                correlation,
+                format,
+            ),
             format,
         ),
         Command::Sweep(options) => pipeline_result(sweep_cmd::run(&options), options.diagnostics()),

@@ -3,6 +3,9 @@
 //! scene checks it; and the success rates over random situations.
 
 use nalgebra::{DVector, Vector3};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use taskc_runtime::frames::{self, Frame, FramePoses};
 use taskc_runtime::observations::Demonstration;
 use taskc_runtime::plan::{Program, ScenePlan};
@@ -93,87 +96,157 @@ pub struct SuccessRates {
 pub const BEYOND_ANGLE: f64 = std::f64::consts::FRAC_PI_4;
 pub const BEYOND_HEIGHT: f64 = 0.06;
 
-/// `trials` situations inside and `trials` beyond the range of the `training`
-/// demonstrations, drawn from `seed`: for the valve its initial angle (read from frame 1,
-/// the handle at the start); for the pick-and-place the obstacle's height (frame 2's height
-/// above frame 1's, the box's top above the table), with the object moved and turned within
-/// the training demonstrations' range of its pose (frame 1) in both cases. A situation that
-/// cannot even be executed counts as a failure.
+/// What `taskc eval --trials N [--takeover]` runs for each tying factor: `count` situations
+/// inside the demonstrated range and `count` beyond it, and with `takeover` `count`
+/// takeover trials.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Trials {
+    pub count: usize,
+    pub takeover: bool,
+}
+
+impl Trials {
+    /// The steps one tying factor's trials take, for a progress bar.
+    pub fn steps(&self) -> usize {
+        self.count * if self.takeover { 3 } else { 2 }
+    }
+}
+
+/// The situations the training demonstrations show, which trials draw from: the range of
+/// the varied quantity (the valve's initial angle, read from frame 1, the handle at the
+/// start; or the obstacle's height, frame 2's height above frame 1's) and of the object's
+/// pose (frame 1), which every trial moves and turns within.
+#[derive(Debug, Clone)]
+pub struct TrialRange {
+    scene: Scene,
+    low: f64,
+    high: f64,
+    objects: ObjectRanges,
+}
+
+impl TrialRange {
+    pub fn of(plan: &ScenePlan, training: &[&Demonstration]) -> Result<TrialRange, SimError> {
+        let scene = Scene::from_plan(plan);
+        let situations: Vec<(f64, [f64; 3])> = training
+            .iter()
+            .filter_map(|demo| demonstrated(&scene, demo))
+            .collect();
+        let (low, high) = situations
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(a, _)| {
+                (lo.min(a), hi.max(a))
+            });
+        if situations.is_empty() || low.is_nan() || high.is_nan() {
+            return Err(SimError::Setting {
+                what: "the training demonstrations",
+                expected: "at least one with the scene's frames",
+                found: "none".into(),
+            });
+        }
+        let offsets: Vec<[f64; 3]> = situations.iter().map(|(_, offset)| *offset).collect();
+        Ok(TrialRange {
+            scene,
+            low,
+            high,
+            objects: ObjectRanges::spanning(&offsets),
+        })
+    }
+
+    pub fn range(&self) -> (f64, f64) {
+        (self.low, self.high)
+    }
+
+    /// A situation drawn with `rng`: its varied quantity inside the range, or beyond it by
+    /// up to [`BEYOND_ANGLE`] or [`BEYOND_HEIGHT`] on either side (even odds).
+    pub fn draw(&self, rng: &mut ChaCha8Rng, beyond: bool) -> Scene {
+        let beyond_by = match self.scene {
+            Scene::Valve(_) => BEYOND_ANGLE,
+            Scene::PickPlace(_) => BEYOND_HEIGHT,
+        };
+        let value = if beyond {
+            let past = rng.random_range(0.0..beyond_by);
+            if rng.random::<bool>() {
+                self.high + past
+            } else {
+                self.low - past
+            }
+        } else {
+            rng.random_range(self.low..=self.high)
+        };
+        match &self.scene {
+            Scene::Valve(valve) => Scene::Valve(ValveScene {
+                initial_angle: value,
+                ..valve.clone()
+            }),
+            Scene::PickPlace(nominal) => Scene::PickPlace(
+                nominal
+                    .with_height(value.max(0.01))
+                    .moved(rng, &self.objects),
+            ),
+        }
+    }
+}
+
+/// The random stream of trial `index` of a set seeded with `seed`: its draws are the same
+/// whichever thread runs it, and however many run, so that results do not depend on the
+/// number of cores.
+pub fn trial_rng(seed: u64, index: usize) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(index as u64);
+    rng
+}
+
+/// Trials run this many at a time between reports of progress.
+const TRIAL_CHUNK: usize = 16;
+
+/// `trial(i)` for every `i` in `0..count`, in parallel, in order; `on_trial` hears the
+/// number done (after `done_before`) between chunks.
+pub fn parallel_trials<T: Send>(
+    count: usize,
+    done_before: usize,
+    on_trial: &mut dyn FnMut(usize),
+    trial: impl Fn(usize) -> T + Sync,
+) -> Vec<T> {
+    let mut out = Vec::with_capacity(count);
+    for start in (0..count).step_by(TRIAL_CHUNK) {
+        let end = (start + TRIAL_CHUNK).min(count);
+        out.par_extend((start..end).into_par_iter().map(&trial));
+        on_trial(done_before + end);
+    }
+    out
+}
+
+/// Salts of the trial streams, so that the inside, beyond and takeover trials draw apart.
+const INSIDE: u64 = 0x1d5e;
+const BEYOND: u64 = 0xbe70;
+
+/// `trials` situations inside and `trials` beyond `range`, each drawn from its own stream
+/// of `seed`, run in parallel. A situation that cannot even be executed counts as a failure.
 pub fn success_rates(
     program: &Program,
     model: &Learned,
-    plan: &ScenePlan,
-    training: &[&Demonstration],
+    range: &TrialRange,
     trials: usize,
     seed: u64,
     on_trial: &mut dyn FnMut(usize),
-) -> Result<SuccessRates, SimError> {
-    use rand::{RngExt, SeedableRng};
-    let scene = Scene::from_plan(plan);
-    let situations: Vec<(f64, [f64; 3])> = training
-        .iter()
-        .filter_map(|demo| demonstrated(&scene, demo))
-        .collect();
-    let values: Vec<f64> = situations.iter().map(|(value, _)| *value).collect();
-    let offsets: Vec<[f64; 3]> = situations.iter().map(|(_, offset)| *offset).collect();
-    let (low, high) = values
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &a| {
-            (lo.min(a), hi.max(a))
-        });
-    if values.is_empty() || low.is_nan() || high.is_nan() {
-        return Err(SimError::Setting {
-            what: "the training demonstrations",
-            expected: "at least one with the scene's frames",
-            found: "none".into(),
-        });
-    }
-    let objects = ObjectRanges::spanning(&offsets);
+) -> SuccessRates {
     let arm = Arm::baxter_right();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let beyond_by = match scene {
-        Scene::Valve(_) => BEYOND_ANGLE,
-        Scene::PickPlace(_) => BEYOND_HEIGHT,
-    };
-    let mut done = 0;
-    let mut rate = |beyond: bool| {
-        let mut successes = 0;
-        for _ in 0..trials {
-            done += 1;
-            on_trial(done);
-            let value = if beyond {
-                let past = rng.random_range(0.0..beyond_by);
-                if rng.random::<bool>() {
-                    high + past
-                } else {
-                    low - past
-                }
-            } else {
-                rng.random_range(low..=high)
-            };
-            let trial = match &scene {
-                Scene::Valve(valve) => Scene::Valve(ValveScene {
-                    initial_angle: value,
-                    ..valve.clone()
-                }),
-                Scene::PickPlace(nominal) => Scene::PickPlace(
-                    nominal
-                        .with_height(value.max(0.01))
-                        .moved(&mut rng, &objects),
-                ),
-            };
+    let mut rate = |beyond: bool, done_before: usize| {
+        let salt = if beyond { BEYOND } else { INSIDE };
+        let successes = parallel_trials(trials, done_before, on_trial, |index| {
+            let trial = range.draw(&mut trial_rng(seed ^ salt, index), beyond);
             let run = run_scene(program, model, &trial, &arm, program.controller.horizon);
-            successes += usize::from(run.is_ok_and(|run| run.report.success()));
-        }
-        successes as f64 / trials.max(1) as f64
+            run.is_ok_and(|run| run.report.success())
+        });
+        successes.iter().filter(|&&success| success).count() as f64 / trials.max(1) as f64
     };
-    let inside = rate(false);
-    let beyond = rate(true);
-    Ok(SuccessRates {
+    let inside = rate(false, 0);
+    let beyond = rate(true, trials);
+    SuccessRates {
         inside,
         beyond,
-        range: (low, high),
-    })
+        range: range.range(),
+    }
 }
 
 /// The situation a demonstration shows, read from its frames' first poses: the varied

@@ -14,7 +14,8 @@ use taskc_runtime::skill::{self, Reproduction, RunError, Skill, situation_of};
 use taskc_sim::SimError;
 use thiserror::Error;
 
-use crate::scene_run;
+use crate::scene_run::{self, Trials};
+use crate::takeover;
 
 /// One row of an evaluation.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -31,6 +32,19 @@ pub struct EvalRow {
     pub success_inside: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub success_beyond: Option<f64>,
+    /// With takeover trials: the share that succeeded, and the share of switches
+    /// mid-motion at which the phase was recognised.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub success_takeover: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub takeover_recognition: Option<f64>,
+    /// What `takeover_recognition` can reach: the hindsight path's agreement with the
+    /// teacher's phases over every step.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub takeover_segmentation: Option<f64>,
+    /// The share of switches at which the state recognised is the hindsight state.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub takeover_hindsight: Option<f64>,
     /// Eq. 11's `M_c` of every frame (`taskc eval --correlation` prints them).
     #[serde(skip)]
     pub correlation: Vec<nalgebra::DMatrix<f64>>,
@@ -132,7 +146,7 @@ pub fn evaluate(
     program: &Program,
     demonstrations: &Demonstrations,
     alphas: &[f64],
-    trials: usize,
+    trials: Trials,
 ) -> Vec<(f64, Result<EvalRow, EvalError>)> {
     evaluate_with(plan, program, demonstrations, alphas, trials, &mut |_| {})
 }
@@ -143,7 +157,7 @@ pub fn evaluate_with(
     program: &Program,
     demonstrations: &Demonstrations,
     alphas: &[f64],
-    trials: usize,
+    trials: Trials,
     progress: &mut dyn FnMut(&str),
 ) -> Vec<(f64, Result<EvalRow, EvalError>)> {
     alphas
@@ -165,28 +179,45 @@ pub fn evaluate_alpha(
     program: &Program,
     demonstrations: &Demonstrations,
     alpha: f64,
-    trials: usize,
+    trials: Trials,
     progress: &mut dyn FnMut(&str),
 ) -> Result<EvalRow, EvalError> {
     let measured = train_and_measure(plan, program, demonstrations, alpha)?;
     progress(&format!("alpha {alpha}: trained"));
     let skill = &measured.skill;
     let training = plan.with_role(demonstrations, Role::Train)?;
-    let rates = match (&program.scene, trials) {
-        (Some(scene), 1..) => {
-            let training: Vec<&Demonstration> = training.iter().map(|&(_, demo)| demo).collect();
+    let training: Vec<&Demonstration> = training.iter().map(|&(_, demo)| demo).collect();
+    let steps = trials.steps();
+    let mut on_trial = |done: usize| progress(&format!("alpha {alpha}: trial {done} of {steps}"));
+    let (rates, takeover) = match &program.scene {
+        Some(scene) if trials.count > 0 => {
             let seed = scene.seed();
-            Some(scene_run::success_rates(
+            let range = scene_run::TrialRange::of(scene, &training)?;
+            let rates = scene_run::success_rates(
                 program,
                 &skill.model,
-                scene,
-                &training,
-                trials,
+                &range,
+                trials.count,
                 seed,
-                &mut |done| progress(&format!("alpha {alpha}: trial {done} of {}", 2 * trials)),
-            )?)
+                &mut on_trial,
+            );
+            let takeover = trials
+                .takeover
+                .then(|| {
+                    takeover::takeover_rates(
+                        program,
+                        &skill.model,
+                        &range,
+                        trials.count,
+                        seed,
+                        2 * trials.count,
+                        &mut on_trial,
+                    )
+                })
+                .transpose()?;
+            (Some(rates), takeover)
         }
-        _ => None,
+        _ => (None, None),
     };
     Ok(EvalRow {
         alpha,
@@ -197,6 +228,10 @@ pub fn evaluate_alpha(
         iterations: measured.iterations(),
         success_inside: rates.map(|r| r.inside),
         success_beyond: rates.map(|r| r.beyond),
+        success_takeover: takeover.map(|t| t.success),
+        takeover_recognition: takeover.map(|t| t.recognition),
+        takeover_segmentation: takeover.map(|t| t.segmentation),
+        takeover_hindsight: takeover.map(|t| t.hindsight),
         correlation: crate::sweep::correlations(skill),
     })
 }
@@ -287,6 +322,8 @@ pub enum EvalError {
     Run(#[from] RunError),
     #[error(transparent)]
     Sim(#[from] SimError),
+    #[error(transparent)]
+    Data(#[from] taskc_runtime::data::DataError),
 }
 
 impl taskc_runtime::Coded for EvalError {
@@ -297,6 +334,7 @@ impl taskc_runtime::Coded for EvalError {
             EvalError::Plan(error) => error.code(),
             EvalError::Run(error) => error.code(),
             EvalError::Sim(error) => error.code(),
+            EvalError::Data(error) => error.code(),
         }
     }
 
@@ -307,6 +345,7 @@ impl taskc_runtime::Coded for EvalError {
             EvalError::Plan(error) => error.subject(),
             EvalError::Run(error) => error.subject(),
             EvalError::Sim(error) => error.subject(),
+            EvalError::Data(_) => taskc_runtime::Subject::section("demos"),
         }
     }
 }

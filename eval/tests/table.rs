@@ -17,7 +17,7 @@ fn table_one_on_the_valve_data() {
         &lowered.program,
         &lowered.demonstrations,
         &[0.0, 0.5, 1.0],
-        0,
+        taskc_eval::Trials::default(),
     )
     .into_iter()
     .map(|(_, row)| row.unwrap())

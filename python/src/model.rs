@@ -67,6 +67,16 @@ impl Model {
                 ),
             ));
         }
+        if frame.is_instance_of::<pyo3::types::PyInt>() {
+            return Err(errors::data(
+                frame.py(),
+                "E0602",
+                format!(
+                    "frame {frame}: the model has frames 0 to {}",
+                    self.frame_names.len() - 1
+                ),
+            ));
+        }
         let name: String = frame.extract()?;
         self.frame_names
             .iter()

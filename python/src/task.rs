@@ -214,7 +214,7 @@ impl Task {
                 &lowered.program,
                 &lowered.demonstrations,
                 &alphas,
-                0,
+                taskc_eval::Trials::default(),
             )
         })?;
         let rows: Vec<serde_json::Value> = rows

@@ -417,6 +417,24 @@ def test_every_code_a_data_error_carries_is_documented(valve, model):
         lambda: valve.eval(alphas=[2.0]),
         lambda: taskc.TPSemiTiedHSMM(3).fit([]),
         lambda: taskc.TPSemiTiedHSMM(3).reproduce(),
+        # Numbers Python would hand the native module as negative or huge.
+        lambda: model.reproduce(demo=-1),
+        lambda: model.reproduce(demo=1, horizon=-5),
+        lambda: model.reproduce(demo=1, takeover=-1),
+        lambda: model.reproduce(demo=1, solver=5),
+        lambda: model.means(10**30),
+        lambda: model.means(None),
+        lambda: model.score(demos=[-1]),
+        lambda: model.score(demos=[]),
+        lambda: model.reproduce(frames=5),
+        # Arrays of the wrong kind, and settings that would change the task file written.
+        lambda: taskc.TPSemiTiedHSMM(2).fit([np.random.rand(20)]),
+        lambda: taskc.TPSemiTiedHSMM(2).fit([[[1, 2], [3]]]),
+        lambda: taskc.TPSemiTiedHSMM(2, layout=[("x}\nmodel {", 3)]).fit([np.random.rand(20, 3)]),
+        lambda: taskc.TPSemiTiedHSMM(2, em={"tol": "1e-5 }\n}\ncontroller { r = 1"}).fit([np.random.rand(20, 3)]),
+        lambda: taskc.TPSemiTiedHSMM(2, frames={"a": "pose }"}).fit([np.random.rand(20, 3)], [{"a": (np.zeros(3), [1, 0, 0, 0])}]),
+        lambda: taskc.TPSemiTiedHSMM(2, dt="0.1 s").fit([np.random.rand(20, 3)]),
+        lambda: taskc.TPSemiTiedHSMM(2, frames=["a"]),
     ]
     seen = set()
     for call in calls:

@@ -100,6 +100,12 @@ pub fn resample_joints(joints: &[Joints], steps: usize) -> Vec<Joints> {
     resample_with(joints, steps, |a, b, s| a.lerp(b, s))
 }
 
+/// `steps` labels evenly spread over `labels` like [`resample`]'s poses, each the label of
+/// the nearer of its two neighbours.
+pub fn resample_labels(labels: &[usize], steps: usize) -> Vec<usize> {
+    resample_with(labels, steps, |a, b, s| if s < 0.5 { *a } else { *b })
+}
+
 /// `steps` samples evenly spread over `samples`, each between its two neighbours by
 /// `between(a, b, fraction)`.
 fn resample_with<T: Copy>(

@@ -11,6 +11,7 @@ use crate::demo::{self, FramePose};
 use crate::execute::TRACKING_STEP;
 use crate::path::{self, Move};
 use crate::pick_place::{self, ObjectRanges, PAPER_HEIGHTS, PAPER_OBJECTS, PickPlaceScene};
+use crate::scene::Scene;
 use crate::valve::{PAPER_ANGLES, ValveScene, Variation};
 
 /// How a teacher varies its demonstrations.
@@ -33,13 +34,23 @@ impl Default for Style {
     }
 }
 
-/// A recorded demonstration: the tool poses and the arm's joints (`steps` rows each) and
-/// the task frames.
+/// A recorded demonstration: the tool poses and the arm's joints (`steps` rows each), the
+/// task frames, and at each row the teacher's phase: the index of the move it was in (for
+/// the valve rest, reach, approach, grasp, turn, hold, release, return, rest).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Demonstration {
     pub poses: Vec<Pose>,
     pub joints: Vec<Joints>,
     pub frames: Vec<FramePose>,
+    pub phases: Vec<usize>,
+}
+
+/// What performing the moves gave: the tool poses and joints every [`TRACKING_STEP`]
+/// seconds, and the index of the move each sample belongs to (the first, the start, to 0).
+pub struct Performance {
+    pub poses: Vec<Pose>,
+    pub joints: Vec<Joints>,
+    pub phases: Vec<usize>,
 }
 
 /// How far the executed demonstration may leave the teacher's path (m).
@@ -48,19 +59,16 @@ pub const FEASIBILITY: f64 = 0.005;
 /// The tool poses and joints of the moves performed from `start`, every [`TRACKING_STEP`]
 /// seconds; an error when a tracked path leaves its commanded poses by more than
 /// [`FEASIBILITY`].
-pub fn perform(
-    arm: &Arm,
-    start: &Joints,
-    moves: &[Move],
-) -> Result<(Vec<Pose>, Vec<Joints>), SimError> {
+pub fn perform(arm: &Arm, start: &Joints, moves: &[Move]) -> Result<Performance, SimError> {
     let mut q = *start;
     let mut poses = vec![arm.forward(&q)];
     let mut configurations = vec![q];
+    let mut phases = vec![0];
     let settings = TrackSettings {
         dt: TRACKING_STEP,
         ..TrackSettings::default()
     };
-    for step in moves {
+    for (phase, step) in moves.iter().enumerate() {
         match step {
             Move::Joints(to, duration) => {
                 let from = q;
@@ -89,8 +97,13 @@ pub fn perform(
                 configurations.extend(tracking.joints);
             }
         }
+        phases.resize(poses.len(), phase);
     }
-    Ok((poses, configurations))
+    Ok(Performance {
+        poses,
+        joints: configurations,
+        phases,
+    })
 }
 
 /// One demonstration of the valve scene, resampled to `steps` rows.
@@ -117,6 +130,27 @@ pub fn demonstrate_pick_place(
     record(arm, &scene.home, &moves, scene.frames(), steps)
 }
 
+/// One demonstration of `scene` in the default style, its variability drawn from `seed`:
+/// what `sim demos` writes for a situation (the teacher of takeover trials).
+pub fn demonstrate(
+    arm: &Arm,
+    scene: &Scene,
+    seed: u64,
+    steps: usize,
+) -> Result<Demonstration, SimError> {
+    let style = Style::default();
+    match scene {
+        Scene::Valve(valve) => {
+            let variation = Variation::random(seed, style.timing, style.millimetres, style.degrees);
+            demonstrate_valve(arm, valve, &variation, steps)
+        }
+        Scene::PickPlace(pick_place) => {
+            let variation = pick_place::Variation::random(seed, style.timing, style.millimetres);
+            demonstrate_pick_place(arm, pick_place, &variation, steps)
+        }
+    }
+}
+
 /// The moves performed from `home` and recorded as `steps` rows with the task frames.
 fn record(
     arm: &Arm,
@@ -125,11 +159,12 @@ fn record(
     frames: Vec<FramePose>,
     steps: usize,
 ) -> Result<Demonstration, SimError> {
-    let (poses, joints) = perform(arm, home, moves)?;
+    let performed = perform(arm, home, moves)?;
     Ok(Demonstration {
-        poses: path::resample(&poses, steps),
-        joints: path::resample_joints(&joints, steps),
+        poses: path::resample(&performed.poses, steps),
+        joints: path::resample_joints(&performed.joints, steps),
         frames,
+        phases: path::resample_labels(&performed.phases, steps),
     })
 }
 

@@ -28,7 +28,7 @@ from ._taskc import (
     TrainError,
     Trajectory,
 )
-from ._errors import _data_error
+from ._errors import _count, _data_error, _frame_key
 from ._taskc import Model as _Model
 from ._taskc import Task as _Task
 
@@ -91,6 +91,11 @@ def _frames_table(task_frames, frames):
     """The frames a user gives (a dict by name, or a list in the task's order) as the
     header and rows of a frames file; a constant frame is repeated over the steps."""
     needed = [(n, k, c) for n, k, c in task_frames if c]
+    if not isinstance(frames, (dict, list, tuple)):
+        raise _data_error(
+            "E0602",
+            f"frames are given as a dict by name, or a list in the task's order, not {type(frames).__name__}",
+        )
     if isinstance(frames, dict):
         unknown = set(frames) - {n for n, _, _ in task_frames}
         if unknown:
@@ -120,6 +125,11 @@ def _frames_table(task_frames, frames):
     header = [c for _, _, cols in needed for c in cols]
     table = _np.concatenate(rows, axis=1) if rows else _np.zeros((1, 0))
     return header, _np.ascontiguousarray(table, dtype=float)
+
+
+def _solver_name(solver):
+    if solver is not None and not isinstance(solver, str):
+        raise _data_error("E0603", f"solver is a name (riccati, batch or qp), not {solver!r}")
 
 
 class Task:
@@ -203,15 +213,15 @@ class Model:
 
     def means(self, frame=0):
         """K x D means in frame ``frame`` (a name or an index)."""
-        return self._native.means(frame)
+        return self._native.means(_frame_key(frame))
 
     def covariances(self, frame=0):
         """K x D x D covariances in frame ``frame`` (Eq. 10)."""
-        return self._native.covariances(frame)
+        return self._native.covariances(_frame_key(frame))
 
     def semi_tied(self, frame=0):
         """(H, diagonals) of frame ``frame`` (Eq. 9), or None for alpha = 0."""
-        return self._native.semi_tied(frame)
+        return self._native.semi_tied(_frame_key(frame))
 
     def durations(self):
         """Each state's (mean, std) duration in steps, K x 2; None without an HSMM."""
@@ -231,7 +241,9 @@ class Model:
         pass, or the HSMM's explicit-duration forward pass."""
         if self._task is None:
             raise _data_error("E0603", "score needs the task: load the model with Model.load(path, task)")
-        numbers = None if demos is None else [int(d) for d in demos]
+        numbers = None if demos is None else [_count("a demonstration's number", d, False) for d in demos]
+        if numbers == []:
+            raise _data_error("E0603", "score needs at least one demonstration's number (or none, for all)")
         total, points = self._native.log_likelihood_of(self._task._native, numbers)
         return total / points
 
@@ -240,7 +252,12 @@ class Model:
         checks it (``taskc run --sim``); returns a ``Simulation``."""
         if self._task is None:
             raise _data_error("E0603", "simulate needs the task: load the model with Model.load(path, task)")
-        angle = None if initial_angle is None else float(initial_angle)
+        try:
+            angle = None if initial_angle is None else float(initial_angle)
+        except (TypeError, ValueError):
+            raise _data_error("E0603", f"initial_angle must be a number of degrees, not {initial_angle!r}") from None
+        horizon = _count("horizon", horizon)
+        _solver_name(solver)
         report, trajectory, joints, dt = self._native.simulate_json(angle, horizon, solver)
         return Simulation(_json.loads(report), trajectory, joints, dt)
 
@@ -259,11 +276,13 @@ class Model:
         """Reproduces the skill in the situation ``frames`` (from ``start``: a state, or
         the motion so far as rows; default the model's start) or in demonstration
         ``demo``'s (its first ``takeover`` steps observed); over ``horizon`` steps."""
+        demo, takeover, horizon = _count("demo", demo), _count("takeover", takeover), _count("horizon", horizon)
+        _solver_name(solver)
         if demo is not None:
             if frames is not None or start is not None:
                 raise _data_error("E0603", "give the situation as `demo` or as `frames` (and `start`), not both")
             return self._native.reproduce_with(
-                demo=int(demo), takeover=takeover, horizon=horizon, solver=solver
+                demo=demo, takeover=takeover, horizon=horizon, solver=solver
             )
         if frames is None:
             raise _data_error("E0603", "give the situation: frames=... or demo=N")

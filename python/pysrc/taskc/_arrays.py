@@ -4,6 +4,7 @@ demonstrations as CSV, and compiled by the same checker, so they are validated w
 task file's own codes and messages."""
 
 import pathlib
+import re
 import tempfile
 
 import numpy as _np
@@ -12,7 +13,20 @@ from ._taskc import TaskError
 from ._errors import _data_error
 
 
-def _value(v):
+# What the task file is written from: names (blocks, frames, keys) and words (an option's
+# name, or a number with its unit, such as `100 steps`). Anything else could change the
+# file's structure rather than give a value, and is refused before it is written.
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+_WORD = re.compile(r"[A-Za-z0-9_.+\- ]+\Z")
+
+
+def _name(what, name):
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise _data_error("E0603", f"{what} {name!r} is not a name: letters, digits and _, not starting with a digit")
+    return name
+
+
+def _value(v, key="a setting"):
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, (int, _np.integer)):
@@ -20,14 +34,22 @@ def _value(v):
     if isinstance(v, (float, _np.floating)):
         return repr(float(v))
     if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    return str(v)
+        return "[" + ", ".join(_value(x, key) for x in v) + "]"
+    if isinstance(v, str) and _WORD.match(v):
+        return v
+    raise _data_error(
+        "E0603",
+        f"{key} = {v!r}: a setting is a number, true or false, a list, or a word such as "
+        "`left_right` or `100 steps`",
+    )
 
 
 def _section(name, settings):
     if not settings:
         return ""
-    inner = ", ".join(f"{key} = {_value(value)}" for key, value in settings.items())
+    if not isinstance(settings, dict):
+        raise _data_error("E0603", f"{name} is a dict of its keys, not {settings!r}")
+    inner = ", ".join(f"{_name(f'a key of {name}', key)} = {_value(value, key)}" for key, value in settings.items())
     return f"  {name} {{ {inner} }}\n"
 
 
@@ -48,6 +70,8 @@ class TPSemiTiedHSMM:
         self.alpha = alpha
         self.dt = dt
         self.layout = layout
+        if frames is not None and not isinstance(frames, dict):
+            raise _data_error("E0603", f"frames is a dict of name -> kind (pose, pose2, affine), not {frames!r}")
         self.frames = dict(frames or {})
         self.derivatives = derivatives
         self.init = init
@@ -63,17 +87,25 @@ class TPSemiTiedHSMM:
     def _blocks(self, width):
         if self.layout is None:
             return [("x", width)]
-        return [(name, 4 if space == "quat" else int(space)) for name, space in self.layout]
+        blocks = []
+        for block in self.layout:
+            if not isinstance(block, (tuple, list)) or len(block) != 2:
+                raise _data_error("E0603", f"a layout block is (name, space), not {block!r}")
+            name, space = block
+            if space != "quat" and (isinstance(space, bool) or not isinstance(space, (int, _np.integer)) or space < 1):
+                raise _data_error("E0603", f"block `{name}`: its space is a dimension (1, 2, 3, ...) or \"quat\", not {space!r}")
+            blocks.append((_name("a block's name", name), 4 if space == "quat" else int(space)))
+        return blocks
 
     def _source(self, blocks, rates, varying):
         spaces = {name: ("quat" if (dict(self.layout or []).get(name) == "quat") else f"R{dim}") for name, dim in blocks}
-        lines = ["task arrays", f"dt = {_value(float(self.dt))} s", f"derivatives = {_value(self.derivatives)}", "state {"]
+        lines = ["task arrays", f"dt = {_value(self.dt, 'dt')} s", f"derivatives = {_value(self.derivatives, 'derivatives')}", "state {"]
         lines += [f"  {name} = {spaces[name]}" for name, _ in blocks]
         lines.append("}")
         if self.frames:
             for name, kind in self.frames.items():
                 extra = ", varying = true" if name in varying else ""
-                lines.append(f"frame {name} {{ kind = {kind}, from = columns{extra} }}")
+                lines.append(f"frame {_name('a frame', name)} {{ kind = {_name('a frame kind', kind)}, from = columns{extra} }}")
         else:
             lines.append("frame world { from = identity }")
         columns = ", ".join(f"{name} = [{', '.join(f'{name}_{i + 1}' for i in range(dim))}]" for name, dim in blocks)
@@ -83,16 +115,20 @@ class TPSemiTiedHSMM:
                 f"{name} = [{', '.join(f'{name}_{i + 1}_rate' for i in range(dim))}]" for name, dim in blocks
             )
             lines.append(f"  rate_columns {{ {rate_columns} }}")
-        lines += ["}", "model {", f"  k = {_value(self.k)}", f"  alpha = {_value(self.alpha)}"]
+        lines += ["}", "model {", f"  k = {_value(self.k, 'k')}", f"  alpha = {_value(self.alpha, 'alpha')}"]
         for key in ("init", "seed", "cov_reg", "topology", "temporal"):
             value = getattr(self, key)
             if value is not None:
-                lines.append(f"  {key} = {_value(value)}")
+                lines.append(f"  {key} = {_value(value, key)}")
         source = "\n".join(lines) + "\n"
         source += _section("em", self.em) + _section("semi_tied", self.semi_tied) + _section("hsmm", self.hsmm)
         source += "}\n"
         if self.controller:
-            source += "controller {\n" + "".join(f"  {key} = {_value(v)}\n" for key, v in self.controller.items()) + "}\n"
+            if not isinstance(self.controller, dict):
+                raise _data_error("E0603", f"controller is a dict of its keys, not {self.controller!r}")
+            source += "controller {\n" + "".join(
+                f"  {_name('a key of controller', key)} = {_value(v, key)}\n" for key, v in self.controller.items()
+            ) + "}\n"
         return source
 
     def fit(self, demos, frames=None):
@@ -121,7 +157,19 @@ class TPSemiTiedHSMM:
         a temporary folder, and compiled: a TaskError carries the checker's diagnostics."""
         from . import Task, _frame_values
 
-        demos = [_np.atleast_2d(_np.asarray(d, dtype=float)) for d in demos]
+        for name, kind in self.frames.items():
+            _name("a frame", name)
+            if kind not in ("pose", "pose2", "affine"):
+                raise _data_error("E0603", f"frame `{name}`: its kind is pose, pose2 or affine, not {kind!r}")
+        if isinstance(self.dt, (bool, str)) or not isinstance(self.dt, (int, float, _np.number)):
+            raise _data_error("E0603", f"dt is a number of seconds, not {self.dt!r}")
+        try:
+            demos = [_np.asarray(d, dtype=float) for d in demos]
+        except (TypeError, ValueError):
+            raise _data_error("E0601", "each demonstration is a 2-D array of numbers (steps x values)") from None
+        if any(d.ndim != 2 for d in demos):
+            shapes = ", ".join(str(d.shape) for d in demos if d.ndim != 2)
+            raise _data_error("E0601", f"each demonstration is a 2-D array (steps x values), not of shape {shapes}")
         if not demos:
             raise _data_error("E0201", "no demonstrations: give at least one array")
         widths = {d.shape[1] for d in demos}
