@@ -167,7 +167,7 @@ fn table(task: &str, rows: &[(f64, Result<EvalRow, EvalError>)]) -> String {
         out += "   success inside   beyond";
     }
     if takeover {
-        out += "   takeover   phase (of max)   as hindsight";
+        out += "   takeover   phase (path's)   hindsight";
     }
     if !paper.is_empty() {
         out += "  |  paper: train MSE   test MSE   cov. params   train s";

@@ -197,7 +197,7 @@ pub fn trial_rng(seed: u64, index: usize) -> ChaCha8Rng {
 }
 
 /// Trials run this many at a time between reports of progress.
-const TRIAL_CHUNK: usize = 16;
+const TRIAL_CHUNK: usize = 50;
 
 /// `trial(i)` for every `i` in `0..count`, in parallel, in order; `on_trial` hears the
 /// number done (after `done_before`) between chunks.

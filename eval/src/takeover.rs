@@ -13,7 +13,7 @@
 //! that agreement is bounded by the hindsight path's own (`segmentation`); `hindsight` is
 //! how often the state at the switch is the one the whole demonstration gives that step.
 
-use std::path::Path;
+use std::path::PathBuf;
 
 use taskc_runtime::data::{self, CsvTable};
 use taskc_runtime::gmm::Evaluator;
@@ -62,9 +62,9 @@ pub struct TakeoverTrial {
 const TAKEOVER: u64 = 0x7a4e;
 
 /// The teacher's demonstration of `scene` (variability from `seed`, the program's horizon
-/// in rows) and the same as the task reads it: written as a demonstration file and read
-/// back through the task's columns, so that its states (rates included) are what a
-/// recording of it would give.
+/// in rows) and the same as the task reads it: the rows of its demonstration file read
+/// through the task's columns, so that its states (rates included) are what its recording
+/// gives (the file's text holds the same numbers, written in their round-trip form).
 fn teacher_demonstration(
     program: &Program,
     scene: &Scene,
@@ -72,8 +72,11 @@ fn teacher_demonstration(
     seed: u64,
 ) -> Result<(teacher::Demonstration, observations::Demonstration), EvalError> {
     let shown = teacher::demonstrate(arm, scene, seed, program.controller.horizon)?;
-    let text = taskc_sim::demo::to_csv(&shown.poses, &shown.joints, program.spec.dt, &shown.frames);
-    let table = CsvTable::parse(Path::new("<teacher>"), &text)?;
+    let table = CsvTable {
+        path: PathBuf::from("<teacher>"),
+        header: taskc_sim::demo::header(&shown.frames),
+        rows: taskc_sim::demo::to_rows(&shown.poses, &shown.joints, program.spec.dt, &shown.frames),
+    };
     let seen = data::demonstration(&table, &program.spec)?;
     Ok((shown, seen))
 }

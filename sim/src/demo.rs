@@ -38,11 +38,11 @@ pub fn header(frames: &[FramePose]) -> Vec<String> {
     names
 }
 
-/// The CSV text of a demonstration sampled every `dt` seconds: time from 0, the poses with
-/// sign-continuous quaternions, their rates by central differences (one-sided at the ends),
-/// the frames, and the joints (one configuration per pose) with their rates. Numbers are
-/// written in Rust's shortest round-trip form.
-pub fn to_csv(poses: &[Pose], joints: &[Joints], dt: f64, frames: &[FramePose]) -> String {
+/// The rows of a demonstration sampled every `dt` seconds, under [`header`]: time from 0,
+/// the poses with sign-continuous quaternions, their rates by central differences
+/// (one-sided at the ends), the frames, and the joints (one configuration per pose) with
+/// their rates.
+pub fn to_rows(poses: &[Pose], joints: &[Joints], dt: f64, frames: &[FramePose]) -> Vec<Vec<f64>> {
     let mut poses = poses.to_vec();
     path::continuous(&mut poses);
     let values: Vec<[f64; 7]> = poses.iter().map(values_of).collect();
@@ -51,23 +51,31 @@ pub fn to_csv(poses: &[Pose], joints: &[Joints], dt: f64, frames: &[FramePose]) 
         .map(|q| std::array::from_fn(|i| q[i]))
         .collect();
     let (rates, angle_rates) = (rates_of(&values, dt), rates_of(&angles, dt));
+    values
+        .iter()
+        .enumerate()
+        .map(|(k, row)| {
+            let mut out = vec![k as f64 * dt];
+            out.extend(row.iter().chain(&rates[k]));
+            for frame in frames {
+                out.extend(values_of(&frame.pose));
+            }
+            if let (Some(angle), Some(rate)) = (angles.get(k), angle_rates.get(k)) {
+                out.extend(angle.iter().chain(rate));
+            }
+            out
+        })
+        .collect()
+}
+
+/// The CSV text of [`to_rows`]: numbers in Rust's shortest round-trip form, so that reading
+/// the text gives the rows back exactly.
+pub fn to_csv(poses: &[Pose], joints: &[Joints], dt: f64, frames: &[FramePose]) -> String {
     let mut text = header(frames).join(",");
     text.push('\n');
-    for (k, row) in values.iter().enumerate() {
-        let rate = &rates[k];
-        let _ = write!(text, "{}", k as f64 * dt);
-        for value in row.iter().chain(rate) {
-            let _ = write!(text, ",{value}");
-        }
-        for frame in frames {
-            for value in values_of(&frame.pose) {
-                let _ = write!(text, ",{value}");
-            }
-        }
-        if let (Some(angle), Some(rate)) = (angles.get(k), angle_rates.get(k)) {
-            for value in angle.iter().chain(rate) {
-                let _ = write!(text, ",{value}");
-            }
+    for row in to_rows(poses, joints, dt, frames) {
+        for (i, value) in row.iter().enumerate() {
+            let _ = write!(text, "{}{value}", if i == 0 { "" } else { "," });
         }
         text.push('\n');
     }
