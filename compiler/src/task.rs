@@ -104,6 +104,7 @@ pub struct Model {
     pub init: Option<Init>,
     pub seed: Option<u64>,
     pub cov_reg: Option<f64>,
+    pub spread: Option<f64>,
     pub min_iter: Option<usize>,
     pub max_iter: Option<usize>,
     pub tol: Option<f64>,

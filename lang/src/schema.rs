@@ -266,6 +266,11 @@ const MODEL: &[Field] = &[
         "Covariance regulariser: added to the diagonal of every component's sample covariance, with the matching penalty in the E-step so that EM stays monotone. Default 1e-5, at most 1e6.",
     ),
     field(
+        "spread",
+        Shape::Quantity,
+        "How far reproductions may go beyond the demonstrated situations: each frame's Gaussian of each state is widened, at reproduction only, by this many times the scatter of the state's per-demonstration means in that frame, so that a frame the demonstrations did not agree in stops pulling. Default 0 (as trained), at most 1e6.",
+    ),
+    field(
         "em",
         Shape::Section(EM),
         "Limits of expectation-maximisation.",

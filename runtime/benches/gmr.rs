@@ -80,6 +80,7 @@ fn mixture() -> TpGmm {
             })
             .collect(),
         semi_tied: None,
+        spread: Vec::new(),
     };
     TpGmm {
         alpha: 0.0,

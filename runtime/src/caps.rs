@@ -68,6 +68,10 @@ pub fn training_bytes(frames: usize, k: usize, points: usize, dim: usize) -> u64
         .saturating_mul(8)
 }
 
+/// The largest `model.spread`: a million times the demonstrations' scatter makes a frame
+/// vanish from every product it disagrees in, and more only loses digits.
+pub const MAX_SPREAD: f64 = 1e6;
+
 #[cfg(test)]
 mod tests {
     use super::*;

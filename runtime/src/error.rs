@@ -71,6 +71,8 @@ pub enum SettingsError {
     Iterations { min: usize, max: usize },
     #[error("the duration floor must be finite and at least 0 steps, not {0}")]
     DurationFloor(f64),
+    #[error("the spread must be between 0 and {max}, not {0}", max = crate::caps::MAX_SPREAD)]
+    Spread(f64),
 }
 
 /// A plan whose parts do not fit together: what a hand-built plan can get wrong that the
@@ -219,6 +221,7 @@ impl Coded for SettingsError {
             SettingsError::Tolerance(_) => "tol",
             SettingsError::Iterations { .. } => "max_iter",
             SettingsError::DurationFloor(_) => "duration_floor",
+            SettingsError::Spread(_) => "spread",
         };
         Subject::key("model", key)
     }

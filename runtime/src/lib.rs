@@ -96,6 +96,8 @@ pub mod pog;
 #[cfg(feature = "learn")]
 pub mod skill;
 #[cfg(feature = "learn")]
+pub mod spread;
+#[cfg(feature = "learn")]
 pub mod trajectory;
 
 pub use error::{Coded, PlanError, Subject, TrainError};

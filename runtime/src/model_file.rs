@@ -72,6 +72,10 @@ pub struct FrameComponents {
     pub covariances: Vec<Vec<Vec<f64>>>,
     /// Present when alpha > 0.
     pub semi_tied: Option<SemiTiedFactors>,
+    /// What reproductions add to each covariance (`model.spread`; `crate::spread`), one D x
+    /// D matrix per component; absent without a spread.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub spread: Vec<Vec<Vec<f64>>>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -234,6 +238,7 @@ impl ModelFile {
                     .map(|mean| mean.iter().copied().collect())
                     .collect(),
                 covariances: gaussians.covariances.iter().map(rows).collect(),
+                spread: gaussians.spread.iter().map(rows).collect(),
                 semi_tied: gaussians.semi_tied.as_ref().map(|tied| SemiTiedFactors {
                     h: rows(&tied.h),
                     b: rows(&tied.b),
@@ -510,6 +515,17 @@ fn frame_gaussians(
         .iter()
         .map(|c| matrix(c, (d, d), &what("covariances")).map(crate::gaussian::symmetrize))
         .collect::<Result<_, _>>()?;
+    if !frame.spread.is_empty() && frame.spread.len() != k {
+        return Err(ModelFileError::Shape(format!(
+            "{} must have {k} components, or be left out",
+            what("spread")
+        )));
+    }
+    let spread = frame
+        .spread
+        .iter()
+        .map(|c| matrix(c, (d, d), &what("spread")).map(crate::gaussian::symmetrize))
+        .collect::<Result<_, _>>()?;
     let semi_tied = match &frame.semi_tied {
         None => None,
         Some(tied) => {
@@ -537,6 +553,7 @@ fn frame_gaussians(
         means,
         covariances,
         semi_tied,
+        spread,
     })
 }
 
@@ -577,9 +594,12 @@ fn check_values(file: &ModelFile) -> Result<(), ModelFileError> {
                 .flatten()
                 .all(|v| v.is_finite() && v.abs() < 1e100)
         };
-        if !finite(&frame.means) || !frame.covariances.iter().all(|c| finite(c)) {
+        if !finite(&frame.means)
+            || !frame.covariances.iter().all(|c| finite(c))
+            || !frame.spread.iter().all(|c| finite(c))
+        {
             return Err(ModelFileError::Shape(format!(
-                "the means and covariances of frame `{}` must be finite",
+                "the means, covariances and spread of frame `{}` must be finite",
                 frame.frame
             )));
         }
@@ -592,12 +612,28 @@ fn check_values(file: &ModelFile) -> Result<(), ModelFileError> {
             // Before positive definiteness: a factorisation reads one triangle only, so an
             // asymmetric matrix would pass it and be misread later.
             check_symmetric(&matrix, i, &frame.frame)?;
-            if crate::gaussian::Factor::new(matrix).is_none() {
+            if crate::gaussian::Factor::new(matrix.clone()).is_none() {
                 return Err(ModelFileError::Shape(format!(
                     "the covariance of component {} in frame `{}` is not positive definite",
                     i + 1,
                     frame.frame
                 )));
+            }
+            // What a reproduction multiplies is the covariance widened by the spread.
+            if let Some(spread) = frame
+                .spread
+                .get(i)
+                .filter(|s| s.len() == n && s.iter().all(|row| row.len() == n))
+            {
+                let spread = DMatrix::from_fn(n, n, |r, c| spread[r][c]);
+                check_symmetric(&spread, i, &frame.frame)?;
+                if crate::gaussian::Factor::new(matrix + spread).is_none() {
+                    return Err(ModelFileError::Shape(format!(
+                        "the covariance of component {} in frame `{}` widened by its spread is not positive definite",
+                        i + 1,
+                        frame.frame
+                    )));
+                }
             }
         }
     }
@@ -1018,6 +1054,32 @@ mod tests {
                 file
             );
         }
+    }
+
+    /// A spread travels through the file and back; a file without one has none, and one
+    /// that would make a widened covariance indefinite is refused.
+    #[test]
+    fn a_spread_reads_back_exactly_and_is_checked() {
+        let plain = trained(1.0);
+        assert!(!plain.to_json().contains("\"spread\""));
+        let mut skill = plain.validate(TASK, &layout(), &frames()).unwrap();
+        let Learned::Hsmm(hsmm) = &mut skill.model else {
+            unreachable!("trained as an HSMM")
+        };
+        crate::spread::widen(&mut hsmm.hmm.emissions, &data(), 30.0).unwrap();
+        assert!(hsmm.hmm.emissions.frames[0].spread[0].amax() > 0.0);
+        let widened = ModelFile::from_skill(TASK, &layout(), &frames(), &skill);
+        let read = ModelFile::read(&widened.to_json(), TASK, &layout(), &frames()).unwrap();
+        assert_eq!(read, skill);
+        refused_with(
+            &widened,
+            |file| {
+                for (r, row) in file.components[0].spread[1].iter_mut().enumerate() {
+                    row[r] -= 1e6;
+                }
+            },
+            &["widened by its spread"],
+        );
     }
 
     /// The text of `file` with `insert` written just before the `n`th (0-based)

@@ -80,9 +80,18 @@ fn transformed_by(
     );
     // A model's covariances are exactly symmetric (training and the model file make them
     // so), and so is their product with a matrix on both sides once symmetrised.
+    // A model trained with a spread widens each frame's view at reproduction only.
+    let widened;
+    let local_covariance = match local.spread.get(component) {
+        Some(spread) => {
+            widened = &local.covariances[component] + spread;
+            &widened
+        }
+        None => &local.covariances[component],
+    };
     let covariance = match &a.0 {
-        Some(a) => symmetrize(a * &local.covariances[component] * a.transpose()),
-        None => local.covariances[component].clone(),
+        Some(a) => symmetrize(a * local_covariance * a.transpose()),
+        None => local_covariance.clone(),
     };
     Gaussian::new(mean, covariance)
 }
@@ -172,6 +181,7 @@ mod tests {
                     .collect(),
                 covariances: (0..2).map(|_| random_spd(14, rng) * 0.1).collect(),
                 semi_tied: None,
+                spread: Vec::new(),
             })
             .collect();
         TpGmm {
@@ -218,6 +228,45 @@ mod tests {
                 (&gaussian.covariance - &expected.covariance).amax()
                     < 1e-9 * expected.covariance.amax()
             );
+        }
+    }
+
+    /// A spread widens each frame's covariance before the frame maps it, by hand through
+    /// the precision form; a frame widened without bound leaves the other's Gaussian.
+    #[test]
+    fn a_spread_widens_each_frames_view_before_the_product() {
+        let mut rng = ChaCha8Rng::seed_from_u64(23);
+        let plain = random_model(&mut rng, 2);
+        let mut widened = plain.clone();
+        for frame in &mut widened.frames {
+            frame.spread = (0..2).map(|_| random_spd(14, &mut rng) * 0.05).collect();
+        }
+        let frames = [random_frame(&mut rng), random_frame(&mut rng)];
+        let adapted = adapt(&widened, &layout(), &frames).unwrap();
+        for (i, gaussian) in adapted.iter().enumerate() {
+            let parts: Vec<Gaussian> = (0..2)
+                .map(|j| {
+                    let a = frames[j].a_matrix(&layout());
+                    let local = &widened.frames[j];
+                    let seen = transformed(&plain, &layout(), i, j, &frames[j]);
+                    let covariance =
+                        &a * (&local.covariances[i] + &local.spread[i]) * a.transpose();
+                    Gaussian::new(seen.mean, symmetrize(covariance))
+                })
+                .collect();
+            let expected = product_by_precisions(&parts).unwrap();
+            assert!((&gaussian.mean - &expected.mean).amax() < 1e-9);
+            assert!(
+                (&gaussian.covariance - &expected.covariance).amax()
+                    < 1e-9 * expected.covariance.amax()
+            );
+        }
+        let mut vanishing = plain.clone();
+        vanishing.frames[1].spread = (0..2).map(|_| DMatrix::identity(14, 14) * 1e9).collect();
+        let only_first = adapt(&vanishing, &layout(), &frames).unwrap();
+        for (i, gaussian) in only_first.iter().enumerate() {
+            let first = transformed(&plain, &layout(), i, 0, &frames[0]);
+            assert!((&gaussian.mean - &first.mean).amax() < 1e-6);
         }
     }
 

@@ -65,6 +65,14 @@ impl Learned {
         }
     }
 
+    fn emissions_mut(&mut self) -> &mut TpGmm {
+        match self {
+            Learned::Mixture(mixture) => mixture,
+            Learned::Hmm(hmm) => &mut hmm.emissions,
+            Learned::Hsmm(hsmm) => &mut hsmm.hmm.emissions,
+        }
+    }
+
     /// The HMM, of an HMM or an HSMM.
     pub fn hmm(&self) -> Option<&Hmm> {
         match self {
@@ -136,6 +144,8 @@ pub fn train_with(
             progress("mixture", iteration, objective)
         })?;
     if plan.spec.temporal == Temporal::None {
+        let mut mixture = mixture;
+        crate::spread::widen(&mut mixture, &data, plan.model.spread)?;
         return Ok(Skill {
             model: Learned::Mixture(mixture),
             mixture_report,
@@ -147,7 +157,7 @@ pub fn train_with(
         hmm::train_from_reporting(&data, &settings, start, &mut |iteration, objective| {
             progress("hsmm", iteration, objective)
         })?;
-    let model = match plan.spec.temporal {
+    let mut model = match plan.spec.temporal {
         Temporal::Hmm => Learned::Hmm(trained),
         _ => Learned::Hsmm(Hsmm::from_hmm(
             trained,
@@ -156,6 +166,7 @@ pub fn train_with(
             plan.model.d_max,
         )?),
     };
+    crate::spread::widen(model.emissions_mut(), &data, plan.model.spread)?;
     Ok(Skill {
         model,
         mixture_report,

@@ -51,6 +51,9 @@ pub(crate) fn check(
     let cov_reg = checker.optional(table, "cov_reg", &mut ok, |c, e| {
         c.scalar_in(e, Dim::Plain, 0.0, MAX_COV_REG)
     });
+    let spread = checker.optional(table, "spread", &mut ok, |c, e| {
+        c.scalar_in(e, Dim::Plain, 0.0, taskc_runtime::caps::MAX_SPREAD)
+    });
     let init = checker.optional(table, "init", &mut ok, |c, e| match c.name(e)? {
         "kbins" => Some(Init::KBins),
         _ => Some(Init::KMeans),
@@ -117,6 +120,7 @@ pub(crate) fn check(
         init,
         seed,
         cov_reg,
+        spread,
         min_iter: min_iter.map(|v| v as usize),
         max_iter: max_iter.map(|v| v as usize),
         tol,

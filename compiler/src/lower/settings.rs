@@ -86,6 +86,7 @@ pub fn model_plan(task: &Task, training_lengths: &[usize]) -> Result<ModelPlan, 
         .init
         .unwrap_or_else(|| ModelPlan::default_init(plan.topology));
     set(&mut plan.duration_floor, m.duration_floor);
+    set(&mut plan.spread, m.spread);
     plan.d_max = m.d_max.map(|(steps, _)| steps);
     check_lengths(task, training_lengths)?;
     check_components(task, &plan, training_lengths)?;

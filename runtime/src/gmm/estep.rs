@@ -856,6 +856,7 @@ mod tests {
                 means,
                 covariances,
                 semi_tied: None,
+                spread: Vec::new(),
             });
             factors.push(frame_factors);
             data.push(DMatrix::from_fn(dim, n, |_, _| rng.random_range(-1.0..1.0)));

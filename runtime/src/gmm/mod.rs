@@ -29,6 +29,9 @@ pub struct FrameGaussians {
     pub covariances: Vec<DMatrix<f64>>,
     /// `B`, `H` and the diagonal factors, when alpha > 0.
     pub semi_tied: Option<SemiTied>,
+    /// What reproductions add to each covariance ([`crate::spread`]): one D x D matrix per
+    /// component, or none.
+    pub spread: Vec<DMatrix<f64>>,
 }
 
 /// A trained model: priors and, for every frame, the components' Gaussians.
@@ -99,6 +102,11 @@ impl TpGmm {
                         diagonals: order.iter().map(|&i| tied.diagonals[i].clone()).collect(),
                         log_abs_det_b: tied.log_abs_det_b,
                     }),
+                    spread: if frame.spread.is_empty() {
+                        Vec::new()
+                    } else {
+                        order.iter().map(|&i| frame.spread[i].clone()).collect()
+                    },
                 })
                 .collect(),
         }

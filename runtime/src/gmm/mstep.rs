@@ -140,6 +140,7 @@ fn factored_model(
             means,
             covariances: Vec::new(),
             semi_tied: None,
+            spread: Vec::new(),
         });
         factors.push(
             points
@@ -219,6 +220,7 @@ fn tie(
             means,
             covariances,
             semi_tied: None,
+            spread: Vec::new(),
         });
     }
     let dim = means[0].len();
@@ -256,6 +258,7 @@ fn tie(
         means,
         covariances,
         semi_tied: Some(semi_tied),
+        spread: Vec::new(),
     })
 }
 

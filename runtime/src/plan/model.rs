@@ -213,6 +213,11 @@ pub struct ModelPlan {
     pub d_max: Option<usize>,
     /// Steps added to every duration's standard deviation.
     pub duration_floor: f64,
+    /// How much each frame's Gaussians widen at reproduction by the scatter of their
+    /// state's per-demonstration means ([`crate::spread`]); 0 (the default) leaves them as
+    /// trained.
+    #[serde(default)]
+    pub spread: f64,
 }
 
 impl ModelPlan {
@@ -228,6 +233,7 @@ impl ModelPlan {
             topology,
             d_max: None,
             duration_floor: 1.0,
+            spread: 0.0,
         }
     }
 
@@ -246,6 +252,9 @@ impl ModelPlan {
         self.em.validate()?;
         if !(self.duration_floor >= 0.0 && self.duration_floor.is_finite()) {
             return Err(SettingsError::DurationFloor(self.duration_floor));
+        }
+        if !(self.spread >= 0.0 && self.spread <= crate::caps::MAX_SPREAD) {
+            return Err(SettingsError::Spread(self.spread));
         }
         Ok(())
     }
