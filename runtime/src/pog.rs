@@ -196,6 +196,16 @@ mod tests {
         Frame::new(Pose::new([0, 1, 2].map(|_| rng.random_range(-1.0..1.0)), q).unwrap())
     }
 
+    /// `gaussian` is the product of `parts` by the precision form, to 1e-9.
+    fn assert_is_product(gaussian: &Gaussian, parts: &[Gaussian]) {
+        let expected = product_by_precisions(parts).unwrap();
+        assert!((&gaussian.mean - &expected.mean).amax() < 1e-9);
+        assert!(
+            (&gaussian.covariance - &expected.covariance).amax()
+                < 1e-9 * expected.covariance.amax()
+        );
+    }
+
     #[test]
     fn one_frame_gives_that_frames_transformed_gaussian() {
         let mut rng = ChaCha8Rng::seed_from_u64(20);
@@ -222,12 +232,7 @@ mod tests {
             let parts: Vec<Gaussian> = (0..2)
                 .map(|j| transformed(&model, &layout(), i, j, &frames[j]))
                 .collect();
-            let expected = product_by_precisions(&parts).unwrap();
-            assert!((&gaussian.mean - &expected.mean).amax() < 1e-9);
-            assert!(
-                (&gaussian.covariance - &expected.covariance).amax()
-                    < 1e-9 * expected.covariance.amax()
-            );
+            assert_is_product(gaussian, &parts);
         }
     }
 
@@ -254,12 +259,7 @@ mod tests {
                     Gaussian::new(seen.mean, symmetrize(covariance))
                 })
                 .collect();
-            let expected = product_by_precisions(&parts).unwrap();
-            assert!((&gaussian.mean - &expected.mean).amax() < 1e-9);
-            assert!(
-                (&gaussian.covariance - &expected.covariance).amax()
-                    < 1e-9 * expected.covariance.amax()
-            );
+            assert_is_product(gaussian, &parts);
         }
         let mut vanishing = plain.clone();
         vanishing.frames[1].spread = (0..2).map(|_| DMatrix::identity(14, 14) * 1e9).collect();
