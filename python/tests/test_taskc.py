@@ -445,3 +445,17 @@ def test_every_code_a_data_error_carries_is_documented(valve, model):
         assert error.code and f"## {error.code}:" in docs, (error.code, str(error))
         seen.add(error.code)
     assert {"E0601", "E0602", "E0603", "E0205", "E0209", "E0213"} <= seen, seen
+
+
+def test_the_array_route_passes_the_spread_to_the_plan():
+    demos, frames = _valve_arrays([1, 2])
+    fitted = taskc.TPSemiTiedHSMM(
+        3, layout=[("position", 3), ("orientation", "quat")],
+        frames={"valve_start": "pose", "valve_goal": "pose"}, spread=30,
+    ).fit(demos, frames)
+    assert fitted.task_.compile()["plan"]["model"]["spread"] == 30.0
+    assert fitted.score(demos, frames) == fitted.model_.score()
+    with pytest.raises(taskc.TaskError) as caught:
+        taskc.TPSemiTiedHSMM(3, spread=-1, layout=[("position", 3), ("orientation", "quat")],
+                             frames={"valve_start": "pose", "valve_goal": "pose"}).fit(demos, frames)
+    assert caught.value.code == "E0104" and "spread" in str(caught.value)

@@ -78,9 +78,9 @@ fn transformed_by(
         local.means[component].as_slice(),
         mean.as_mut_slice(),
     );
-    // A model's covariances are exactly symmetric (training and the model file make them
-    // so), and so is their product with a matrix on both sides once symmetrised.
-    // A model trained with a spread widens each frame's view at reproduction only.
+    // A model trained with a spread widens each frame's view, at reproduction only. A
+    // model's covariances and spreads are exactly symmetric (training and the model file
+    // make them so), and so is their product with a matrix on both sides once symmetrised.
     let widened;
     let local_covariance = match local.spread.get(component) {
         Some(spread) => {

@@ -118,6 +118,7 @@ class TPSemiTiedHSMM:
         topology: Optional[str] = None,
         cov_reg: Optional[float] = None,
         seed: Optional[int] = None,
+        spread: Optional[float] = None,
         em: Optional[Dict[str, Any]] = None,
         semi_tied: Optional[Dict[str, Any]] = None,
         hsmm: Optional[Dict[str, Any]] = None,

@@ -65,7 +65,7 @@ class TPSemiTiedHSMM:
 
     def __init__(self, k, alpha=1.0, *, dt=0.1, layout=None, frames=None, derivatives=1,
                  init=None, temporal=None, topology=None, cov_reg=None, seed=None,
-                 em=None, semi_tied=None, hsmm=None, controller=None):
+                 spread=None, em=None, semi_tied=None, hsmm=None, controller=None):
         self.k = k
         self.alpha = alpha
         self.dt = dt
@@ -79,6 +79,7 @@ class TPSemiTiedHSMM:
         self.topology = topology
         self.cov_reg = cov_reg
         self.seed = seed
+        self.spread = spread
         self.em = em
         self.semi_tied = semi_tied
         self.hsmm = hsmm
@@ -116,7 +117,7 @@ class TPSemiTiedHSMM:
             )
             lines.append(f"  rate_columns {{ {rate_columns} }}")
         lines += ["}", "model {", f"  k = {_value(self.k, 'k')}", f"  alpha = {_value(self.alpha, 'alpha')}"]
-        for key in ("init", "seed", "cov_reg", "topology", "temporal"):
+        for key in ("init", "seed", "cov_reg", "spread", "topology", "temporal"):
             value = getattr(self, key)
             if value is not None:
                 lines.append(f"  {key} = {_value(value, key)}")
