@@ -21,6 +21,7 @@
 #![forbid(unsafe_code)]
 
 pub mod arm;
+pub mod calibration;
 pub mod dance;
 pub mod demo;
 pub mod execute;

@@ -1,0 +1,86 @@
+//! The label-free phases of the valve demonstrations, on the paper's recordings and on the
+//! teacher's: the same rows as `sim/calibration/measure_valve.py` finds with NumPy (its
+//! report is in EXPERIMENTS.md), demonstration by demonstration.
+
+use std::path::Path;
+
+use nalgebra::Vector3;
+use taskc_runtime::data::CsvTable;
+use taskc_sim::calibration::phases;
+
+/// A demonstration's tool positions and the two handles' positions at its first row.
+struct Recording {
+    positions: Vec<Vector3<f64>>,
+    start: Vector3<f64>,
+    goal: Vector3<f64>,
+}
+
+fn recordings(folder: &str) -> Vec<Recording> {
+    (1..=8)
+        .map(|number| {
+            let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("..")
+                .join(folder)
+                .join(format!("demo_{number}.csv"));
+            let table = CsvTable::read(&path).expect("bundled demonstration");
+            let column = |name: &str| table.column_index(name).expect("column");
+            let point = |row: &[f64], prefix: &str| {
+                let at = |axis: &str| row[column(&format!("{prefix}{axis}"))];
+                Vector3::new(at("x"), at("y"), at("z"))
+            };
+            let first = &table.rows[0];
+            Recording {
+                positions: table.rows.iter().map(|row| point(row, "")).collect(),
+                start: point(first, "valve_start.p."),
+                goal: point(first, "valve_goal.p."),
+            }
+        })
+        .collect()
+}
+
+/// Rows of REST0, GO, GRASP, TURN, HOLD, RETREAT, REST1 per demonstration.
+fn rows_of(folder: &str) -> Vec<[usize; 7]> {
+    recordings(folder)
+        .iter()
+        .map(|demo| {
+            let found = phases(&demo.positions, &demo.start, &demo.goal, 0.1)
+                .expect("the phases are told apart");
+            found.map(|phase| phase.len())
+        })
+        .collect()
+}
+
+/// Transposed: the measurement script prints each phase's durations over the eight.
+fn by_phase(rows: &[[usize; 7]]) -> Vec<Vec<usize>> {
+    (0..7)
+        .map(|p| rows.iter().map(|demo| demo[p]).collect())
+        .collect()
+}
+
+#[test]
+fn the_recordings_phases_are_the_scripts() {
+    let expected: Vec<Vec<usize>> = vec![
+        vec![15, 18, 17, 13, 17, 19, 16, 14],
+        vec![36, 37, 55, 65, 55, 37, 56, 67],
+        vec![10, 20, 13, 17, 6, 5, 14, 21],
+        vec![72, 59, 41, 32, 57, 63, 44, 20],
+        vec![10, 8, 14, 10, 10, 13, 13, 11],
+        vec![48, 40, 41, 50, 37, 39, 45, 49],
+        vec![9, 18, 19, 13, 18, 24, 12, 18],
+    ];
+    assert_eq!(by_phase(&rows_of("data/baxter_valve")), expected);
+}
+
+#[test]
+fn the_teachers_phases_are_the_scripts() {
+    let expected: Vec<Vec<usize>> = vec![
+        vec![8, 9, 10, 9, 9, 8, 9, 7],
+        vec![45, 49, 56, 56, 48, 54, 56, 58],
+        vec![18, 21, 24, 22, 22, 22, 24, 26],
+        vec![55, 44, 33, 28, 46, 38, 33, 20],
+        vec![15, 18, 18, 20, 17, 15, 18, 18],
+        vec![51, 51, 52, 56, 50, 55, 51, 61],
+        vec![8, 8, 7, 9, 8, 8, 9, 10],
+    ];
+    assert_eq!(by_phase(&rows_of("data/valve_sim")), expected);
+}
