@@ -144,8 +144,9 @@ pub fn takeover_trial(
     })
 }
 
-/// `trials` takeover trials in situations drawn inside `range`, each switching at a step drawn uniformly from 0 to the horizon, each
-/// from its own stream of `seed`, run in parallel. A trial that cannot be executed counts
+/// `trials` takeover trials in situations drawn inside `range`, each switching at a step
+/// drawn uniformly from 0 to the horizon, each from its own stream of `seed`, run in
+/// parallel. A trial that cannot be executed (the teacher's demonstration included) counts
 /// as a failure.
 pub fn takeover_rates(
     program: &Program,
