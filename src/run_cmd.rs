@@ -236,15 +236,9 @@ fn run_in_scene(
     };
     let mut scene = Scene::from_plan(plan);
     if let Some(degrees) = options.initial_angle {
-        let Scene::Valve(valve) = &mut scene else {
-            return Err("--initial-angle sets the valve's angle, but this task's scene is the pick-and-place".to_string().into());
-        };
-        if !degrees.is_finite() {
-            return Err(
-                format!("--initial-angle is {degrees}, but must be a number of degrees").into(),
-            );
-        }
-        valve.initial_angle = degrees.to_radians();
+        scene = scene
+            .with_initial_angle(degrees)
+            .map_err(|error| Failure::Message(error.message("--initial-angle")))?;
     }
     let horizon = requested.unwrap_or(program.controller.horizon);
     check_horizon(horizon, lowered, program)?;

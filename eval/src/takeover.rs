@@ -16,8 +16,7 @@
 use std::path::PathBuf;
 
 use taskc_runtime::data::{self, CsvTable};
-use taskc_runtime::gmm::Evaluator;
-use taskc_runtime::hmm::{self, Chain};
+use taskc_runtime::hmm;
 use taskc_runtime::observations::{self, Observations};
 use taskc_runtime::plan::Program;
 use taskc_runtime::skill::{self, Learned, RunError, situation_of};
@@ -92,13 +91,7 @@ fn hindsight(
         .hmm()
         .ok_or(RunError::Takeover(program.controller.reproduce.name()))?;
     let data = Observations::from_demonstrations(&program.spec.layout, std::slice::from_ref(demo))?;
-    let log_emissions = Evaluator::new(&hmm.emissions, false)?.log_densities(&data);
-    Ok(hmm::viterbi(&Chain {
-        log_emissions: &log_emissions,
-        lengths: data.lengths(),
-        initial: &hmm.initial,
-        transitions: &hmm.transitions,
-    }))
+    Ok(hmm::labels(hmm, &data)?)
 }
 
 /// A takeover trial in `scene`: the teacher (variability from `seed`) is followed for its

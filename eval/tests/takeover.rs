@@ -13,6 +13,7 @@ use taskc_runtime::plan::Role;
 use taskc_runtime::skill::{self, Learned};
 use taskc_sim::Arm;
 use taskc_sim::execute::execute;
+use taskc_sim::report::Report;
 use taskc_sim::scene::Scene;
 use taskc_sim::teacher;
 use taskc_sim::valve::ValveScene;
@@ -27,6 +28,14 @@ fn valve_sim() -> (Lowered, Learned) {
         .expect("training runs")
         .model;
     (lowered, model)
+}
+
+/// Every criterion of `a` measures within `tolerance` of `b`'s.
+fn assert_criteria_within(a: &Report, b: &Report, tolerance: f64) {
+    for (a, b) in a.criteria.iter().zip(&b.criteria) {
+        let (name, x, y) = (a.name, a.value, b.value);
+        assert!((x - y).abs() < tolerance, "{name}: {x} vs {y}");
+    }
 }
 
 fn scene() -> Scene {
@@ -46,15 +55,7 @@ fn a_takeover_at_the_start_is_a_reproduction_from_the_start() {
     assert_eq!(at_zero.recognised, None);
     let at_one = takeover_trial(program, &model, &scene, &arm, 3, 1).unwrap();
     assert_eq!(at_one.report.success(), start.report.success());
-    for (a, b) in at_one.report.criteria.iter().zip(&start.report.criteria) {
-        assert!(
-            (a.value - b.value).abs() < 1e-3,
-            "{}: {} vs {}",
-            a.name,
-            a.value,
-            b.value
-        );
-    }
+    assert_criteria_within(&at_one.report, &start.report, 1e-3);
     // The teacher starts at rest at home: the first phase, the first state.
     assert_eq!(at_one.recognised, Some((0, 0)));
 }
@@ -72,15 +73,7 @@ fn a_takeover_at_the_end_is_the_teachers_motion() {
     let teachers = scene.check(&execution, &arm);
     assert!(teachers.success(), "{teachers}");
     assert_eq!(trial.report.success(), teachers.success());
-    for (a, b) in trial.report.criteria.iter().zip(&teachers.criteria) {
-        assert!(
-            (a.value - b.value).abs() < 1e-9,
-            "{}: {} vs {}",
-            a.name,
-            a.value,
-            b.value
-        );
-    }
+    assert_criteria_within(&trial.report, &teachers, 1e-9);
     assert_eq!(trial.recognised, None);
     assert_eq!(trial.hindsight.len(), horizon);
 }
@@ -110,7 +103,7 @@ fn the_teachers_phases_follow_its_moves() {
 fn a_state_stands_for_the_phase_it_shares_most_steps_with() {
     let trial = |hindsight: Vec<(usize, usize)>| TakeoverTrial {
         switch: 0,
-        report: taskc_sim::report::Report { criteria: vec![] },
+        report: Report { criteria: vec![] },
         recognised: None,
         hindsight,
     };

@@ -24,6 +24,7 @@ fn _taskc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("TrainError", py.get_type::<errors::TrainError>())?;
     m.add("RunError", py.get_type::<errors::RunError>())?;
     m.add("DataError", errors::data_error_type(py)?)?;
+    m.add_function(wrap_pyfunction!(task::frame_columns, m)?)?;
     m.add_class::<errors::Diagnostic>()?;
     m.add_class::<task::Task>()?;
     m.add_class::<model::Model>()?;

@@ -632,18 +632,16 @@ fn is_quick(program: &Program, model: &Learned, horizon: usize) -> bool {
 fn with_solver(py: Python<'_>, program: &Program, solver: Option<String>) -> PyResult<Program> {
     let mut program = program.clone();
     if let Some(name) = solver {
-        program.controller.solver = match name.as_str() {
-            "riccati" => Solver::Riccati,
-            "batch" => Solver::Batch,
-            "qp" => Solver::Qp,
-            other => {
-                return Err(errors::data(
+        program.controller.solver = Solver::ALL
+            .into_iter()
+            .find(|solver| solver.name() == name)
+            .ok_or_else(|| {
+                errors::data(
                     py,
                     "E0603",
-                    format!("solver `{other}`: the solvers are riccati, batch and qp"),
-                ));
-            }
-        };
+                    format!("solver `{name}`: the solvers are riccati, batch and qp"),
+                )
+            })?;
     }
     Ok(program)
 }
@@ -660,25 +658,13 @@ fn scene_of(py: Python<'_>, program: &Program, initial_angle: Option<f64>) -> Py
             ),
         ));
     };
-    let mut scene = Scene::from_plan(plan);
-    if let Some(degrees) = initial_angle {
-        let Scene::Valve(valve) = &mut scene else {
-            return Err(errors::data(
-                py,
-                "E0603",
-                "initial_angle sets the valve's angle, but this task's scene is the pick-and-place",
-            ));
-        };
-        if !degrees.is_finite() {
-            return Err(errors::data(
-                py,
-                "E0603",
-                format!("initial_angle is {degrees}, but must be a number of degrees"),
-            ));
-        }
-        valve.initial_angle = degrees.to_radians();
+    let scene = Scene::from_plan(plan);
+    match initial_angle {
+        None => Ok(scene),
+        Some(degrees) => scene
+            .with_initial_angle(degrees)
+            .map_err(|error| errors::data(py, "E0603", error.message("initial_angle"))),
     }
-    Ok(scene)
 }
 
 /// A reproduction: `array` (T x C, the columns of `taskc run`'s trajectory file, `t` and

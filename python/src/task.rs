@@ -235,6 +235,17 @@ impl Task {
     }
 }
 
+/// The columns a frame of kind `kind` (`pose`, `pose2`, `affine`) named `prefix` is read
+/// from, over `dim` coordinates for an affine one; None for an unknown kind. The array route
+/// writes its frames under these names.
+#[pyfunction]
+pub fn frame_columns(kind: &str, prefix: &str, dim: usize) -> Option<Vec<String>> {
+    FrameKind::ALL
+        .into_iter()
+        .find(|known| known.name() == kind)
+        .map(|known| known.columns(prefix, dim))
+}
+
 /// The coordinates an affine frame acts on: the sum of its blocks' dimensions.
 pub fn frame_dim(
     frame: &taskc_runtime::plan::FramePlan,

@@ -559,6 +559,13 @@ fn normalise_rows(counts: &DMatrix<f64>, previous: &DMatrix<f64>) -> DMatrix<f64
     out
 }
 
+/// The most likely state of every datapoint of `data` under `model`: [`viterbi`] on the
+/// model's emissions.
+pub fn labels(model: &Hmm, data: &Observations) -> Result<Vec<usize>, TrainError> {
+    let log_emissions = Evaluator::new(&model.emissions, false)?.log_densities(data);
+    Ok(viterbi(&Chain::of(model, data, &log_emissions)))
+}
+
 /// The most likely state sequence of each demonstration (Viterbi, in the log domain), one
 /// label per datapoint.
 pub fn viterbi(chain: &Chain<'_>) -> Vec<usize> {

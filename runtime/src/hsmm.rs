@@ -37,7 +37,7 @@ use nalgebra::{DMatrix, DMatrixView, DVector};
 use crate::caps::{MAX_D_MAX, MAX_PLANNING_VALUES, MAX_PLANNING_WORK};
 use crate::error::TrainError;
 use crate::gaussian::{Gaussian, LN_2PI};
-use crate::hmm::{Hmm, viterbi};
+use crate::hmm::Hmm;
 use crate::observations::Observations;
 
 /// A state's duration model `N(d | mean, std^2)`, in steps.
@@ -153,14 +153,7 @@ impl Hsmm {
         duration_floor: f64,
         d_max: Option<usize>,
     ) -> Result<Hsmm, crate::error::TrainError> {
-        let evaluator = crate::gmm::Evaluator::new(&hmm.emissions, false)?;
-        let log_emissions = evaluator.log_densities(data);
-        let labels = viterbi(&crate::hmm::Chain {
-            log_emissions: &log_emissions,
-            lengths: data.lengths(),
-            initial: &hmm.initial,
-            transitions: &hmm.transitions,
-        });
+        let labels = crate::hmm::labels(&hmm, data)?;
         let k = hmm.initial.len();
         let runs = run_lengths(&labels, data.lengths(), k);
         let self_transitions: Vec<f64> = (0..k).map(|i| hmm.transitions[(i, i)]).collect();
@@ -960,22 +953,27 @@ mod tests {
         }
     }
 
+    /// Three small HSMMs the brute force can enumerate: a two-state chain, an ergodic
+    /// three-state model, and a three-state chain with d_max = 2, each starting anywhere.
+    fn enumerable() -> [Hsmm; 3] {
+        let ergodic = DMatrix::from_row_slice(3, 3, &[0.0, 0.7, 0.3, 0.4, 0.0, 0.6, 0.5, 0.5, 0.0]);
+        let mut cases = [
+            chain(&[(1.5, 0.8), (2.0, 1.0)], 3, None),
+            chain(&[(2.0, 0.7), (1.2, 0.5), (2.5, 1.5)], 3, Some(ergodic)),
+            chain(&[(1.0, 2.0), (3.0, 0.9), (2.0, 0.3)], 2, None),
+        ];
+        for hsmm in &mut cases {
+            hsmm.hmm.initial = match hsmm.states() {
+                2 => vec![0.5, 0.5],
+                _ => vec![0.2, 0.5, 0.3],
+            };
+        }
+        cases
+    }
+
     #[test]
     fn the_forward_variable_equals_the_sum_over_all_segmentations() {
-        let ergodic = DMatrix::from_row_slice(3, 3, &[0.0, 0.7, 0.3, 0.4, 0.0, 0.6, 0.5, 0.5, 0.0]);
-        let cases = [
-            (chain(&[(1.5, 0.8), (2.0, 1.0)], 3, None), 6),
-            (
-                chain(&[(2.0, 0.7), (1.2, 0.5), (2.5, 1.5)], 3, Some(ergodic)),
-                6,
-            ),
-            (chain(&[(1.0, 2.0), (3.0, 0.9), (2.0, 0.3)], 2, None), 5),
-        ];
-        for (index, (mut hsmm, horizon)) in cases.into_iter().enumerate() {
-            hsmm.hmm.initial = vec![0.5, 0.5, 0.0, 0.0][..hsmm.states()].to_vec();
-            if hsmm.states() == 3 {
-                hsmm.hmm.initial = vec![0.2, 0.5, 0.3];
-            }
+        for (index, (hsmm, horizon)) in enumerable().into_iter().zip([6, 6, 5]).enumerate() {
             // Observations at the first steps only (a takeover), then none.
             let emissions: Vec<Vec<f64>> = (0..3)
                 .map(|t| {
@@ -1007,19 +1005,7 @@ mod tests {
     /// an observation no reachable state explains gives `-inf`.
     #[test]
     fn the_sequence_likelihood_is_the_sum_over_all_segmentations() {
-        let ergodic = DMatrix::from_row_slice(3, 3, &[0.0, 0.7, 0.3, 0.4, 0.0, 0.6, 0.5, 0.5, 0.0]);
-        let cases = [
-            (chain(&[(1.5, 0.8), (2.0, 1.0)], 3, None), 6),
-            (
-                chain(&[(2.0, 0.7), (1.2, 0.5), (2.5, 1.5)], 3, Some(ergodic)),
-                5,
-            ),
-            (chain(&[(1.0, 2.0), (3.0, 0.9), (2.0, 0.3)], 2, None), 5),
-        ];
-        for (index, (mut hsmm, steps)) in cases.into_iter().enumerate() {
-            if hsmm.states() == 3 {
-                hsmm.hmm.initial = vec![0.2, 0.5, 0.3];
-            }
+        for (index, (hsmm, steps)) in enumerable().into_iter().zip([6, 5, 5]).enumerate() {
             let k = hsmm.states();
             let emissions: Vec<Vec<f64>> = (0..steps)
                 .map(|t| {

@@ -20,7 +20,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::error::TrainError;
-use crate::gmm::{Evaluator, TpGmm, estep};
+use crate::gmm::TpGmm;
 use crate::observations::Observations;
 
 /// `B_i^(j)` of every frame j (outer) and component i (inner), D x D: the scatter of the
@@ -30,10 +30,7 @@ pub fn between_demonstrations(
     model: &TpGmm,
     data: &Observations,
 ) -> Result<Vec<Vec<DMatrix<f64>>>, TrainError> {
-    let evaluator = Evaluator::new(model, false)?;
-    let log_priors: Vec<f64> = model.priors.iter().map(|p| p.ln()).collect();
-    let (responsibilities, _) = estep::responsibilities(&evaluator.log_joint(data, &log_priors))
-        .map_err(|_| TrainError::NonFiniteLikelihood { iteration: 0 })?;
+    let (responsibilities, _) = model.responsibilities(data)?;
     Ok(data
         .frames()
         .iter()

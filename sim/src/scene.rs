@@ -63,7 +63,43 @@ pub enum Scene {
     PickPlace(PickPlaceScene),
 }
 
+/// Why a scene cannot start from another initial angle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum InitialAngleError {
+    /// The scene is the pick-and-place, which has no valve.
+    NoValve,
+    /// The angle (degrees) is not a number.
+    NotFinite(f64),
+}
+
+impl InitialAngleError {
+    /// The message, naming the setting as the caller calls it (`--initial-angle`,
+    /// `initial_angle`).
+    pub fn message(&self, setting: &str) -> String {
+        match self {
+            InitialAngleError::NoValve => format!(
+                "{setting} sets the valve's angle, but this task's scene is the pick-and-place"
+            ),
+            InitialAngleError::NotFinite(degrees) => {
+                format!("{setting} is {degrees}, but must be a number of degrees")
+            }
+        }
+    }
+}
+
 impl Scene {
+    /// The scene with the valve at `degrees` instead of its own initial angle.
+    pub fn with_initial_angle(mut self, degrees: f64) -> Result<Scene, InitialAngleError> {
+        let Scene::Valve(valve) = &mut self else {
+            return Err(InitialAngleError::NoValve);
+        };
+        if !degrees.is_finite() {
+            return Err(InitialAngleError::NotFinite(degrees));
+        }
+        valve.initial_angle = degrees.to_radians();
+        Ok(self)
+    }
+
     pub fn from_plan(plan: &ScenePlan) -> Scene {
         match plan {
             ScenePlan::Valve {

@@ -9,7 +9,7 @@ import tempfile
 
 import numpy as _np
 
-from ._taskc import TaskError
+from ._taskc import TaskError, frame_columns
 from ._errors import _data_error
 
 
@@ -160,7 +160,7 @@ class TPSemiTiedHSMM:
 
         for name, kind in self.frames.items():
             _name("a frame", name)
-            if kind not in ("pose", "pose2", "affine"):
+            if not isinstance(kind, str) or frame_columns(kind, name, 0) is None:
                 raise _data_error("E0603", f"frame `{name}`: its kind is pose, pose2 or affine, not {kind!r}")
         if isinstance(self.dt, (bool, str)) or not isinstance(self.dt, (int, float, _np.number)):
             raise _data_error("E0603", f"dt is a number of seconds, not {self.dt!r}")
@@ -222,7 +222,7 @@ class TPSemiTiedHSMM:
         euclidean = sum(dim for name, dim in blocks if dict(self.layout or []).get(name) != "quat")
         columns, blocks_of_values = [], [demo]
         for name, kind in self.frames.items():
-            names = _frame_columns(name, kind, euclidean if kind == "affine" else 0)
+            names = frame_columns(kind, name, euclidean)
             values = frame_values(name, kind, names, per_demo[name])
             if values.shape[0] == 1:
                 values = _np.repeat(values, demo.shape[0], axis=0)
@@ -241,13 +241,3 @@ class TPSemiTiedHSMM:
         if not self.frames:
             frames = frames or {}
         return self.model_.reproduce(frames=frames, start=start, horizon=horizon, solver=solver)
-
-
-def _frame_columns(name, kind, dim):
-    if kind == "pose":
-        return [f"{name}.{s}" for s in ("p.x", "p.y", "p.z", "q.w", "q.x", "q.y", "q.z")]
-    if kind == "pose2":
-        return [f"{name}.{s}" for s in ("p.x", "p.y", "theta")]
-    return [f"{name}.b.{i}" for i in range(1, dim + 1)] + [
-        f"{name}.A.{r}.{c}" for r in range(1, dim + 1) for c in range(1, dim + 1)
-    ]

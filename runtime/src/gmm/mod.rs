@@ -67,11 +67,15 @@ impl TpGmm {
 
     /// The total log-likelihood `sum_t ln sum_i pi_i prod_j N(xi_t^(j) | ...)` of `data`.
     pub fn log_likelihood(&self, data: &Observations) -> Result<f64, TrainError> {
+        self.responsibilities(data).map(|(_, total)| total)
+    }
+
+    /// The responsibilities of Eq. 12 (K x N) of every datapoint of `data`, without the
+    /// regulariser's penalty, and the total log-likelihood.
+    pub fn responsibilities(&self, data: &Observations) -> Result<(DMatrix<f64>, f64), TrainError> {
         let evaluator = Evaluator::new(self, false)?;
         let log_priors: Vec<f64> = self.priors.iter().map(|p| p.ln()).collect();
-        let joint = evaluator.log_joint(data, &log_priors);
-        estep::responsibilities(&joint)
-            .map(|(_, total)| total)
+        estep::responsibilities(&evaluator.log_joint(data, &log_priors))
             .map_err(|_| TrainError::NonFiniteLikelihood { iteration: 0 })
     }
 }
@@ -115,10 +119,7 @@ impl TpGmm {
     /// Each component's mean phase in the demonstrations of `data` (0 at a
     /// demonstration's first step, 1 at its last), weighted by the responsibilities.
     pub fn mean_phases(&self, data: &Observations) -> Result<Vec<f64>, TrainError> {
-        let evaluator = Evaluator::new(self, false)?;
-        let log_priors: Vec<f64> = self.priors.iter().map(|p| p.ln()).collect();
-        let (gamma, _) = estep::responsibilities(&evaluator.log_joint(data, &log_priors))
-            .map_err(|_| TrainError::NonFiniteLikelihood { iteration: 0 })?;
+        let (gamma, _) = self.responsibilities(data)?;
         let mut phases = Vec::with_capacity(data.points());
         for &length in data.lengths() {
             let last = (length.max(2) - 1) as f64;

@@ -17,6 +17,8 @@ pub enum Solver {
 }
 
 impl Solver {
+    pub const ALL: [Solver; 3] = [Solver::Riccati, Solver::Batch, Solver::Qp];
+
     /// The name a task file uses.
     pub fn name(self) -> &'static str {
         match self {
