@@ -1,10 +1,12 @@
-//! `taskc sim demos SCENE -n N -o DIR [--seed S] [--preset paper] [--steps ROWS] [--dt SECONDS]`
+//! `taskc sim demos SCENE -n N -o DIR [--seed S] [--preset paper] [--teacher human|scripted]
+//! [--steps ROWS] [--dt SECONDS]`
 //! and `taskc sim dance -o DIR [--seed S] [--steps ROWS]`.
 
 use std::path::PathBuf;
 
 use clap::ValueEnum;
-use taskc_sim::teacher::{WriteError, write_pick_place_demos, write_valve_demos};
+use taskc_sim::style::Teacher;
+use taskc_sim::teacher::{DemoSet, WriteError, write_pick_place_demos, write_valve_demos};
 
 use crate::output::{Format, stdout};
 use crate::pipeline::{Failure, unlocated};
@@ -27,6 +29,24 @@ pub enum PresetArg {
     Paper,
 }
 
+/// The teachers.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TeacherArg {
+    /// Timing, grasp, via points, stops and jitter as measured on `data/baxter_valve`.
+    Human,
+    /// Timing within ±15 %, the grasp within ±2 mm and ±2 deg, no jitter.
+    Scripted,
+}
+
+impl From<TeacherArg> for Teacher {
+    fn from(teacher: TeacherArg) -> Teacher {
+        match teacher {
+            TeacherArg::Human => Teacher::Human,
+            TeacherArg::Scripted => Teacher::Scripted,
+        }
+    }
+}
+
 #[derive(clap::Args)]
 pub struct DemosOptions {
     pub scene: SceneArg,
@@ -45,6 +65,10 @@ pub struct DemosOptions {
     /// Rows per demonstration.
     #[arg(long, default_value_t = 200)]
     pub steps: usize,
+    /// Who demonstrates: `human` (the statistics of the paper's kinesthetic valve
+    /// recordings) or `scripted` (the near noise-free teacher of the first experiments).
+    #[arg(long, value_enum, default_value_t = TeacherArg::Human)]
+    pub teacher: TeacherArg,
     /// Seconds between rows.
     #[arg(long, default_value_t = 0.1)]
     pub dt: f64,
@@ -84,15 +108,15 @@ pub fn demos(options: &DemosOptions) -> Result<(), Failure> {
         SceneArg::Valve => write_valve_demos,
         SceneArg::PickPlace => write_pick_place_demos,
     };
-    let files = write(
-        &options.output,
-        options.count,
+    let set = DemoSet {
+        count: options.count,
         paper,
-        options.seed,
-        options.steps,
-        options.dt,
-    )
-    .map_err(|error| match error {
+        seed: options.seed,
+        steps: options.steps,
+        dt: options.dt,
+        teacher: options.teacher.into(),
+    };
+    let files = write(&options.output, &set).map_err(|error| match error {
         WriteError::Sim(error) => unlocated(&error, "", options.format),
         other => Failure::Message(other.to_string()),
     })?;

@@ -78,20 +78,21 @@ fn a_takeover_at_the_end_is_the_teachers_motion() {
     assert_eq!(trial.hindsight.len(), horizon);
 }
 
-/// The teacher's phases are its moves in order, each lasting about as long as the move.
+/// The teacher's phases are its moves in order, each lasting about as long as the move; a
+/// human-like demonstration may flow from the reach into the approach and from the release
+/// into the return, which then carry the first one's label.
 #[test]
 fn the_teachers_phases_follow_its_moves() {
     let arm = Arm::baxter_right();
     let shown = teacher::demonstrate(&arm, &scene(), 3, 200).unwrap();
     assert_eq!(shown.phases.len(), 200);
     assert_eq!(shown.phases[0], 0);
-    assert!(
-        shown
-            .phases
-            .windows(2)
-            .all(|w| w[1] == w[0] || w[1] == w[0] + 1)
-    );
-    // Nine moves: rest, reach, approach, grasp, turn, hold, release, return, rest.
+    assert!(shown.phases.windows(2).all(|w| w[1] >= w[0]));
+    // Of the nine phases (rest, reach, approach, grasp, turn, hold, release, return, rest)
+    // only the approach and the return can be taken in by the move before.
+    for phase in [0, 1, 4, 6, 8] {
+        assert!(shown.phases.contains(&phase), "{phase}: {:?}", shown.phases);
+    }
     assert_eq!(*shown.phases.last().unwrap(), 8);
     let turn = shown.phases.iter().filter(|&&p| p == 4).count();
     let rest = shown.phases.iter().filter(|&&p| p == 0).count();

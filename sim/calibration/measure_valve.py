@@ -36,7 +36,7 @@ import numpy as np
 DT, VTHR, MINPAUSE, NEAR, NU = 0.1, float(os.environ.get("VTHR", 0.015)), 3, 0.03, 50
 PH = ["REST0", "GO", "GRASP", "TURN", "HOLD", "RETREAT", "REST1"]
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
-SETS = [("real", os.path.join(ROOT, "data", "baxter_valve")), ("sim", os.path.join(ROOT, "data", "valve_sim"))]
+SETS = [("real", os.path.join(ROOT, "data", "baxter_valve")), ("sim", os.environ.get("SIM", os.path.join(ROOT, "data", "valve_sim")))]
 
 
 def load(path):

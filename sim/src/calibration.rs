@@ -12,7 +12,11 @@
 
 use std::ops::Range;
 
-use nalgebra::Vector3;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+use taskc_runtime::quat;
+
+use crate::arm::Pose;
 
 /// Slower than this (m/s) is a pause: 10 % of a demonstration's peak speed loses the slow
 /// turns of three of the eight recordings in the holds around them.
@@ -106,6 +110,210 @@ pub fn phases(
         hold.end..rest1.start,
         rest1,
     ])
+}
+
+/// A valve demonstration as the measurement sees it: the tool's poses and the two handles'
+/// poses (the task frames), rows `dt` seconds apart.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recording {
+    pub poses: Vec<Pose>,
+    pub start_handle: Pose,
+    pub goal_handle: Pose,
+    pub dt: f64,
+}
+
+/// What one demonstration shows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Measurement {
+    /// Seconds in each of the seven [`PHASES`].
+    pub durations: [f64; 7],
+    /// The mean tool position during GRASP in the start handle's frame, and during HOLD in
+    /// the goal handle's (m).
+    pub grasp: Vector3<f64>,
+    pub hold: Vector3<f64>,
+    /// The mean rotation vector of the tool's orientation during GRASP in the start
+    /// handle's frame (rad).
+    pub grasp_rotation: Vector3<f64>,
+    /// Pauses inside GO, TURN and RETREAT.
+    pub stops: [usize; 3],
+    /// The jitter: the root mean square of the residual of a 5-point quadratic
+    /// Savitzky-Golay smoother over the GRASP and HOLD rows (m), and of the orientation's
+    /// residual angle (rad).
+    pub tremor: f64,
+    pub tremor_angle: f64,
+}
+
+/// The measurement of `recording`, or `None` when its grasp and hold cannot be told apart.
+pub fn measure(recording: &Recording) -> Option<Measurement> {
+    let positions: Vec<Vector3<f64>> = recording.poses.iter().map(|p| p.position).collect();
+    let found = phases(
+        &positions,
+        &recording.start_handle.position,
+        &recording.goal_handle.position,
+        recording.dt,
+    )?;
+    let all = pauses(&speed(&positions, recording.dt));
+    let inside = |phase: &Range<usize>| {
+        all.iter()
+            .filter(|pause| phase.start <= pause.start && pause.end <= phase.end)
+            .count()
+    };
+    let local = |rows: &Range<usize>, frame: &Pose| -> Vector3<f64> {
+        let rotation = quat::rotation_matrix(frame.orientation).transpose();
+        let sum: Vector3<f64> = positions[rows.clone()]
+            .iter()
+            .map(|p| rotation * (p - frame.position))
+            .sum();
+        sum / rows.len().max(1) as f64
+    };
+    let grasp_rotation = {
+        let rows = found[2].clone();
+        let sum: Vector3<f64> = recording.poses[rows.clone()]
+            .iter()
+            .map(|pose| relative_rotation(&recording.start_handle, pose))
+            .sum();
+        sum / rows.len().max(1) as f64
+    };
+    let held: Vec<usize> = found[2].clone().chain(found[4].clone()).collect();
+    let (tremor, tremor_angle) = tremor(&recording.poses, &held);
+    Some(Measurement {
+        durations: found.clone().map(|phase| phase.len() as f64 * recording.dt),
+        grasp: local(&found[2], &recording.start_handle),
+        hold: local(&found[4], &recording.goal_handle),
+        grasp_rotation,
+        stops: [inside(&found[1]), inside(&found[3]), inside(&found[5])],
+        tremor,
+        tremor_angle,
+    })
+}
+
+/// The statistics of a set of demonstrations, as EXPERIMENTS.md tabulates them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    /// Each phase's duration over the demonstrations (s): mean and standard deviation.
+    pub durations: [(f64, f64); 7],
+    /// The TURN's duration against the turn's angle: `a + b angle` (s, s per rad), and the
+    /// residuals' standard deviation (s).
+    pub turn_fit: (f64, f64, f64),
+    /// The grasp's and the hold's mean offset from their handles (m), and their spread:
+    /// the root of the summed variances per axis (m).
+    pub grasp_bias: Vector3<f64>,
+    pub grasp_spread: f64,
+    pub hold_bias: Vector3<f64>,
+    pub hold_spread: f64,
+    /// The grasp orientation's spread: the root mean square deviation of its rotation
+    /// vector from their mean (rad).
+    pub grasp_turn: f64,
+    /// The share of demonstrations with a pause inside GO, TURN and RETREAT.
+    pub stopping: [f64; 3],
+    /// The mean jitter in the holds (m, rad).
+    pub tremor: f64,
+    pub tremor_angle: f64,
+}
+
+impl Summary {
+    /// The statistics of `measured`, demonstration i turning the wheel by `turns[i]` (rad).
+    pub fn of(measured: &[Measurement], turns: &[f64]) -> Summary {
+        let n = measured.len().max(1) as f64;
+        let mean_std = |values: Vec<f64>| {
+            let mean = values.iter().sum::<f64>() / n;
+            let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+            (mean, var.sqrt())
+        };
+        let vectors = |pick: &dyn Fn(&Measurement) -> Vector3<f64>| {
+            let mean: Vector3<f64> = measured.iter().map(pick).sum::<Vector3<f64>>() / n;
+            let var: f64 = measured
+                .iter()
+                .map(|m| (pick(m) - mean).norm_squared())
+                .sum::<f64>()
+                / n;
+            (mean, var.sqrt())
+        };
+        let durations =
+            std::array::from_fn(|p| mean_std(measured.iter().map(|m| m.durations[p]).collect()));
+        let (grasp_bias, grasp_spread) = vectors(&|m| m.grasp);
+        let (hold_bias, hold_spread) = vectors(&|m| m.hold);
+        let (_, grasp_turn) = vectors(&|m| m.grasp_rotation);
+        let turn: Vec<f64> = measured.iter().map(|m| m.durations[3]).collect();
+        Summary {
+            durations,
+            turn_fit: line_fit(turns, &turn),
+            grasp_bias,
+            grasp_spread,
+            hold_bias,
+            hold_spread,
+            grasp_turn,
+            stopping: std::array::from_fn(|k| {
+                measured.iter().filter(|m| m.stops[k] > 0).count() as f64 / n
+            }),
+            tremor: measured.iter().map(|m| m.tremor).sum::<f64>() / n,
+            tremor_angle: measured.iter().map(|m| m.tremor_angle).sum::<f64>() / n,
+        }
+    }
+}
+
+/// The least-squares line `y = a + b x` and the residuals' standard deviation.
+pub fn line_fit(x: &[f64], y: &[f64]) -> (f64, f64, f64) {
+    let n = x.len().min(y.len()).max(1) as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
+    let b = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    let a = my - b * mx;
+    let residual = x
+        .iter()
+        .zip(y)
+        .map(|(xi, yi)| (yi - a - b * xi).powi(2))
+        .sum::<f64>()
+        / n;
+    (a, b, residual.sqrt())
+}
+
+/// The rotation vector taking `frame`'s orientation to `pose`'s, in `frame` (rad).
+fn relative_rotation(frame: &Pose, pose: &Pose) -> Vector3<f64> {
+    let relative = quat::multiply(quat::conjugate(frame.orientation), pose.orientation);
+    let [w, x, y, z] = if relative[0] < 0.0 {
+        relative.map(|c| -c)
+    } else {
+        relative
+    };
+    UnitQuaternion::new_normalize(Quaternion::new(w, x, y, z)).scaled_axis()
+}
+
+/// The 5-point quadratic Savitzky-Golay smoother's weights.
+const SG5: [f64; 5] = [
+    -3.0 / 35.0,
+    12.0 / 35.0,
+    17.0 / 35.0,
+    12.0 / 35.0,
+    -3.0 / 35.0,
+];
+
+/// The root mean square residual of [`SG5`] at `rows` (those with two rows on either
+/// side): of the position (m) and of the orientation's angle (rad).
+pub fn tremor(poses: &[Pose], rows: &[usize]) -> (f64, f64) {
+    let mut continuous = poses.to_vec();
+    crate::path::continuous(&mut continuous);
+    let (mut position, mut angle, mut count) = (0.0, 0.0, 0usize);
+    for &t in rows.iter().filter(|&&t| t >= 2 && t + 2 < poses.len()) {
+        let window = &continuous[t - 2..=t + 2];
+        let smooth: Vector3<f64> = window
+            .iter()
+            .zip(SG5)
+            .map(|(pose, weight)| pose.position * weight)
+            .sum();
+        let mut q = [0.0; 4];
+        for (pose, weight) in window.iter().zip(SG5) {
+            for (c, value) in q.iter_mut().zip(pose.orientation) {
+                *c += weight * value;
+            }
+        }
+        position += (continuous[t].position - smooth).norm_squared();
+        angle += quat::angle_between(continuous[t].orientation, quat::normalize(q)).powi(2);
+        count += 1;
+    }
+    let n = count.max(1) as f64;
+    ((position / n).sqrt(), (angle / n).sqrt())
 }
 
 #[cfg(test)]

@@ -29,6 +29,7 @@ pub mod path;
 pub mod pick_place;
 pub mod report;
 pub mod scene;
+pub mod style;
 pub mod teacher;
 pub mod valve;
 

@@ -18,6 +18,22 @@ pub enum Move {
     Joints(Joints, f64),
     /// Along a tool path, tracked by the arm's differential inverse kinematics.
     Path(Segment),
+    /// Through these configurations in turn on straight lines in joint space, in this many
+    /// seconds, without stopping at the ones between: one minimum-jerk progress over the
+    /// whole joint-space length, as a person's hand flows through a via point.
+    Via(Vec<Joints>, f64),
+}
+
+/// A move with the teacher's phase it belongs to (an index into the scene's phase names).
+pub struct Step {
+    pub phase: usize,
+    pub motion: Move,
+}
+
+impl Step {
+    pub fn new(phase: usize, motion: Move) -> Step {
+        Step { phase, motion }
+    }
 }
 
 /// The minimum-jerk progress at normalised time `tau` (clamped to [0, 1]).
@@ -42,6 +58,20 @@ impl Segment {
         }
     }
 
+    /// Through `poses` in turn, straight in position with slerp in orientation between
+    /// neighbours, the progress spread by distance so that the tool does not stop at the
+    /// poses between (a single pose stays there).
+    pub fn polyline(poses: Vec<Pose>, duration: f64) -> Segment {
+        let lengths = cumulative(poses.iter().map(|pose| pose.position.as_slice().to_vec()));
+        Segment {
+            duration,
+            at: Box::new(move |s| {
+                let (i, fraction) = locate(&lengths, s);
+                interpolate(&poses[i], &poses[(i + 1).min(poses.len() - 1)], fraction)
+            }),
+        }
+    }
+
     /// Staying at `pose` for `duration` seconds.
     pub fn hold(pose: Pose, duration: f64) -> Segment {
         Segment {
@@ -49,6 +79,46 @@ impl Segment {
             at: Box::new(move |_| pose),
         }
     }
+}
+
+/// The distance from the first point along the polyline to each point (the first 0).
+pub fn cumulative(points: impl Iterator<Item = Vec<f64>>) -> Vec<f64> {
+    let mut out: Vec<f64> = Vec::new();
+    let mut previous: Option<Vec<f64>> = None;
+    for point in points {
+        let step = previous.as_ref().map_or(0.0, |p| {
+            p.iter()
+                .zip(&point)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>()
+                .sqrt()
+        });
+        out.push(out.last().copied().unwrap_or(0.0) + step);
+        previous = Some(point);
+    }
+    out
+}
+
+/// Where progress `s` in [0, 1] of a polyline with these [`cumulative`] lengths falls: the
+/// piece's first point and the fraction of the piece covered. A polyline of no length stays
+/// at its first point.
+pub fn locate(lengths: &[f64], s: f64) -> (usize, f64) {
+    let total = lengths.last().copied().unwrap_or(0.0);
+    if lengths.len() < 2 || total <= 0.0 {
+        return (0, 0.0);
+    }
+    let at = s.clamp(0.0, 1.0) * total;
+    let i = lengths[1..]
+        .iter()
+        .position(|&end| at <= end)
+        .unwrap_or(lengths.len() - 2);
+    let piece = lengths[i + 1] - lengths[i];
+    let fraction = if piece > 0.0 {
+        (at - lengths[i]) / piece
+    } else {
+        1.0
+    };
+    (i, fraction.clamp(0.0, 1.0))
 }
 
 /// `a` to `b` at fraction `s`: positions linearly, orientations along the shorter arc.

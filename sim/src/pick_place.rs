@@ -20,9 +20,9 @@ use crate::SimError;
 use crate::arm::{Arm, IkSettings, Joints, Pose};
 use crate::demo::FramePose;
 use crate::execute::Execution;
-use crate::path::Move;
-use crate::path::Segment;
+use crate::path::{Move, Segment, Step};
 use crate::report::{Criterion, Report};
+use crate::style::{Draw, Human, Jitter, Spread};
 use taskc_runtime::quat::{self, Quat};
 
 /// How long the teacher keeps the tool still on the object and on the target (s): the
@@ -248,7 +248,7 @@ impl PickPlaceScene {
     /// the box with a margin, across to above the target, down onto the cross and up again.
     /// The moves from home and across are made in joint space (see the valve's teacher):
     /// a straight line at the height of the highest boxes runs the wrist into its limits.
-    pub fn teacher_moves(&self, arm: &Arm, variation: &Variation) -> Result<Vec<Move>, SimError> {
+    pub fn teacher_moves(&self, arm: &Arm, variation: &Variation) -> Result<Vec<Step>, SimError> {
         let down = Self::down(self.object_yaw);
         let at = |p: Vector3<f64>| Pose {
             position: p,
@@ -256,15 +256,18 @@ impl PickPlaceScene {
         };
         let grasp = at(self.object + variation.grasp);
         let clearance = self.obstacle.z + 0.12 + variation.clearance;
-        let above_object = at(Vector3::new(grasp.position.x, grasp.position.y, clearance));
+        let above = |point: &Vector3<f64>, via: &Vector3<f64>| {
+            at(Vector3::new(point.x + via.x, point.y + via.y, clearance))
+        };
+        let above_object = above(&grasp.position, &variation.via[0]);
         let place = at(self.target + variation.place);
-        let above_target = at(Vector3::new(place.position.x, place.position.y, clearance));
+        let above_target = above(&place.position, &variation.via[2]);
         let reach = arm
             .solve(&above_object, &self.home, &IkSettings::default())?
             .joints;
         // Over the box by way of the point above its centre, so that the joint-space moves
         // stay short and close to straight.
-        let over = at(Vector3::new(self.obstacle.x, self.obstacle.y, clearance));
+        let over = above(&self.obstacle, &variation.via[1]);
         let over = arm.solve(&over, &reach, &IkSettings::default())?.joints;
         let across = arm
             .solve(&above_target, &over, &IkSettings::default())?
@@ -275,18 +278,36 @@ impl PickPlaceScene {
         let pre_place = at(place.position + Vector3::z() * APPROACH);
         let timing = |i: usize, seconds: f64| seconds * variation.timing[i];
         Ok(vec![
-            Move::Joints(self.home, timing(0, 0.5)),
-            Move::Joints(reach, timing(1, 3.0)),
-            Move::Path(Segment::line(above_object, pre_grasp, timing(2, 1.5))),
-            Move::Path(Segment::line(pre_grasp, grasp, timing(3, 1.5))),
-            Move::Path(Segment::hold(grasp, timing(4, HOLD))),
-            Move::Path(Segment::line(grasp, above_object, timing(5, 2.0))),
-            Move::Joints(over, timing(6, 2.5)),
-            Move::Joints(across, timing(7, 2.5)),
-            Move::Path(Segment::line(above_target, pre_place, timing(8, 1.5))),
-            Move::Path(Segment::line(pre_place, place, timing(9, 1.5))),
-            Move::Path(Segment::hold(place, timing(10, HOLD))),
-            Move::Path(Segment::line(place, above_target, timing(11, 1.5))),
+            Step::new(0, Move::Joints(self.home, timing(0, 0.5))),
+            Step::new(1, Move::Joints(reach, timing(1, 3.0))),
+            Step::new(
+                2,
+                Move::Path(Segment::line(above_object, pre_grasp, timing(2, 1.5))),
+            ),
+            Step::new(
+                3,
+                Move::Path(Segment::line(pre_grasp, grasp, timing(3, 1.5))),
+            ),
+            Step::new(4, Move::Path(Segment::hold(grasp, timing(4, HOLD)))),
+            Step::new(
+                5,
+                Move::Path(Segment::line(grasp, above_object, timing(5, 2.0))),
+            ),
+            Step::new(6, Move::Joints(over, timing(6, 2.5))),
+            Step::new(7, Move::Joints(across, timing(7, 2.5))),
+            Step::new(
+                8,
+                Move::Path(Segment::line(above_target, pre_place, timing(8, 1.5))),
+            ),
+            Step::new(
+                9,
+                Move::Path(Segment::line(pre_place, place, timing(9, 1.5))),
+            ),
+            Step::new(10, Move::Path(Segment::hold(place, timing(10, HOLD)))),
+            Step::new(
+                11,
+                Move::Path(Segment::line(place, above_target, timing(11, 1.5))),
+            ),
         ])
     }
 
@@ -399,13 +420,17 @@ pub struct Contact {
 }
 
 /// The teacher's variability for one demonstration: a timing factor per move, the grasp and
-/// place points' offsets and the clearance above the box.
+/// place points' offsets, the offsets of the points above the object, the box and the
+/// target (only their horizontal parts count), the clearance above the box and the
+/// recording's jitter.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Variation {
     pub timing: [f64; 12],
     pub grasp: Vector3<f64>,
     pub place: Vector3<f64>,
+    pub via: [Vector3<f64>; 3],
     pub clearance: f64,
+    pub jitter: Jitter,
 }
 
 impl Variation {
@@ -414,12 +439,14 @@ impl Variation {
             timing: [1.0; 12],
             grasp: Vector3::zeros(),
             place: Vector3::zeros(),
+            via: [Vector3::zeros(); 3],
             clearance: 0.0,
+            jitter: Jitter::none(),
         }
     }
 
-    /// Timing within ±`timing`, grasp and place points within `millimetres` horizontally,
-    /// the clearance within ±1 cm, drawn from `seed`.
+    /// The scripted teacher's: timing within ±`timing`, grasp and place points within
+    /// `millimetres` horizontally, the clearance within ±1 cm, drawn uniformly from `seed`.
     pub fn random(seed: u64, timing: f64, millimetres: f64) -> Variation {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut spread = |scale: f64| scale * rng.random_range(-1.0..1.0);
@@ -429,6 +456,64 @@ impl Variation {
             place: horizontal(millimetres * 1e-3),
             timing: std::array::from_fn(|_| 1.0 + spread(timing)),
             clearance: spread(0.01),
+            ..Variation::none()
+        }
+    }
+
+    /// The human-like teacher's, with the valve recordings' statistics carried over move by
+    /// move (no recordings of this scene are bundled): the first rest as the valve's, the
+    /// moves through free space with the reach's spread of timing, the lifts with the
+    /// retreat's, the stays on the object and the target at [`HOLD`] with the grasp's
+    /// relative spread capped so that the cup still seals; the grasp and the place spread
+    /// horizontally as the valve's grasp does in three dimensions, the points above them and
+    /// the box as the valve's via points, and the valve's jitter.
+    pub fn human(seed: u64, human: &Human) -> Variation {
+        let mut draw = Draw::new(seed);
+        let free = Spread {
+            mean: 1.0,
+            cv: human.go.cv,
+        };
+        let lift = Spread {
+            mean: 1.0,
+            cv: human.retreat.cv,
+        };
+        let hold = Spread {
+            mean: 1.0,
+            cv: HOLD_CV,
+        };
+        let timing = [
+            draw.duration(&human.rest_start) / 0.5,
+            draw.duration(&free),
+            draw.duration(&free),
+            draw.duration(&free),
+            draw.duration(&hold),
+            draw.duration(&lift),
+            draw.duration(&free),
+            draw.duration(&free),
+            draw.duration(&free),
+            draw.duration(&free),
+            draw.duration(&hold),
+            draw.duration(&lift),
+        ];
+        let across = Vector3::from(human.grasp_spread).norm() / 3f64.sqrt();
+        let mut horizontal = |deviation: f64| {
+            let offset = draw.normal3(deviation);
+            Vector3::new(offset.x, offset.y, 0.0)
+        };
+        Variation {
+            timing,
+            grasp: horizontal(across),
+            place: horizontal(across),
+            via: [
+                horizontal(human.via),
+                horizontal(human.via),
+                horizontal(human.via),
+            ],
+            clearance: draw.uniform(-0.01, 0.01),
+            jitter: Jitter::human(seed, human),
         }
     }
 }
+
+/// The relative spread of the stays on the object and on the target.
+pub const HOLD_CV: f64 = 0.2;

@@ -1,7 +1,7 @@
-//! The scripted demonstrator: a scene's via-point path, varied like a person's (timing of
-//! each segment within ±15 %, a few millimetres and degrees at the grasp), executed through
-//! the arm's inverse kinematics so that every demonstration is one the arm can perform,
-//! recorded as the tool poses the arm reached, and resampled to the task's number of steps.
+//! The demonstrator: a scene's via-point path, varied by a teacher (the human-like one or
+//! the scripted one, see [`crate::style`]), executed through the arm's inverse kinematics so
+//! that every demonstration is one the arm can perform, recorded as the tool poses the arm
+//! reached (with the teacher's jitter), and resampled to the task's number of steps.
 
 use std::path::{Path, PathBuf};
 
@@ -9,34 +9,47 @@ use crate::SimError;
 use crate::arm::{Arm, Joints, Pose, TrackSettings};
 use crate::demo::{self, FramePose};
 use crate::execute::TRACKING_STEP;
-use crate::path::{self, Move};
+use crate::path::{self, Move, Step};
 use crate::pick_place::{self, ObjectRanges, PAPER_HEIGHTS, PAPER_OBJECTS, PickPlaceScene};
 use crate::scene::Scene;
+use crate::style::{
+    HUMAN, Jitter, SCRIPTED_DEGREES, SCRIPTED_MILLIMETRES, SCRIPTED_TIMING, Teacher,
+};
 use crate::valve::{PAPER_ANGLES, ValveScene, Variation};
 
-/// How a teacher varies its demonstrations.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Style {
-    /// Each segment's duration within ±this fraction of nominal.
-    pub timing: f64,
-    /// Noise of the grasp point, per axis.
-    pub millimetres: f64,
-    pub degrees: f64,
+/// The variation of valve demonstration `seed` by `teacher`.
+pub fn valve_variation(teacher: Teacher, seed: u64) -> Variation {
+    match teacher {
+        Teacher::Human => Variation::human(seed, &HUMAN),
+        Teacher::Scripted => Variation::random(
+            seed,
+            SCRIPTED_TIMING,
+            SCRIPTED_MILLIMETRES,
+            SCRIPTED_DEGREES,
+        ),
+    }
 }
 
-impl Default for Style {
-    fn default() -> Style {
-        Style {
-            timing: 0.15,
-            millimetres: 2.0,
-            degrees: 2.0,
+/// The variation of pick-and-place demonstration `seed` by `teacher`.
+pub fn pick_place_variation(teacher: Teacher, seed: u64) -> pick_place::Variation {
+    match teacher {
+        Teacher::Human => pick_place::Variation::human(seed, &HUMAN),
+        Teacher::Scripted => {
+            pick_place::Variation::random(seed, SCRIPTED_TIMING, SCRIPTED_MILLIMETRES)
         }
     }
 }
 
+/// The valve teacher's phases, as [`Demonstration::phases`] numbers them. A human-like
+/// demonstration that flows from the reach into the approach, or from the release into the
+/// return, labels the whole move with the first.
+pub const VALVE_PHASES: [&str; 9] = [
+    "rest", "reach", "approach", "grasp", "turn", "hold", "release", "return", "rest",
+];
+
 /// A recorded demonstration: the tool poses and the arm's joints (`steps` rows each), the
-/// task frames, and at each row the teacher's phase: the index of the move it was in (for
-/// the valve rest, reach, approach, grasp, turn, hold, release, return, rest).
+/// task frames, and at each row the teacher's phase (for the valve [`VALVE_PHASES`], for the
+/// pick-and-place the index of its move).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Demonstration {
     pub poses: Vec<Pose>,
@@ -56,29 +69,32 @@ pub struct Performance {
 /// How far the executed demonstration may leave the teacher's path (m).
 pub const FEASIBILITY: f64 = 0.005;
 
-/// The tool poses and joints of the moves performed from `start`, every [`TRACKING_STEP`]
-/// seconds; an error when a tracked path leaves its commanded poses by more than
-/// [`FEASIBILITY`].
-pub fn perform(arm: &Arm, start: &Joints, moves: &[Move]) -> Result<Performance, SimError> {
+/// The tool poses and joints of the steps performed from `start`, every [`TRACKING_STEP`]
+/// seconds, each sample labelled with its step's phase; an error when a tracked path leaves
+/// its commanded poses by more than [`FEASIBILITY`].
+pub fn perform(arm: &Arm, start: &Joints, steps: &[Step]) -> Result<Performance, SimError> {
     let mut q = *start;
     let mut poses = vec![arm.forward(&q)];
     let mut configurations = vec![q];
-    let mut phases = vec![0];
+    let mut phases = vec![steps.first().map_or(0, |step| step.phase)];
     let settings = TrackSettings {
         dt: TRACKING_STEP,
         ..TrackSettings::default()
     };
-    for (phase, step) in moves.iter().enumerate() {
-        match step {
+    for step in steps {
+        match &step.motion {
             Move::Joints(to, duration) => {
-                let from = q;
-                let steps = (duration / TRACKING_STEP).round().max(1.0) as usize;
-                for k in 1..=steps {
-                    let s = path::min_jerk(k as f64 / steps as f64);
-                    q = from + (to - from) * s;
-                    poses.push(arm.forward(&q));
-                    configurations.push(q);
-                }
+                q = through_joints(
+                    arm,
+                    &q,
+                    std::slice::from_ref(to),
+                    *duration,
+                    &mut poses,
+                    &mut configurations,
+                );
+            }
+            Move::Via(targets, duration) => {
+                q = through_joints(arm, &q, targets, *duration, &mut poses, &mut configurations);
             }
             Move::Path(segment) => {
                 let commanded = path::sample(std::slice::from_ref(segment), TRACKING_STEP);
@@ -97,13 +113,39 @@ pub fn perform(arm: &Arm, start: &Joints, moves: &[Move]) -> Result<Performance,
                 configurations.extend(tracking.joints);
             }
         }
-        phases.resize(poses.len(), phase);
+        phases.resize(poses.len(), step.phase);
     }
     Ok(Performance {
         poses,
         joints: configurations,
         phases,
     })
+}
+
+/// From `from` through `targets` on straight lines in joint space in `duration` seconds,
+/// one minimum-jerk progress over the joint-space length, sampled every [`TRACKING_STEP`]
+/// into `poses` and `joints`; returns the last configuration.
+fn through_joints(
+    arm: &Arm,
+    from: &Joints,
+    targets: &[Joints],
+    duration: f64,
+    poses: &mut Vec<Pose>,
+    joints: &mut Vec<Joints>,
+) -> Joints {
+    let mut corners = vec![*from];
+    corners.extend_from_slice(targets);
+    let lengths = path::cumulative(corners.iter().map(|q| q.as_slice().to_vec()));
+    let steps = (duration / TRACKING_STEP).round().max(1.0) as usize;
+    let mut q = *from;
+    for k in 1..=steps {
+        let (i, fraction) = path::locate(&lengths, path::min_jerk(k as f64 / steps as f64));
+        let next = corners[(i + 1).min(corners.len() - 1)];
+        q = corners[i] + (next - corners[i]) * fraction;
+        poses.push(arm.forward(&q));
+        joints.push(q);
+    }
+    q
 }
 
 /// One demonstration of the valve scene, resampled to `steps` rows.
@@ -115,7 +157,16 @@ pub fn demonstrate_valve(
 ) -> Result<Demonstration, SimError> {
     check_steps(steps)?;
     let moves = scene.teacher_moves(arm, variation)?;
-    record(arm, &scene.home, &moves, scene.frames(), steps)
+    let rests = [0, VALVE_PHASES.len() - 1];
+    record(
+        arm,
+        &scene.home,
+        &moves,
+        scene.frames(),
+        steps,
+        &variation.jitter,
+        &rests,
+    )
 }
 
 /// One demonstration of the pick-and-place scene, resampled to `steps` rows.
@@ -127,10 +178,18 @@ pub fn demonstrate_pick_place(
 ) -> Result<Demonstration, SimError> {
     check_steps(steps)?;
     let moves = scene.teacher_moves(arm, variation)?;
-    record(arm, &scene.home, &moves, scene.frames(), steps)
+    record(
+        arm,
+        &scene.home,
+        &moves,
+        scene.frames(),
+        steps,
+        &variation.jitter,
+        &[0],
+    )
 }
 
-/// One demonstration of `scene` in the default style, its variability drawn from `seed`:
+/// One demonstration of `scene` by the default teacher, its variability drawn from `seed`:
 /// what `sim demos` writes for a situation (the teacher of takeover trials).
 pub fn demonstrate(
     arm: &Arm,
@@ -138,33 +197,38 @@ pub fn demonstrate(
     seed: u64,
     steps: usize,
 ) -> Result<Demonstration, SimError> {
-    let style = Style::default();
+    let teacher = Teacher::default();
     match scene {
         Scene::Valve(valve) => {
-            let variation = Variation::random(seed, style.timing, style.millimetres, style.degrees);
-            demonstrate_valve(arm, valve, &variation, steps)
+            demonstrate_valve(arm, valve, &valve_variation(teacher, seed), steps)
         }
         Scene::PickPlace(pick_place) => {
-            let variation = pick_place::Variation::random(seed, style.timing, style.millimetres);
-            demonstrate_pick_place(arm, pick_place, &variation, steps)
+            demonstrate_pick_place(arm, pick_place, &pick_place_variation(teacher, seed), steps)
         }
     }
 }
 
-/// The moves performed from `home` and recorded as `steps` rows with the task frames.
+/// The steps performed from `home` and recorded as `steps` rows with the task frames and
+/// the jitter (less in the phases `rests`).
 fn record(
     arm: &Arm,
     home: &Joints,
-    moves: &[Move],
+    moves: &[Step],
     frames: Vec<FramePose>,
     steps: usize,
+    jitter: &Jitter,
+    rests: &[usize],
 ) -> Result<Demonstration, SimError> {
     let performed = perform(arm, home, moves)?;
+    let mut poses = path::resample(&performed.poses, steps);
+    let phases = path::resample_labels(&performed.phases, steps);
+    let resting: Vec<bool> = phases.iter().map(|phase| rests.contains(phase)).collect();
+    jitter.apply(&mut poses, &resting);
     Ok(Demonstration {
-        poses: path::resample(&performed.poses, steps),
+        poses,
         joints: path::resample_joints(&performed.joints, steps),
         frames,
-        phases: path::resample_labels(&performed.phases, steps),
+        phases,
     })
 }
 
@@ -206,26 +270,14 @@ pub fn pick_place_scenes(count: usize, paper: bool, seed: u64) -> Vec<PickPlaceS
         .collect()
 }
 
-/// Writes `count` pick-and-place demonstrations `demo_1.csv` .. into `dir`, like
+/// Writes the set's pick-and-place demonstrations `demo_1.csv` .. into `dir`, like
 /// [`write_valve_demos`].
-pub fn write_pick_place_demos(
-    dir: &Path,
-    count: usize,
-    paper: bool,
-    seed: u64,
-    steps: usize,
-    dt: f64,
-) -> Result<Vec<PathBuf>, WriteError> {
+pub fn write_pick_place_demos(dir: &Path, set: &DemoSet) -> Result<Vec<PathBuf>, WriteError> {
     let arm = Arm::baxter_right();
-    let style = Style::default();
-    let scenes = pick_place_scenes(count, paper, seed);
-    write_demos(dir, dt, count, |i| {
-        let variation = pick_place::Variation::random(
-            seed.wrapping_add(i as u64),
-            style.timing,
-            style.millimetres,
-        );
-        demonstrate_pick_place(&arm, &scenes[i], &variation, steps)
+    let scenes = pick_place_scenes(set.count, set.paper, set.seed);
+    write_demos(dir, set.dt, set.count, |i| {
+        let variation = pick_place_variation(set.teacher, set.seed.wrapping_add(i as u64));
+        demonstrate_pick_place(&arm, &scenes[i], &variation, set.steps)
     })
 }
 
@@ -245,27 +297,26 @@ pub fn valve_angles(count: usize, paper: bool, seed: u64) -> Vec<f64> {
         .collect()
 }
 
-/// Writes `count` valve demonstrations `demo_1.csv` .. into `dir`, `steps` rows each, every
-/// `dt` seconds; demonstration i's variability is drawn from `seed + i`. Returns the files.
-pub fn write_valve_demos(
-    dir: &Path,
-    count: usize,
-    paper: bool,
-    seed: u64,
-    steps: usize,
-    dt: f64,
-) -> Result<Vec<PathBuf>, WriteError> {
+/// What a set of demonstrations is: how many, the paper's situations or drawn ones, the
+/// seed, rows per demonstration and seconds between them, and who demonstrates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DemoSet {
+    pub count: usize,
+    pub paper: bool,
+    pub seed: u64,
+    pub steps: usize,
+    pub dt: f64,
+    pub teacher: Teacher,
+}
+
+/// Writes the set's valve demonstrations `demo_1.csv` .. into `dir`; demonstration i's
+/// variability is drawn from `seed + i`. Returns the files.
+pub fn write_valve_demos(dir: &Path, set: &DemoSet) -> Result<Vec<PathBuf>, WriteError> {
     let arm = Arm::baxter_right();
-    let style = Style::default();
-    let angles = valve_angles(count, paper, seed);
-    write_demos(dir, dt, count, |i| {
-        let variation = Variation::random(
-            seed.wrapping_add(i as u64),
-            style.timing,
-            style.millimetres,
-            style.degrees,
-        );
-        demonstrate_valve(&arm, &ValveScene::new(angles[i]), &variation, steps)
+    let angles = valve_angles(set.count, set.paper, set.seed);
+    write_demos(dir, set.dt, set.count, |i| {
+        let variation = valve_variation(set.teacher, set.seed.wrapping_add(i as u64));
+        demonstrate_valve(&arm, &ValveScene::new(angles[i]), &variation, set.steps)
     })
 }
 

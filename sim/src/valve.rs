@@ -23,9 +23,9 @@ use crate::SimError;
 use crate::arm::{Arm, IkSettings, Joints, Pose};
 use crate::demo::FramePose;
 use crate::execute::Execution;
-use crate::path::Move;
-use crate::path::Segment;
+use crate::path::{Move, Segment, Step};
 use crate::report::{Criterion, Report};
+use crate::style::{Draw, Human, Jitter};
 use taskc_runtime::quat::{self, Quat};
 
 /// The wheel: its centre, axis, radius and the tool orientation that holds the handle at
@@ -189,14 +189,14 @@ impl ValveScene {
     /// robot's point-to-point moves are: the straight line between two configurations never
     /// leaves the joint limits, while a straight line in Cartesian space with the shorter
     /// rotation can ask the wrist to turn past its limit.
-    pub fn teacher_moves(&self, arm: &Arm, variation: &Variation) -> Result<Vec<Move>, SimError> {
+    pub fn teacher_moves(&self, arm: &Arm, variation: &Variation) -> Result<Vec<Step>, SimError> {
         let grasp = variation.apply(&self.valve.handle(self.initial_angle));
         let approach = 0.08 * self.valve.axis;
-        let before = offset(&grasp, approach);
+        let before = offset(&grasp, approach + variation.before);
         let turn = self.goal_angle - self.initial_angle;
         let valve = self.valve.clone();
         let turned = rotate_about(&valve, &grasp, turn);
-        let after = offset(&turned, approach);
+        let after = offset(&turned, approach + self.pull_off(&turned, &variation.after));
         let reach = arm
             .solve(&before, &self.home, &IkSettings::default())?
             .joints;
@@ -208,21 +208,76 @@ impl ValveScene {
             orientation: after.orientation,
         };
         let timing = |i: usize, seconds: f64| seconds * variation.timing[i];
-        let arc = Segment {
-            duration: timing(4, 2.0 + 5.0 * turn.abs() / std::f64::consts::PI),
-            at: Box::new(move |s| rotate_about(&valve, &grasp, s * turn)),
-        };
-        Ok(vec![
-            Move::Joints(self.home, timing(0, 0.5)),
-            Move::Joints(reach, timing(1, 4.0)),
-            Move::Path(Segment::line(before, grasp, timing(2, 2.0))),
+        let [base, per_half_turn] = variation.turn_seconds;
+        let arc_seconds = timing(4, base + per_half_turn * turn.abs() / std::f64::consts::PI);
+        let mut steps = vec![Step::new(0, Move::Joints(self.home, timing(0, 0.5)))];
+        if variation.stop_before_grasp {
+            steps.push(Step::new(1, Move::Joints(reach, timing(1, 4.0))));
+            steps.push(Step::new(
+                2,
+                Move::Path(Segment::line(before, grasp, timing(2, 2.0))),
+            ));
+        } else {
+            let at_grasp = arm.solve(&grasp, &reach, &IkSettings::default())?.joints;
+            let seconds = timing(1, 4.0) + timing(2, 2.0);
+            steps.push(Step::new(1, Move::Via(vec![reach, at_grasp], seconds)));
+        }
+        steps.push(Step::new(
+            3,
             Move::Path(Segment::hold(grasp, timing(3, 1.5))),
-            Move::Path(arc),
+        ));
+        let arc = |from: f64, to: f64, seconds: f64| {
+            let (valve, grasp) = (valve.clone(), grasp);
+            let at = move |s: f64| rotate_about(&valve, &grasp, (from + s * (to - from)) * turn);
+            Move::Path(Segment {
+                duration: seconds,
+                at: Box::new(at),
+            })
+        };
+        match variation.turn_stop {
+            None => steps.push(Step::new(4, arc(0.0, 1.0, arc_seconds))),
+            Some((at, seconds)) => {
+                let paused = rotate_about(&valve, &grasp, at * turn);
+                steps.push(Step::new(4, arc(0.0, at, arc_seconds * at)));
+                steps.push(Step::new(4, Move::Path(Segment::hold(paused, seconds))));
+                steps.push(Step::new(4, arc(at, 1.0, arc_seconds * (1.0 - at))));
+            }
+        }
+        steps.push(Step::new(
+            5,
             Move::Path(Segment::hold(turned, timing(5, 1.0))),
-            Move::Path(Segment::line(turned, after, timing(6, 2.0))),
-            Move::Path(Segment::line(after, back, timing(7, 4.0))),
+        ));
+        if variation.stop_after_release {
+            steps.push(Step::new(
+                6,
+                Move::Path(Segment::line(turned, after, timing(6, 2.0))),
+            ));
+            steps.push(Step::new(
+                7,
+                Move::Path(Segment::line(after, back, timing(7, 4.0))),
+            ));
+        } else {
+            let seconds = timing(6, 2.0) + timing(7, 4.0);
+            steps.push(Step::new(
+                6,
+                Move::Path(Segment::polyline(vec![turned, after, back], seconds)),
+            ));
+        }
+        steps.push(Step::new(
+            8,
             Move::Path(Segment::hold(back, timing(8, 0.5))),
-        ])
+        ));
+        Ok(steps)
+    }
+
+    /// The offset `by` of the point the tool pulls off the wheel to, kept to the axis and
+    /// the radius through `pose`: a sideways pull while the handle is still held would turn
+    /// the wheel on.
+    fn pull_off(&self, pose: &Pose, by: &Vector3<f64>) -> Vector3<f64> {
+        let axis = self.valve.axis;
+        let offset = pose.position - self.valve.centre;
+        let radial = (offset - axis * offset.dot(&axis)).normalize();
+        axis * by.dot(&axis) + radial * by.dot(&radial)
     }
 
     /// The success check of an executed motion, criterion by criterion.
@@ -323,28 +378,54 @@ pub struct Contact {
     pub final_rim_distance: f64,
 }
 
-/// The teacher's variability for one demonstration: a timing factor per segment, and the
-/// grasp point's position and orientation noise.
+/// The teacher's variability for one demonstration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Variation {
+    /// A factor of each move's nominal duration: rest, reach, approach, grasp, turn, hold,
+    /// release, return, rest.
     pub timing: [f64; 9],
+    /// The grasp point's offset from the handle, in the handle's frame (m) ...
     pub position: Vector3<f64>,
-    /// A small rotation vector (rad) applied to the grasp orientation.
+    /// ... and a small rotation vector (rad) applied to the grasp orientation in that frame.
     pub rotation: Vector3<f64>,
+    /// The offset of the point before the handle, where the approach begins (m) ...
+    pub before: Vector3<f64>,
+    /// ... and of the point the tool pulls off the wheel to (only along the axis and the
+    /// radius count).
+    pub after: Vector3<f64>,
+    /// Whether the hand stops between the reach and the approach, and between the release
+    /// and the return (otherwise it flows through the point between).
+    pub stop_before_grasp: bool,
+    pub stop_after_release: bool,
+    /// The turn's nominal duration: seconds, and seconds per half turn.
+    pub turn_seconds: [f64; 2],
+    /// A stop within the turn: at this fraction of it, for this many seconds.
+    pub turn_stop: Option<(f64, f64)>,
+    /// The recording's noise.
+    pub jitter: Jitter,
 }
 
 impl Variation {
-    /// None: every segment at its nominal duration, the exact handle pose.
+    /// None: every move at its nominal duration, the exact handle pose, a stop at every via
+    /// point, no noise.
     pub fn none() -> Variation {
         Variation {
             timing: [1.0; 9],
             position: Vector3::zeros(),
             rotation: Vector3::zeros(),
+            before: Vector3::zeros(),
+            after: Vector3::zeros(),
+            stop_before_grasp: true,
+            stop_after_release: true,
+            turn_seconds: [2.0, 5.0],
+            turn_stop: None,
+            jitter: Jitter::none(),
         }
     }
 
-    /// Timing within ±`timing` of nominal, position noise of `millimetres` per axis and
-    /// orientation noise of `degrees` per axis, drawn from `seed`.
+    /// The scripted teacher's: timing within ±`timing` of nominal, position noise of
+    /// `millimetres` per axis and orientation noise of `degrees` per axis, drawn uniformly
+    /// from `seed`.
     pub fn random(seed: u64, timing: f64, millimetres: f64, degrees: f64) -> Variation {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut spread = |scale: f64| scale * rng.random_range(-1.0..1.0);
@@ -352,16 +433,54 @@ impl Variation {
             timing: std::array::from_fn(|_| 1.0 + spread(timing)),
             position: Vector3::from_fn(|_, _| spread(millimetres * 1e-3)),
             rotation: Vector3::from_fn(|_, _| spread(degrees.to_radians())),
+            ..Variation::none()
         }
     }
 
-    /// `pose` moved by this variation's noise.
+    /// The human-like teacher's, drawn from `seed` with the statistics of `human`: each
+    /// phase's duration, the grasp's bias and spread, the via points' spread, the stops and
+    /// the recording's jitter.
+    pub fn human(seed: u64, human: &Human) -> Variation {
+        let mut draw = Draw::new(seed);
+        let go = draw.duration(&human.go) / 6.0;
+        let retreat = draw.duration(&human.retreat) / 6.0;
+        let timing = [
+            draw.duration(&human.rest_start) / 0.5,
+            go,
+            go,
+            draw.duration(&human.grasp) / 1.5,
+            draw.duration(&human.turn),
+            draw.duration(&human.hold) / 1.0,
+            retreat,
+            retreat,
+            draw.duration(&human.rest_end) / 0.5,
+        ];
+        let (position, rotation) = draw.grasp(human);
+        Variation {
+            timing,
+            position,
+            rotation,
+            before: draw.normal3(human.via),
+            after: draw.normal3(human.via),
+            stop_before_grasp: draw.chance(human.stop_go),
+            stop_after_release: draw.chance(human.stop_retreat),
+            turn_seconds: human.turn_seconds,
+            turn_stop: draw.chance(human.stop_turn).then(|| {
+                (
+                    draw.uniform(0.3, 0.7),
+                    draw.uniform_of(human.turn_stop_seconds),
+                )
+            }),
+            jitter: Jitter::human(seed, human),
+        }
+    }
+
+    /// `pose` moved by this variation's grasp offset, in the pose's own frame.
     fn apply(&self, pose: &Pose) -> Pose {
-        let noise = UnitQuaternion::from_scaled_axis(self.rotation);
-        let q = quat::from_unit(&noise);
+        let noise = quat::from_unit(&UnitQuaternion::from_scaled_axis(self.rotation));
         Pose {
-            position: pose.position + self.position,
-            orientation: quat::multiply(q, pose.orientation),
+            position: pose.position + quat::rotation_matrix(pose.orientation) * self.position,
+            orientation: quat::multiply(pose.orientation, noise),
         }
     }
 }

@@ -7,7 +7,8 @@ use taskc_runtime::quat::angle_between as orientation_error;
 use taskc_sim::arm::{Arm, Pose};
 use taskc_sim::execute::execute;
 use taskc_sim::report::Report;
-use taskc_sim::teacher::{demonstrate_valve, valve_angles, write_valve_demos};
+use taskc_sim::style::Teacher;
+use taskc_sim::teacher::{DemoSet, demonstrate_valve, valve_angles, write_valve_demos};
 use taskc_sim::valve::{PAPER_ANGLES, ValveScene, Variation};
 
 fn scene(degrees: f64) -> ValveScene {
@@ -101,7 +102,15 @@ fn the_check_fails_bad_motions_for_the_right_reason() {
 fn demonstrations_are_deterministic_for_a_seed() {
     let dir = tempfile::tempdir().unwrap();
     let write = |name: &str, seed: u64| {
-        let files = write_valve_demos(&dir.path().join(name), 2, true, seed, 200, 0.1).unwrap();
+        let set = DemoSet {
+            count: 2,
+            paper: true,
+            seed,
+            steps: 200,
+            dt: 0.1,
+            teacher: Teacher::Human,
+        };
+        let files = write_valve_demos(&dir.path().join(name), &set).unwrap();
         files
             .iter()
             .map(|f| std::fs::read_to_string(f).unwrap())
