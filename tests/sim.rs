@@ -32,6 +32,36 @@ fn the_bundled_demonstrations_are_regenerated_bit_for_bit() {
 }
 
 #[test]
+fn the_scripted_teacher_is_still_there_and_differs_from_the_human_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |teacher: &str| {
+        let out = dir.path().join(teacher);
+        succeed(&[
+            "sim",
+            "demos",
+            "valve",
+            "--preset",
+            "paper",
+            "-n",
+            "1",
+            "--teacher",
+            teacher,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        std::fs::read_to_string(out.join("demo_1.csv")).unwrap()
+    };
+    let (human, scripted) = (write("human"), write("scripted"));
+    assert_eq!(human.lines().next(), scripted.lines().next());
+    assert_ne!(human, scripted);
+    // The default is the human-like teacher, the one the bundled data were made with.
+    let bundled = std::fs::read_to_string("data/valve_sim/demo_1.csv").unwrap();
+    assert_eq!(human, bundled);
+    let output = taskc(&["sim", "demos", "valve", "--teacher", "robotic", "-o", "x"]);
+    assert_eq!(output.status.code(), Some(2));
+}
+
+#[test]
 fn a_skill_learned_from_the_teacher_succeeds_in_the_scene() {
     let dir = tempfile::tempdir().unwrap();
     let model = dir.path().join("valve_sim.model.json");
