@@ -160,10 +160,21 @@ pub fn evaluate_with(
     trials: Trials,
     progress: &mut dyn FnMut(&str),
 ) -> Vec<(f64, Result<EvalRow, EvalError>)> {
+    // The takeover trials' teacher demonstrations do not depend on the tying factor: drawn
+    // once, on the first training's range, for all.
+    let mut shows = None;
     alphas
         .iter()
         .map(|&alpha| {
-            let row = evaluate_alpha(plan, program, demonstrations, alpha, trials, progress);
+            let row = evaluate_one(
+                plan,
+                program,
+                demonstrations,
+                alpha,
+                trials,
+                progress,
+                &mut shows,
+            );
             (alpha, row)
         })
         .collect()
@@ -181,6 +192,30 @@ pub fn evaluate_alpha(
     alpha: f64,
     trials: Trials,
     progress: &mut dyn FnMut(&str),
+) -> Result<EvalRow, EvalError> {
+    evaluate_one(
+        plan,
+        program,
+        demonstrations,
+        alpha,
+        trials,
+        progress,
+        &mut None,
+    )
+}
+
+/// The shows of the takeover trials, once drawn.
+type Shows = Option<Vec<Result<takeover::Shown, EvalError>>>;
+
+/// [`evaluate_alpha`] with the takeover trials' shows drawn into `shows` if not yet there.
+fn evaluate_one(
+    plan: &TrainingPlan,
+    program: &Program,
+    demonstrations: &Demonstrations,
+    alpha: f64,
+    trials: Trials,
+    progress: &mut dyn FnMut(&str),
+    shows: &mut Shows,
 ) -> Result<EvalRow, EvalError> {
     let measured = train_and_measure(plan, program, demonstrations, alpha)?;
     progress(&format!("alpha {alpha}: trained"));
@@ -204,12 +239,13 @@ pub fn evaluate_alpha(
             let takeover = trials
                 .takeover
                 .then(|| {
+                    let shown = shows.get_or_insert_with(|| {
+                        takeover::shows(program, &range, trials.count, seed)
+                    });
                     takeover::takeover_rates(
                         program,
                         &skill.model,
-                        &range,
-                        trials.count,
-                        seed,
+                        shown,
                         2 * trials.count,
                         &mut on_trial,
                     )

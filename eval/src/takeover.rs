@@ -94,6 +94,36 @@ fn hindsight(
     Ok(hmm::labels(hmm, &data)?)
 }
 
+/// What a takeover trial shows before taskc takes over, the same for every tying factor:
+/// the situation, the teacher's demonstration (as recorded and as the task reads it) and
+/// the step the link drops at.
+pub struct Shown {
+    pub scene: Scene,
+    pub demonstration: teacher::Demonstration,
+    pub seen: observations::Demonstration,
+    pub switch: usize,
+}
+
+impl Shown {
+    /// The teacher (variability from `seed`) demonstrating `scene`, to be followed for its
+    /// first `switch` steps.
+    pub fn new(
+        program: &Program,
+        scene: &Scene,
+        arm: &Arm,
+        seed: u64,
+        switch: usize,
+    ) -> Result<Shown, EvalError> {
+        let (demonstration, seen) = teacher_demonstration(program, scene, arm, seed)?;
+        Ok(Shown {
+            scene: scene.clone(),
+            demonstration,
+            seen,
+            switch,
+        })
+    }
+}
+
 /// A takeover trial in `scene`: the teacher (variability from `seed`) is followed for its
 /// first `switch` steps, then taskc plans and the arm executes the rest.
 pub fn takeover_trial(
@@ -104,13 +134,34 @@ pub fn takeover_trial(
     seed: u64,
     switch: usize,
 ) -> Result<TakeoverTrial, EvalError> {
+    take_over(
+        program,
+        model,
+        arm,
+        &Shown::new(program, scene, arm, seed, switch)?,
+    )
+}
+
+/// The takeover trial of `shown` with `model`.
+pub fn take_over(
+    program: &Program,
+    model: &Learned,
+    arm: &Arm,
+    shown: &Shown,
+) -> Result<TakeoverTrial, EvalError> {
     let horizon = program.controller.horizon;
-    let (shown, seen) = teacher_demonstration(program, scene, arm, seed)?;
-    let labels = hindsight(program, model, &seen)?;
+    let Shown {
+        scene,
+        demonstration,
+        seen,
+        switch,
+    } = shown;
+    let switch = *switch;
+    let labels = hindsight(program, model, seen)?;
     let hindsight = labels
         .iter()
         .copied()
-        .zip(shown.phases.iter().copied())
+        .zip(demonstration.phases.iter().copied())
         .collect();
     let (report, recognised) = if switch == 0 {
         (run_scene(program, model, scene, arm, horizon)?.report, None)
@@ -119,14 +170,14 @@ pub fn takeover_trial(
         let execution = execute(arm, scene.home(), &poses, program.spec.dt)?;
         (scene.check(&execution, arm), None)
     } else {
-        let situation = situation_of(&seen, switch);
+        let situation = situation_of(seen, switch);
         let reproduction = skill::reproduce(program, model, &situation, horizon)?;
         let poses = tool_poses(&program.spec.layout, &reproduction.states)?;
         let execution = execute(arm, scene.home(), &poses, program.spec.dt)?;
         let state = reproduction.plan.states[switch - 1];
         (
             scene.check(&execution, arm),
-            Some((state, shown.phases[switch - 1])),
+            Some((state, demonstration.phases[switch - 1])),
         )
     };
     Ok(TakeoverTrial {
@@ -137,33 +188,46 @@ pub fn takeover_trial(
     })
 }
 
-/// `trials` takeover trials in situations drawn inside `range`, each switching at a step
-/// drawn uniformly from 0 to the horizon, each from its own stream of `seed`, run in
-/// parallel. A trial that cannot be executed (the teacher's demonstration included) counts
-/// as a failure.
-pub fn takeover_rates(
+/// The shows of `trials` takeover trials in situations drawn inside `range`, each switching
+/// at a step drawn uniformly from 0 to the horizon, each from its own stream of `seed`, made
+/// in parallel. Drawn once, they serve every tying factor.
+pub fn shows(
     program: &Program,
-    model: &Learned,
     range: &TrialRange,
     trials: usize,
     seed: u64,
-    done_before: usize,
-    on_trial: &mut dyn FnMut(usize),
-) -> Result<TakeoverRates, EvalError> {
+) -> Vec<Result<Shown, EvalError>> {
     use rand::RngExt;
-    if model.hmm().is_none() {
-        return Err(RunError::Takeover(program.controller.reproduce.name()).into());
-    }
     let arm = Arm::baxter_right();
     let horizon = program.controller.horizon;
-    let results = parallel_trials(trials, done_before, on_trial, |index| {
+    parallel_trials(trials, 0, &mut |_| {}, |index| {
         let mut rng = trial_rng(seed ^ TAKEOVER, index);
         let scene = range.draw(&mut rng, false);
         let teacher_seed = rng.random::<u64>();
         let switch = rng.random_range(0..=horizon);
-        takeover_trial(program, model, &scene, &arm, teacher_seed, switch)
+        Shown::new(program, &scene, &arm, teacher_seed, switch)
+    })
+}
+
+/// The takeover trials of `shows` ([`shows`]) with `model`, run in parallel. A trial that
+/// cannot be executed (the teacher's demonstration included) counts as a failure.
+pub fn takeover_rates(
+    program: &Program,
+    model: &Learned,
+    shows: &[Result<Shown, EvalError>],
+    done_before: usize,
+    on_trial: &mut dyn FnMut(usize),
+) -> Result<TakeoverRates, EvalError> {
+    if model.hmm().is_none() {
+        return Err(RunError::Takeover(program.controller.reproduce.name()).into());
+    }
+    let arm = Arm::baxter_right();
+    let trials = shows.len();
+    let results = parallel_trials(trials, done_before, on_trial, |index| {
+        let shown = shows[index].as_ref().ok()?;
+        take_over(program, model, &arm, shown).ok()
     });
-    let done: Vec<&TakeoverTrial> = results.iter().filter_map(|r| r.as_ref().ok()).collect();
+    let done: Vec<&TakeoverTrial> = results.iter().flatten().collect();
     let stands_for = phase_of_states(model.states(), &done);
     let successes = done.iter().filter(|trial| trial.report.success()).count();
     let share = |hits: usize, of: usize| hits as f64 / of.max(1) as f64;

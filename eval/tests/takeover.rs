@@ -7,7 +7,7 @@ use std::path::Path;
 use taskc_compiler::{FsLoader, Lowered, compile_path};
 use taskc_eval::run_scene;
 use taskc_eval::scene_run::TrialRange;
-use taskc_eval::takeover::{TakeoverTrial, phase_of_states, takeover_rates, takeover_trial};
+use taskc_eval::takeover::{TakeoverTrial, phase_of_states, shows, takeover_rates, takeover_trial};
 use taskc_runtime::observations::Demonstration;
 use taskc_runtime::plan::Role;
 use taskc_runtime::skill::{self, Learned};
@@ -132,11 +132,54 @@ fn takeover_rates_do_not_depend_on_the_number_of_threads() {
             .build()
             .unwrap();
         pool.install(|| {
-            takeover_rates(&lowered.program, &model, &range, 12, 7, 0, &mut |_| {}).unwrap()
+            takeover_rates(
+                &lowered.program,
+                &model,
+                &shows(&lowered.program, &range, 12, 7),
+                0,
+                &mut |_| {},
+            )
+            .unwrap()
         })
     };
     let one = rates(1);
     assert_eq!(one, rates(2));
     assert!(one.success >= 0.9, "{one:?}");
     assert!(one.hindsight >= 0.8, "{one:?}");
+}
+
+/// Table I's rows share the takeover trials' teacher demonstrations across the tying
+/// factors: each row equals the one its tying factor gives alone.
+#[test]
+fn shared_teacher_demonstrations_give_each_alphas_own_rates() {
+    let (lowered, _) = valve_sim();
+    let trials = taskc_eval::Trials {
+        count: 6,
+        takeover: true,
+    };
+    let alphas = [0.0, 1.0];
+    let together = taskc_eval::evaluate(
+        &lowered.plan,
+        &lowered.program,
+        &lowered.demonstrations,
+        &alphas,
+        trials,
+    );
+    for (alpha, row) in together {
+        let alone = taskc_eval::evaluate_alpha(
+            &lowered.plan,
+            &lowered.program,
+            &lowered.demonstrations,
+            alpha,
+            trials,
+            &mut |_| {},
+        )
+        .unwrap();
+        let row = row.unwrap();
+        assert_eq!(row.success_takeover, alone.success_takeover, "{alpha}");
+        assert_eq!(row.takeover_recognition, alone.takeover_recognition);
+        assert_eq!(row.takeover_segmentation, alone.takeover_segmentation);
+        assert_eq!(row.takeover_hindsight, alone.takeover_hindsight);
+        assert!(row.success_takeover.is_some());
+    }
 }
