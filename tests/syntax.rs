@@ -86,7 +86,9 @@ fn spans_point_at_what_they_describe_in_both_syntaxes() {
 
 #[test]
 fn negative_zero_keeps_its_sign_through_fmt_and_conversion() {
-    let text = read("tasks/valve_sim.task").replace("q_reg = 2e-3", "q_reg = -0.0");
+    let source = read("tasks/valve_sim.task");
+    assert!(source.contains("q_reg = 2e-5"), "the task's q_reg changed");
+    let text = source.replace("q_reg = 2e-5", "q_reg = -0.0");
     let ast = parse_clean(&text, Syntax::Dsl);
     let original = plan_of("tasks/valve_sim.task", &text).expect("compiles");
     assert!(original.1.contains("-0.0"), "{}", original.1);

@@ -180,10 +180,11 @@ impl ValveScene {
         arm.forward(&self.home)
     }
 
-    /// The scripted demonstration: from home to a point before the handle, onto the
+    /// The teacher's demonstration: from home to a point before the handle, onto the
     /// handle, around the axis to the goal angle, away from the rim and home, each move
-    /// timed by the variation's factor and the grasp point moved by its noise. The approach
-    /// comes along the axis from the robot's side.
+    /// timed by the variation's factor, the grasp point and the points before and after it
+    /// moved by its offsets, with or without a stop at those points and within the turn.
+    /// The approach comes along the axis from the robot's side.
     ///
     /// The move from home to the point before the handle is made in joint space, as a
     /// robot's point-to-point moves are: the straight line between two configurations never
@@ -194,12 +195,8 @@ impl ValveScene {
         let approach = 0.08 * self.valve.axis;
         let before = offset(&grasp, approach + variation.before);
         let turn = self.goal_angle - self.initial_angle;
-        let valve = self.valve.clone();
-        let turned = rotate_about(&valve, &grasp, turn);
+        let turned = rotate_about(&self.valve, &grasp, turn);
         let after = offset(&turned, approach + self.pull_off(&turned, &variation.after));
-        let reach = arm
-            .solve(&before, &self.home, &IkSettings::default())?
-            .joints;
         // Home is a position: the hand goes back with the wrist as the turn left it, as the
         // recorded demonstrations do; unwinding a half turn on the way would leave the
         // direction of the unwinding to the reproduction's interpolation of quaternions.
@@ -208,66 +205,83 @@ impl ValveScene {
             orientation: after.orientation,
         };
         let timing = |i: usize, seconds: f64| seconds * variation.timing[i];
-        let [base, per_half_turn] = variation.turn_seconds;
-        let arc_seconds = timing(4, base + per_half_turn * turn.abs() / std::f64::consts::PI);
         let mut steps = vec![Step::new(0, Move::Joints(self.home, timing(0, 0.5)))];
-        if variation.stop_before_grasp {
-            steps.push(Step::new(1, Move::Joints(reach, timing(1, 4.0))));
-            steps.push(Step::new(
-                2,
-                Move::Path(Segment::line(before, grasp, timing(2, 2.0))),
-            ));
-        } else {
-            let at_grasp = arm.solve(&grasp, &reach, &IkSettings::default())?.joints;
-            let seconds = timing(1, 4.0) + timing(2, 2.0);
-            steps.push(Step::new(1, Move::Via(vec![reach, at_grasp], seconds)));
-        }
+        steps.extend(self.reach(arm, variation, &before, &grasp)?);
         steps.push(Step::new(
             3,
             Move::Path(Segment::hold(grasp, timing(3, 1.5))),
         ));
-        let arc = |from: f64, to: f64, seconds: f64| {
-            let (valve, grasp) = (valve.clone(), grasp);
-            let at = move |s: f64| rotate_about(&valve, &grasp, (from + s * (to - from)) * turn);
-            Move::Path(Segment {
-                duration: seconds,
-                at: Box::new(at),
-            })
-        };
-        match variation.turn_stop {
-            None => steps.push(Step::new(4, arc(0.0, 1.0, arc_seconds))),
-            Some((at, seconds)) => {
-                let paused = rotate_about(&valve, &grasp, at * turn);
-                steps.push(Step::new(4, arc(0.0, at, arc_seconds * at)));
-                steps.push(Step::new(4, Move::Path(Segment::hold(paused, seconds))));
-                steps.push(Step::new(4, arc(at, 1.0, arc_seconds * (1.0 - at))));
-            }
-        }
+        steps.extend(self.turn(variation, &grasp, turn));
         steps.push(Step::new(
             5,
             Move::Path(Segment::hold(turned, timing(5, 1.0))),
         ));
-        if variation.stop_after_release {
-            steps.push(Step::new(
-                6,
-                Move::Path(Segment::line(turned, after, timing(6, 2.0))),
-            ));
-            steps.push(Step::new(
-                7,
-                Move::Path(Segment::line(after, back, timing(7, 4.0))),
-            ));
-        } else {
-            let seconds = timing(6, 2.0) + timing(7, 4.0);
-            steps.push(Step::new(
-                6,
-                Move::Path(Segment::polyline(vec![turned, after, back], seconds)),
-            ));
-        }
+        steps.extend(retreat(variation, [turned, after, back]));
         steps.push(Step::new(
             8,
             Move::Path(Segment::hold(back, timing(8, 0.5))),
         ));
         Ok(steps)
+    }
+
+    /// From home to the point before the handle (in joint space) and onto the handle:
+    /// two moves with a stop between, or one through both.
+    fn reach(
+        &self,
+        arm: &Arm,
+        variation: &Variation,
+        before: &Pose,
+        grasp: &Pose,
+    ) -> Result<Vec<Step>, SimError> {
+        let timing = |i: usize, seconds: f64| seconds * variation.timing[i];
+        let reach = arm
+            .solve(before, &self.home, &IkSettings::default())?
+            .joints;
+        if variation.stop_before_grasp {
+            return Ok(vec![
+                Step::new(1, Move::Joints(reach, timing(1, 4.0))),
+                Step::new(
+                    2,
+                    Move::Path(Segment::line(*before, *grasp, timing(2, 2.0))),
+                ),
+            ]);
+        }
+        let at_grasp = arm.solve(grasp, &reach, &IkSettings::default())?.joints;
+        let seconds = timing(1, 4.0) + timing(2, 2.0);
+        Ok(vec![Step::new(
+            1,
+            Move::Via(vec![reach, at_grasp], seconds),
+        )])
+    }
+
+    /// The turn of the grasped handle about the axis by `turn`, in one move or with a stop
+    /// within it.
+    fn turn(&self, variation: &Variation, grasp: &Pose, turn: f64) -> Vec<Step> {
+        let [base, per_half_turn] = variation.turn_seconds;
+        let seconds =
+            variation.timing[4] * (base + per_half_turn * turn.abs() / std::f64::consts::PI);
+        let arc = |from: f64, to: f64, seconds: f64| {
+            let (valve, grasp) = (self.valve.clone(), *grasp);
+            let at = move |s: f64| rotate_about(&valve, &grasp, (from + s * (to - from)) * turn);
+            Step::new(
+                4,
+                Move::Path(Segment {
+                    duration: seconds,
+                    at: Box::new(at),
+                }),
+            )
+        };
+        match variation.turn_stop {
+            None => vec![arc(0.0, 1.0, seconds)],
+            Some((at, pause)) => {
+                let paused = rotate_about(&self.valve, grasp, at * turn);
+                vec![
+                    arc(0.0, at, seconds * at),
+                    Step::new(4, Move::Path(Segment::hold(paused, pause))),
+                    arc(at, 1.0, seconds * (1.0 - at)),
+                ]
+            }
+        }
     }
 
     /// The offset `by` of the point the tool pulls off the wheel to, kept to the axis and
@@ -483,6 +497,23 @@ impl Variation {
             orientation: quat::multiply(pose.orientation, noise),
         }
     }
+}
+
+/// Off the wheel from `turned` to `after` and home to `back`: two moves with a stop
+/// between, or one through both.
+fn retreat(variation: &Variation, [turned, after, back]: [Pose; 3]) -> Vec<Step> {
+    let timing = |i: usize, seconds: f64| seconds * variation.timing[i];
+    if variation.stop_after_release {
+        return vec![
+            Step::new(6, Move::Path(Segment::line(turned, after, timing(6, 2.0)))),
+            Step::new(7, Move::Path(Segment::line(after, back, timing(7, 4.0)))),
+        ];
+    }
+    let seconds = timing(6, 2.0) + timing(7, 4.0);
+    vec![Step::new(
+        6,
+        Move::Path(Segment::polyline(vec![turned, after, back], seconds)),
+    )]
 }
 
 /// `pose` turned with the wheel by `angle` about the valve's axis.
