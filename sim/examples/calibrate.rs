@@ -5,10 +5,9 @@
 
 use std::path::Path;
 
-use nalgebra::Vector3;
 use taskc_runtime::data::CsvTable;
 use taskc_runtime::quat;
-use taskc_sim::arm::{Arm, Pose};
+use taskc_sim::arm::Arm;
 use taskc_sim::calibration::{self, PHASES, Recording, Summary};
 use taskc_sim::style::Teacher;
 use taskc_sim::teacher::{demonstrate_valve, valve_angles, valve_variation};
@@ -64,27 +63,11 @@ fn recordings() -> Vec<(Recording, f64)> {
                 .join("../data/baxter_valve")
                 .join(format!("demo_{number}.csv"));
             let table = CsvTable::read(&path).expect("bundled recording");
-            let at = |row: &[f64], name: &str| row[table.column_index(name).expect("column")];
-            let pose = |row: &[f64], prefix: &str, q: &str| Pose {
-                position: Vector3::new(
-                    at(row, &format!("{prefix}x")),
-                    at(row, &format!("{prefix}y")),
-                    at(row, &format!("{prefix}z")),
-                ),
-                orientation: quat::normalize(
-                    ["w", "x", "y", "z"].map(|c| at(row, &format!("{q}{c}"))),
-                ),
-            };
-            let first = &table.rows[0];
-            let start_handle = pose(first, "valve_start.p.", "valve_start.q.");
-            let goal_handle = pose(first, "valve_goal.p.", "valve_goal.q.");
-            let turn = quat::angle_between(start_handle.orientation, goal_handle.orientation);
-            let recording = Recording {
-                poses: table.rows.iter().map(|row| pose(row, "", "q")).collect(),
-                start_handle,
-                goal_handle,
-                dt: 0.1,
-            };
+            let recording = Recording::from_table(&table, 0.1).expect("the valve's columns");
+            let turn = quat::angle_between(
+                recording.start_handle.orientation,
+                recording.goal_handle.orientation,
+            );
             (recording, turn)
         })
         .collect()

@@ -16,6 +16,8 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use taskc_runtime::quat;
 
+use taskc_runtime::data::CsvTable;
+
 use crate::arm::Pose;
 
 /// Slower than this (m/s) is a pause: 10 % of a demonstration's peak speed loses the slow
@@ -122,6 +124,38 @@ pub struct Recording {
     pub dt: f64,
 }
 
+impl Recording {
+    /// A demonstration file with the valve's columns (`x, y, z`, `qw .. qz`, the frames
+    /// `valve_start.*` and `valve_goal.*`), the handles read from its first row.
+    pub fn from_table(table: &CsvTable, dt: f64) -> Option<Recording> {
+        // The seven columns of a pose: the position's, then the quaternion's (w first).
+        let columns = |position: &str, orientation: &str| -> Option<Vec<usize>> {
+            let p = ["x", "y", "z"].map(|axis| format!("{position}{axis}"));
+            let q = ["w", "x", "y", "z"].map(|axis| format!("{orientation}{axis}"));
+            p.iter()
+                .chain(&q)
+                .map(|name| table.column_index(name).ok())
+                .collect()
+        };
+        let (tool, start, goal) = (
+            columns("", "q")?,
+            columns("valve_start.p.", "valve_start.q.")?,
+            columns("valve_goal.p.", "valve_goal.q.")?,
+        );
+        let pose = |row: &[f64], at: &[usize]| Pose {
+            position: Vector3::new(row[at[0]], row[at[1]], row[at[2]]),
+            orientation: quat::normalize([row[at[3]], row[at[4]], row[at[5]], row[at[6]]]),
+        };
+        let first = table.rows.first()?;
+        Some(Recording {
+            poses: table.rows.iter().map(|row| pose(row, &tool)).collect(),
+            start_handle: pose(first, &start),
+            goal_handle: pose(first, &goal),
+            dt,
+        })
+    }
+}
+
 /// What one demonstration shows.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Measurement {
@@ -158,29 +192,16 @@ pub fn measure(recording: &Recording) -> Option<Measurement> {
             .filter(|pause| phase.start <= pause.start && pause.end <= phase.end)
             .count()
     };
-    let local = |rows: &Range<usize>, frame: &Pose| -> Vector3<f64> {
-        let rotation = quat::rotation_matrix(frame.orientation).transpose();
-        let sum: Vector3<f64> = positions[rows.clone()]
-            .iter()
-            .map(|p| rotation * (p - frame.position))
-            .sum();
-        sum / rows.len().max(1) as f64
-    };
-    let grasp_rotation = {
-        let rows = found[2].clone();
-        let sum: Vector3<f64> = recording.poses[rows.clone()]
-            .iter()
-            .map(|pose| relative_rotation(&recording.start_handle, pose))
-            .sum();
-        sum / rows.len().max(1) as f64
-    };
     let held: Vec<usize> = found[2].clone().chain(found[4].clone()).collect();
     let (tremor, tremor_angle) = tremor(&recording.poses, &held);
     Some(Measurement {
         durations: found.clone().map(|phase| phase.len() as f64 * recording.dt),
-        grasp: local(&found[2], &recording.start_handle),
-        hold: local(&found[4], &recording.goal_handle),
-        grasp_rotation,
+        grasp: mean_position_in(&recording.poses[found[2].clone()], &recording.start_handle),
+        hold: mean_position_in(&recording.poses[found[4].clone()], &recording.goal_handle),
+        grasp_rotation: mean_rotation_in(
+            &recording.poses[found[2].clone()],
+            &recording.start_handle,
+        ),
         stops: [inside(&found[1]), inside(&found[3]), inside(&found[5])],
         tremor,
         tremor_angle,
@@ -267,6 +288,33 @@ pub fn line_fit(x: &[f64], y: &[f64]) -> (f64, f64, f64) {
         .sum::<f64>()
         / n;
     (a, b, residual.sqrt())
+}
+
+/// The mean position of `poses` seen from `frame` (in its axes, m); zero for none.
+pub fn mean_position_in<'a>(
+    poses: impl IntoIterator<Item = &'a Pose>,
+    frame: &Pose,
+) -> Vector3<f64> {
+    let rotation = quat::rotation_matrix(frame.orientation).transpose();
+    mean(
+        poses
+            .into_iter()
+            .map(|pose| rotation * (pose.position - frame.position)),
+    )
+}
+
+/// The mean rotation vector taking `frame`'s orientation to each of `poses`' (in `frame`,
+/// rad); zero for none.
+pub fn mean_rotation_in<'a>(
+    poses: impl IntoIterator<Item = &'a Pose>,
+    frame: &Pose,
+) -> Vector3<f64> {
+    mean(poses.into_iter().map(|pose| relative_rotation(frame, pose)))
+}
+
+fn mean(vectors: impl Iterator<Item = Vector3<f64>>) -> Vector3<f64> {
+    let (sum, count) = vectors.fold((Vector3::zeros(), 0usize), |(sum, n), v| (sum + v, n + 1));
+    sum / count.max(1) as f64
 }
 
 /// The rotation vector taking `frame`'s orientation to `pose`'s, in `frame` (rad).

@@ -62,7 +62,7 @@ impl Segment {
     /// neighbours, the progress spread by distance so that the tool does not stop at the
     /// poses between (a single pose stays there).
     pub fn polyline(poses: Vec<Pose>, duration: f64) -> Segment {
-        let lengths = cumulative(poses.iter().map(|pose| pose.position.as_slice().to_vec()));
+        let lengths = cumulative(&poses, |a, b| (a.position - b.position).norm());
         Segment {
             duration,
             at: Box::new(move |s| {
@@ -81,20 +81,16 @@ impl Segment {
     }
 }
 
-/// The distance from the first point along the polyline to each point (the first 0).
-pub fn cumulative(points: impl Iterator<Item = Vec<f64>>) -> Vec<f64> {
-    let mut out: Vec<f64> = Vec::new();
-    let mut previous: Option<Vec<f64>> = None;
-    for point in points {
-        let step = previous.as_ref().map_or(0.0, |p| {
-            p.iter()
-                .zip(&point)
-                .map(|(a, b)| (a - b) * (a - b))
-                .sum::<f64>()
-                .sqrt()
-        });
-        out.push(out.last().copied().unwrap_or(0.0) + step);
-        previous = Some(point);
+/// The distance from the first point along the polyline to each point (the first 0),
+/// `distance` measuring each piece.
+pub fn cumulative<T>(points: &[T], distance: impl Fn(&T, &T) -> f64) -> Vec<f64> {
+    let mut out = Vec::with_capacity(points.len());
+    let mut total = 0.0;
+    for (k, point) in points.iter().enumerate() {
+        if k > 0 {
+            total += distance(&points[k - 1], point);
+        }
+        out.push(total);
     }
     out
 }

@@ -135,7 +135,7 @@ fn through_joints(
 ) -> Joints {
     let mut corners = vec![*from];
     corners.extend_from_slice(targets);
-    let lengths = path::cumulative(corners.iter().map(|q| q.as_slice().to_vec()));
+    let lengths = path::cumulative(&corners, |a, b| (a - b).norm());
     let steps = (duration / TRACKING_STEP).round().max(1.0) as usize;
     let mut q = *from;
     for k in 1..=steps {

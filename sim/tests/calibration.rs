@@ -6,14 +6,7 @@ use std::path::Path;
 
 use nalgebra::Vector3;
 use taskc_runtime::data::CsvTable;
-use taskc_sim::calibration::phases;
-
-/// A demonstration's tool positions and the two handles' positions at its first row.
-struct Recording {
-    positions: Vec<Vector3<f64>>,
-    start: Vector3<f64>,
-    goal: Vector3<f64>,
-}
+use taskc_sim::calibration::{Recording, phases};
 
 fn recordings(folder: &str) -> Vec<Recording> {
     (1..=8)
@@ -23,17 +16,7 @@ fn recordings(folder: &str) -> Vec<Recording> {
                 .join(folder)
                 .join(format!("demo_{number}.csv"));
             let table = CsvTable::read(&path).expect("bundled demonstration");
-            let column = |name: &str| table.column_index(name).expect("column");
-            let point = |row: &[f64], prefix: &str| {
-                let at = |axis: &str| row[column(&format!("{prefix}{axis}"))];
-                Vector3::new(at("x"), at("y"), at("z"))
-            };
-            let first = &table.rows[0];
-            Recording {
-                positions: table.rows.iter().map(|row| point(row, "")).collect(),
-                start: point(first, "valve_start.p."),
-                goal: point(first, "valve_goal.p."),
-            }
+            Recording::from_table(&table, 0.1).expect("the valve's columns")
         })
         .collect()
 }
@@ -43,8 +26,9 @@ fn rows_of(folder: &str) -> Vec<[usize; 7]> {
     recordings(folder)
         .iter()
         .map(|demo| {
-            let found = phases(&demo.positions, &demo.start, &demo.goal, 0.1)
-                .expect("the phases are told apart");
+            let positions: Vec<Vector3<f64>> = demo.poses.iter().map(|p| p.position).collect();
+            let (start, goal) = (demo.start_handle.position, demo.goal_handle.position);
+            let found = phases(&positions, &start, &goal, 0.1).expect("the phases are told apart");
             found.map(|phase| phase.len())
         })
         .collect()

@@ -4,7 +4,6 @@
 //! Every human-like demonstration of both scenes passes the scene's check.
 
 use nalgebra::Vector3;
-use taskc_runtime::quat;
 use taskc_sim::arm::Arm;
 use taskc_sim::calibration::{self, Recording, Summary};
 use taskc_sim::execute::{TRACKING_STEP, execute};
@@ -123,34 +122,14 @@ fn the_human_teachers_grasp_and_jitter_are_the_ones_it_was_given() {
         let steps = scene.teacher_moves(&arm, &variation).unwrap();
         let performed = perform(&arm, &scene.home, &steps).unwrap();
         let handle = scene.frames()[0].pose;
-        let rotation = quat::rotation_matrix(handle.orientation).transpose();
-        let grasp: Vec<usize> = (0..performed.phases.len())
-            .filter(|&k| performed.phases[k] == 3)
-            .collect();
-        let n = grasp.len() as f64;
-        offsets.push(
-            grasp
-                .iter()
-                .map(|&k| rotation * (performed.poses[k].position - handle.position))
-                .sum::<Vector3<f64>>()
-                / n,
-        );
-        tilts.push(
-            grasp
-                .iter()
-                .map(|&k| {
-                    let q = quat::multiply(
-                        quat::conjugate(handle.orientation),
-                        performed.poses[k].orientation,
-                    );
-                    let q = if q[0] < 0.0 { q.map(|c| -c) } else { q };
-                    let [w, x, y, z] = q;
-                    nalgebra::UnitQuaternion::new_normalize(nalgebra::Quaternion::new(w, x, y, z))
-                        .scaled_axis()
-                })
-                .sum::<Vector3<f64>>()
-                / n,
-        );
+        let grasp = performed
+            .poses
+            .iter()
+            .zip(&performed.phases)
+            .filter(|&(_, &phase)| phase == 3)
+            .map(|(pose, _)| pose);
+        offsets.push(calibration::mean_position_in(grasp.clone(), &handle));
+        tilts.push(calibration::mean_rotation_in(grasp, &handle));
         // ... and the jitter as recorded, in the stays on the handle.
         let shown = demonstrate_valve(&arm, scene, &variation, 200).unwrap();
         let held: Vec<usize> = (0..200)
