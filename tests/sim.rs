@@ -124,7 +124,9 @@ fn eval_reports_success_inside_and_beyond_the_demonstrated_range() {
     let inside = row["success_inside"].as_f64().unwrap();
     let beyond = row["success_beyond"].as_f64().unwrap();
     assert!(inside >= 0.95, "{output}");
-    assert!((0.0..=1.0).contains(&beyond), "{output}");
+    // Up to 45 deg past either end of the demonstrated angles: the grasp still holds
+    // (EXPERIMENTS.md, "Beyond the range with the human-like teacher").
+    assert!(beyond >= 0.9, "{output}");
     let table = succeed(&[
         "eval",
         "tasks/valve_sim.task",
@@ -152,9 +154,9 @@ fn a_pick_and_place_skill_succeeds_in_unseen_situations() {
     let row = &value["rows"][0];
     let inside = row["success_inside"].as_f64().unwrap();
     assert!(inside >= 0.95, "{output}");
-    // Boxes up to 6 cm beyond the demonstrated heights: the skill still gets over most.
+    // Boxes up to 6 cm beyond the demonstrated heights: the skill still gets over them.
     let beyond = row["success_beyond"].as_f64().unwrap();
-    assert!(beyond >= 0.5, "{output}");
+    assert!(beyond >= 0.9, "{output}");
 }
 
 #[test]

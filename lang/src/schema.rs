@@ -268,7 +268,7 @@ const MODEL: &[Field] = &[
     field(
         "spread",
         Shape::Quantity,
-        "How far reproductions may go beyond the demonstrated situations: each frame's Gaussian of each state is widened, at reproduction only, by this many times the scatter of the state's per-demonstration means in that frame, so that a frame the demonstrations did not agree in stops pulling. Default 0 (as trained), at most 1e6.",
+        "How far reproductions may go beyond the demonstrated situations: each frame's Gaussian of each state is widened, at reproduction only, by this many times the scatter of the state's per-demonstration means in that frame, so that a frame the demonstrations did not agree in stops pulling; a frame that another frame predicts the state's positions better than in every direction is scaled down by how much worse it predicts, and the frame that alone holds a state is not widened by its own scatter. Default 0 (as trained), at most 1e6.",
     ),
     field(
         "em",

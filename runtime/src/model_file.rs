@@ -1066,7 +1066,22 @@ mod tests {
         let Learned::Hsmm(hsmm) = &mut skill.model else {
             unreachable!("trained as an HSMM")
         };
-        crate::spread::widen(&mut hsmm.hmm.emissions, &data(), 30.0).unwrap();
+        // The frames' maps only orient the frames' prediction errors; identity frames do.
+        let identity = crate::frames::FramePoses::Constant(crate::frames::Frame::identity());
+        let demonstrations: Vec<_> = (1..=3)
+            .map(|seed| crate::observations::Demonstration {
+                trajectory: crate::synthetic::latent_motion(40, 3, 2, seed),
+                frames: vec![identity.clone(), identity.clone()],
+            })
+            .collect();
+        crate::spread::widen(
+            &mut hsmm.hmm.emissions,
+            &data(),
+            &demonstrations,
+            &layout(),
+            30.0,
+        )
+        .unwrap();
         assert!(hsmm.hmm.emissions.frames[0].spread[0].amax() > 0.0);
         let widened = ModelFile::from_skill(TASK, &layout(), &frames(), &skill);
         let read = ModelFile::read(&widened.to_json(), TASK, &layout(), &frames()).unwrap();

@@ -145,7 +145,13 @@ pub fn train_with(
         })?;
     if plan.spec.temporal == Temporal::None {
         let mut mixture = mixture;
-        crate::spread::widen(&mut mixture, &data, plan.model.spread)?;
+        crate::spread::widen(
+            &mut mixture,
+            &data,
+            &training,
+            &plan.spec.layout,
+            plan.model.spread,
+        )?;
         return Ok(Skill {
             model: Learned::Mixture(mixture),
             mixture_report,
@@ -166,7 +172,13 @@ pub fn train_with(
             plan.model.d_max,
         )?),
     };
-    crate::spread::widen(model.emissions_mut(), &data, plan.model.spread)?;
+    crate::spread::widen(
+        model.emissions_mut(),
+        &data,
+        &training,
+        &plan.spec.layout,
+        plan.model.spread,
+    )?;
     Ok(Skill {
         model,
         mixture_report,

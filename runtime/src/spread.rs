@@ -15,13 +15,30 @@
 //! the state's responsibility and `m` the state's mean. A direction the demonstrations agree
 //! in keeps its precision; one they disagree in loses it as `s` grows. The trained
 //! covariances (and so the emissions, the likelihoods and Table I's training) are left as
-//! they are; the model file stores `s B` beside them.
+//! they are; the model file stores what is added beside them.
+//!
+//! `B` alone has two blind spots, which a person's demonstrations expose. It has at most
+//! N - 1 directions for N demonstrations, so a frame keeps the precision of its within-state
+//! scatter in every direction the few demonstrations happened not to span: four grasps on an
+//! arc span a flat piece of the positions and orientations, and a grasp beyond the arc
+//! leaves it. And it widens the one frame that does hold a state by that frame's own
+//! scatter, which for a person is the hand's variability (7 mm at the valve's handle), not
+//! the situations'. So the frames of each state are also weighed against each other in the
+//! world's coordinates ([`relevance`]): a frame that predicts where the demonstrations put
+//! the state no better than another frame in any direction is redundant, and its whole
+//! Gaussian is scaled by how much worse it predicts; the frame that all others are
+//! redundant to is widened only by its share of the scatter.
 
 use nalgebra::{DMatrix, DVector};
 
 use crate::error::TrainError;
 use crate::gmm::TpGmm;
-use crate::observations::Observations;
+use crate::layout::Layout;
+use crate::observations::{Demonstration, Observations};
+
+mod relevance;
+
+pub use relevance::{Standing, prediction_errors, relevance};
 
 /// `B_i^(j)` of every frame j (outer) and component i (inner), D x D: the scatter of the
 /// component's per-demonstration means, weighted by the responsibilities of Eq. 12 under
@@ -31,15 +48,23 @@ pub fn between_demonstrations(
     data: &Observations,
 ) -> Result<Vec<Vec<DMatrix<f64>>>, TrainError> {
     let (responsibilities, _) = model.responsibilities(data)?;
-    Ok(data
-        .frames()
+    Ok(scatters_of_means(data, &responsibilities))
+}
+
+/// [`scatter_of_means`] of every frame (outer) and component (inner) under
+/// `responsibilities` (K x N).
+fn scatters_of_means(
+    data: &Observations,
+    responsibilities: &DMatrix<f64>,
+) -> Vec<Vec<DMatrix<f64>>> {
+    data.frames()
         .iter()
         .map(|points| {
-            (0..model.components())
+            (0..responsibilities.nrows())
                 .map(|i| scatter_of_means(points, responsibilities.row(i).iter(), data.lengths()))
                 .collect()
         })
-        .collect())
+        .collect()
 }
 
 /// `sum_n w_n (m_n - m)(m_n - m)^T` for the points (D x N, demonstrations of `lengths` one
@@ -82,19 +107,58 @@ pub fn scatter_of_means<'a>(
 }
 
 /// Sets `model`'s spread to `spread` times the scatter of its per-demonstration means in
-/// `data` ([`between_demonstrations`]); with `spread = 0` it has none.
-pub fn widen(model: &mut TpGmm, data: &Observations, spread: f64) -> Result<(), TrainError> {
+/// `data` ([`between_demonstrations`]), weighed between the frames by how well each predicts
+/// the `demonstrations` (the training ones, in `data`'s order; [`relevance`]); with
+/// `spread = 0` it has none.
+pub fn widen(
+    model: &mut TpGmm,
+    data: &Observations,
+    demonstrations: &[Demonstration],
+    layout: &Layout,
+    spread: f64,
+) -> Result<(), TrainError> {
     if spread == 0.0 {
         for frame in &mut model.frames {
             frame.spread.clear();
         }
         return Ok(());
     }
-    let scatters = between_demonstrations(model, data)?;
-    for (frame, scatter) in model.frames.iter_mut().zip(scatters) {
-        frame.spread = scatter.into_iter().map(|b| b * spread).collect();
+    let (responsibilities, _) = model.responsibilities(data)?;
+    let scatters = scatters_of_means(data, &responsibilities);
+    let errors = prediction_errors(data, demonstrations, layout, model, &responsibilities);
+    let standings: Vec<Vec<Standing>> = (0..model.components())
+        .map(|i| relevance(&errors.iter().map(|per| &per[i]).collect::<Vec<_>>()))
+        .collect();
+    for (j, (frame, scatter)) in model.frames.iter_mut().zip(scatters).enumerate() {
+        frame.spread = scatter
+            .into_iter()
+            .enumerate()
+            .map(|(i, b)| widening(&frame.covariances[i], b, spread, standings[i][j]))
+            .collect();
     }
     Ok(())
+}
+
+/// What reproductions add to a frame's covariance `sigma` of a state with scatter `b`:
+/// `s B` for a frame that shares the state with others; `s r B` for the frame all others
+/// are redundant to, `r < 1` its prediction error's share of the next best frame's (the
+/// scatter of the one frame that holds a state is the teacher's, not the situations'); and
+/// for a redundant frame its widened Gaussian scaled by how much worse it predicts,
+/// `r (Sigma + s B) - Sigma`.
+fn widening(
+    sigma: &DMatrix<f64>,
+    scatter: DMatrix<f64>,
+    spread: f64,
+    standing: Standing,
+) -> DMatrix<f64> {
+    match standing {
+        Standing::Shared => scatter * spread,
+        Standing::Sole { ratio } => scatter * (spread * ratio.min(1.0)),
+        Standing::Redundant { ratio } => {
+            let ratio = ratio.max(1.0);
+            crate::gaussian::symmetrize(sigma * (ratio - 1.0) + scatter * (spread * ratio))
+        }
+    }
 }
 
 #[cfg(test)]
@@ -113,6 +177,26 @@ mod tests {
         let b = DVector::from_vec(vec![10.0 - 3.5, 3.0]);
         let expected = &a * a.transpose() * 0.75 + &b * b.transpose() * 0.25;
         assert!((scatter - expected).amax() < 1e-12);
+    }
+
+    /// A shared frame is widened by `s B`, the sole one by its share of it, and a
+    /// redundant one's widened Gaussian is scaled by its ratio (never narrowed).
+    #[test]
+    fn each_standing_widens_as_documented() {
+        let sigma = DMatrix::from_row_slice(2, 2, &[2.0, 0.5, 0.5, 1.0]);
+        let b = DMatrix::from_row_slice(2, 2, &[0.3, -0.1, -0.1, 0.2]);
+        let close = |a: DMatrix<f64>, e: DMatrix<f64>| assert!((a - e).amax() < 1e-12);
+        close(
+            widening(&sigma, b.clone(), 30.0, Standing::Shared),
+            &b * 30.0,
+        );
+        let sole = Standing::Sole { ratio: 0.01 };
+        close(widening(&sigma, b.clone(), 30.0, sole), &b * 0.3);
+        let redundant = Standing::Redundant { ratio: 40.0 };
+        let widened = widening(&sigma, b.clone(), 30.0, redundant) + &sigma;
+        close(widened, (&sigma + &b * 30.0) * 40.0);
+        let better = Standing::Redundant { ratio: 0.5 };
+        close(widening(&sigma, b.clone(), 30.0, better), &b * 30.0);
     }
 
     /// Demonstrations that agree leave nothing to widen; a single one neither.
