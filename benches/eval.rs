@@ -52,6 +52,44 @@ fn eval_valve(c: &mut Criterion) {
                 .expect("reproduction runs")
         })
     });
+    // A controller's loop: at every step the state is observed, the plan made again from
+    // the motion so far (as `run --takeover` does) and its first step applied. Each
+    // iteration runs the whole 200-step loop; per step is a 200th of it.
+    group.bench_function("valve, replanning loop (200 steps)", |b| {
+        b.iter(|| {
+            let start = skill::situation_of(demo, 1);
+            let mut replanner = skill::Replanner::new(&lowered.program, &trained, start, horizon)
+                .expect("the situation plans");
+            while replanner.observed() + 1 < horizon {
+                let reproduction = replanner.plan().expect("replanning runs");
+                let next = reproduction
+                    .states
+                    .column(replanner.observed())
+                    .into_owned();
+                replanner.observe(next).expect("a state of the layout");
+            }
+            replanner.observed()
+        })
+    });
+    // The same loop by a fresh reproduction per step, for comparison.
+    group.bench_function(
+        "valve, replanning loop by fresh reproductions (200 steps)",
+        |b| {
+            b.iter(|| {
+                let mut situation = skill::situation_of(demo, 1);
+                while situation.observed.len() + 1 < horizon {
+                    let reproduction =
+                        skill::reproduce(&lowered.program, &trained, &situation, horizon)
+                            .expect("reproduction runs");
+                    let next = situation.observed.len();
+                    situation
+                        .observed
+                        .push(reproduction.states.column(next).into_owned());
+                }
+                situation.observed.len()
+            })
+        },
+    );
     group.finish();
 }
 

@@ -4,7 +4,10 @@
 //!
 //! - one EM iteration at the valve size, P = 2, N = 800, D = 14, K = 7, alpha = 1, on the
 //!   real demonstrations 1-4 (<= 0.3 ms; plain NumPy 6.2 ms);
-//! - full training of the valve model, alpha = 1, to convergence (<= 10 ms; paper 9.78 s);
+//! - the mixture's EM alone on the valve data, alpha = 1, with the runtime's default
+//!   settings (`EmSettings::new(7)`: a k-means start, 51 iterations), not the task's: the
+//!   training the task file asks for (88 mixture iterations from a time-based start, then
+//!   Baum-Welch and the durations) is `benches/eval.rs`'s `valve, train alpha 1`;
 //! - one EM iteration at the whole-body size, N = 500, D = 94, K = 75, on synthetic motion
 //!   (`synthetic::latent_motion`, 6 synergies, seed 7): alpha = 0 (<= 24 ms; scikit-learn
 //!   48 ms) and alpha = 1 (<= 1.5 x the alpha = 0 time; NumPy 593 ms).
@@ -62,7 +65,7 @@ fn bench(c: &mut Criterion) {
         c.bench_function(&format!("em_iteration/valve_alpha1/{mode}"), |b| {
             b.iter(|| em_iteration(black_box(&valve), black_box(&model), &settings, 5).unwrap())
         });
-        c.bench_function(&format!("train/valve_alpha1/{mode}"), |b| {
+        c.bench_function(&format!("mixture_em_defaults/valve_alpha1/{mode}"), |b| {
             b.iter(|| train(black_box(&valve), &settings).unwrap())
         });
         for alpha in [0.0, 1.0] {

@@ -36,8 +36,10 @@ use nalgebra::{DMatrix, DMatrixView, DVector};
 
 use crate::caps::{MAX_D_MAX, MAX_PLANNING_VALUES, MAX_PLANNING_WORK};
 use crate::error::TrainError;
+use crate::frames::align_point;
 use crate::gaussian::{Gaussian, LN_2PI};
 use crate::hmm::Hmm;
+use crate::layout::Layout;
 use crate::observations::Observations;
 
 /// A state's duration model `N(d | mean, std^2)`, in steps.
@@ -561,6 +563,25 @@ pub fn log_emissions(components: &[Gaussian], x: &DVector<f64>) -> Vec<f64> {
         .collect()
 }
 
+/// [`log_emissions`] with `x`'s quaternions in the hemisphere of each component's mean: a
+/// recorded orientation and its negation are the same, and the density is that of the
+/// representative nearest the component, whichever hemisphere `x` was recorded in. So the
+/// emissions of a step do not depend on a reference orientation, and a forward variable
+/// can take them as they come (`skill::Replanner`).
+pub fn log_emissions_in(layout: &Layout, components: &[Gaussian], x: &DVector<f64>) -> Vec<f64> {
+    if layout.quaternions().next().is_none() {
+        return log_emissions(components, x);
+    }
+    components
+        .iter()
+        .map(|component| {
+            let mut near = x.clone();
+            align_point(layout, near.as_mut_slice(), component.mean.as_slice());
+            component.log_density(&near).unwrap_or(f64::NEG_INFINITY)
+        })
+        .collect()
+}
+
 /// Plans `horizon` steps from the observations `observed` (at least the current state):
 /// the forward variable takes their emissions, then runs on transitions and durations alone
 /// (Eqs. 15-16). With one observation this is the paper's reproduction from `xi_1`; with a
@@ -568,6 +589,7 @@ pub fn log_emissions(components: &[Gaussian], x: &DVector<f64>) -> Vec<f64> {
 /// from the operator's motion, and the rest of the plan follows. `horizon` counts every
 /// step, the observed ones included.
 pub fn plan(
+    layout: &Layout,
     hsmm: &Hsmm,
     components: &[Gaussian],
     observed: &[DVector<f64>],
@@ -578,7 +600,7 @@ pub fn plan(
     let mut states = Vec::with_capacity(horizon);
     for t in 0..horizon {
         match observed.get(t) {
-            Some(x) => forward.step(Some(&log_emissions(components, x))),
+            Some(x) => forward.step(Some(&log_emissions_in(layout, components, x))),
             None => forward.step(None),
         }
         let h = forward.occupancy();
@@ -593,6 +615,7 @@ pub fn plan(
 /// of the observed steps and none after, normalised at every step; the plan is the most
 /// probable state of each step. Self-transitions give each state a geometric duration.
 pub fn plan_hmm(
+    layout: &Layout,
     hmm: &Hmm,
     components: &[Gaussian],
     observed: &[DVector<f64>],
@@ -610,7 +633,7 @@ pub fn plan_hmm(
         }
         let predicted = alpha.clone();
         if let Some(x) = observed.get(t) {
-            let emissions = log_emissions(components, x);
+            let emissions = log_emissions_in(layout, components, x);
             let top = emissions.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             if top.is_finite() {
                 for (a, e) in alpha.iter_mut().zip(&emissions) {
@@ -1076,8 +1099,48 @@ mod tests {
 
 #[cfg(test)]
 mod hmm_plan_tests {
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
     use super::*;
     use crate::gmm::TpGmm;
+
+    /// A recorded orientation and its negation have the same emissions: each taken in the
+    /// hemisphere of the component's mean, which near the mean is the plain density.
+    #[test]
+    fn an_orientation_and_its_negation_are_equally_likely() {
+        let block = |name: &str, space| crate::layout::Block {
+            name: name.into(),
+            space,
+        };
+        let layout = Layout::new(
+            vec![
+                block("position", crate::layout::Space::Euclidean(3)),
+                block("orientation", crate::layout::Space::Quaternion),
+            ],
+            1,
+        )
+        .unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let components: Vec<Gaussian> = (0..3)
+            .map(|_| {
+                let mut mean = DVector::from_fn(14, |_, _| rng.random_range(-1.0..1.0));
+                let q = crate::quat::normalize(std::array::from_fn(|r| mean[3 + r]));
+                mean.rows_mut(3, 4).copy_from_slice(&q);
+                Gaussian::new(mean, crate::gaussian::tests::random_spd(14, &mut rng))
+            })
+            .collect();
+        let x = components[1].mean.clone() + DVector::from_element(14, 0.05);
+        let mut negated = x.clone();
+        for r in (3..7).chain(10..14) {
+            negated[r] = -negated[r];
+        }
+        let near = log_emissions_in(&layout, &components, &x);
+        assert_eq!(near, log_emissions_in(&layout, &components, &negated));
+        // Near the component it is the plain density; the negation's plain density is not.
+        assert_eq!(near[1], log_emissions(&components, &x)[1]);
+        assert!(log_emissions(&components, &negated)[1] < near[1] - 1.0);
+    }
 
     /// With one observed step, the HMM plan's occupancy is the normalised
     /// `(pi . e_1)^T A^(t-1)`: the closed form by matrix powers against the step-by-step
@@ -1099,7 +1162,15 @@ mod hmm_plan_tests {
             .map(|i| Gaussian::new(DVector::from_element(1, i as f64), DMatrix::identity(1, 1)))
             .collect();
         let x = DVector::from_element(1, 0.4);
-        let plan = plan_hmm(&hmm, &components, std::slice::from_ref(&x), 12);
+        let layout = Layout::new(
+            vec![crate::layout::Block {
+                name: "x".into(),
+                space: crate::layout::Space::Euclidean(1),
+            }],
+            0,
+        )
+        .unwrap();
+        let plan = plan_hmm(&layout, &hmm, &components, std::slice::from_ref(&x), 12);
         let first: Vec<f64> = (0..3)
             .map(|i| hmm.initial[i] * components[i].log_density(&x).unwrap().exp())
             .collect();

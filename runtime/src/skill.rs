@@ -26,6 +26,10 @@ use crate::observations::{Demonstration, Observations};
 use crate::plan::{Demonstrations, Program, Reproduce, Role, Solver, Temporal, TrainingPlan};
 use crate::pog::{self, PogError};
 
+mod replan;
+
+pub use replan::Replanner;
+
 /// A trained skill: what training learned and what it did.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Skill {
@@ -423,8 +427,12 @@ fn track_plan(
         })
         .collect();
     let plan = match model {
-        Learned::Hsmm(hsmm) => hsmm::plan(hsmm, adapted.at(0), &aligned_observations, horizon),
-        Learned::Hmm(hmm) => hsmm::plan_hmm(hmm, adapted.at(0), &aligned_observations, horizon),
+        Learned::Hsmm(hsmm) => {
+            hsmm::plan(layout, hsmm, adapted.at(0), &aligned_observations, horizon)
+        }
+        Learned::Hmm(hmm) => {
+            hsmm::plan_hmm(layout, hmm, adapted.at(0), &aligned_observations, horizon)
+        }
         Learned::Mixture(_) => return Err(PlanError::NoTemporalModel.into()),
     };
     // The reference from the last observed step on: targets are the planned states'

@@ -130,7 +130,7 @@ fn a_takeover_cut_inside_a_phase_continues_with_its_successors() {
     assert_eq!(state, 1);
     let lasted = lasted.unwrap();
     assert!((lasted - 12.0).abs() <= 1.0, "lasted {lasted}");
-    let reproduction = plan(&hsmm, &components, &observed, cut + 60);
+    let reproduction = plan(&layout, &hsmm, &components, &observed, cut + 60);
     let ahead = &reproduction.states[cut..];
     let runs = run_lengths(ahead, &[ahead.len()], 4);
     assert!(ahead.windows(2).all(|pair| pair[1] >= pair[0]), "{ahead:?}");
