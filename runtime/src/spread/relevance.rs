@@ -223,7 +223,7 @@ pub fn relevance(errors: &[&DMatrix<f64>]) -> Vec<Standing> {
         .collect();
     (0..frames)
         .map(|j| {
-            let ratio = traces[j] / traces[best_other(j)];
+            let ratio = floored_ratio(traces[j], traces[best_other(j)]);
             if redundant[j] {
                 Standing::Redundant { ratio }
             } else if (0..frames).filter(|&k| k != j).all(|k| redundant[k]) {
@@ -233,6 +233,18 @@ pub fn relevance(errors: &[&DMatrix<f64>]) -> Vec<Standing> {
             }
         })
         .collect()
+}
+
+/// `a / b` for two traces of E x E errors, each with the floor of [`worse_everywhere`]
+/// added, so that a frame that predicts perfectly makes the other's ratio large but finite
+/// (about `2 / FLOOR`), never infinite; 1 for two perfect frames.
+fn floored_ratio(a: f64, b: f64) -> f64 {
+    let floor = FLOOR * (a + b) / 2.0;
+    if floor > 0.0 && floor.is_finite() {
+        (a + floor) / (b + floor)
+    } else {
+        1.0
+    }
 }
 
 /// Whether `g` is at least [`REDUNDANT`] times `other` in every direction: the smallest
@@ -461,7 +473,27 @@ mod tests {
         let Standing::Redundant { ratio } = standings[1] else {
             panic!("{standings:?}")
         };
-        assert!((sole - 0.01).abs() < 1e-12 && (ratio - 100.0).abs() < 1e-9);
+        // The traces 6e-4 and 6e-2, each with the floor 1e-3 of their mean added.
+        let floor = 1e-3 * (6e-4 + 6e-2) / 2.0;
+        let expected = (6e-2 + floor) / (6e-4 + floor);
+        assert!((ratio - expected).abs() < 1e-9 && (sole - 1.0 / expected).abs() < 1e-12);
+    }
+
+    /// Against a frame that predicts a state perfectly the other is redundant by a large
+    /// but finite ratio, and the perfect frame's own widening is not zero by a division.
+    #[test]
+    fn a_perfect_frame_leaves_finite_ratios() {
+        let perfect = DMatrix::<f64>::zeros(3, 3);
+        let scattered = DMatrix::<f64>::identity(3, 3) * 1e-4;
+        let standings = relevance(&[&perfect, &scattered]);
+        let Standing::Redundant { ratio } = standings[1] else {
+            panic!("{standings:?}")
+        };
+        let Standing::Sole { ratio: sole } = standings[0] else {
+            panic!("{standings:?}")
+        };
+        assert!(ratio.is_finite() && (ratio - (1.0 + 5e-4) / 5e-4).abs() < 1e-6);
+        assert!(sole > 0.0 && (sole * ratio - 1.0).abs() < 1e-12);
     }
 
     /// Frames that each know one direction better (the object frame the height of a
@@ -479,13 +511,20 @@ mod tests {
         let best = DMatrix::<f64>::identity(2, 2);
         let (worse, worst) = (&best * 10.0, &best * 50.0);
         let standings = relevance(&[&worst, &best, &worse]);
-        assert!(
-            matches!(standings[0], Standing::Redundant { ratio } if (ratio - 50.0).abs() < 1e-9)
-        );
-        assert!(matches!(standings[1], Standing::Sole { ratio } if (ratio - 0.1).abs() < 1e-12));
-        assert!(
-            matches!(standings[2], Standing::Redundant { ratio } if (ratio - 10.0).abs() < 1e-9)
-        );
+        let floored = |a: f64, b: f64| (a + 1e-3 * (a + b) / 2.0) / (b + 1e-3 * (a + b) / 2.0);
+        let near = |x: f64, y: f64| (x - y).abs() < 1e-12 * y.max(1.0);
+        let Standing::Redundant { ratio } = standings[0] else {
+            panic!("{standings:?}")
+        };
+        assert!(near(ratio, floored(100.0, 2.0)), "{ratio}");
+        let Standing::Sole { ratio } = standings[1] else {
+            panic!("{standings:?}")
+        };
+        assert!(near(ratio, floored(2.0, 20.0)), "{ratio}");
+        let Standing::Redundant { ratio } = standings[2] else {
+            panic!("{standings:?}")
+        };
+        assert!(near(ratio, floored(20.0, 2.0)), "{ratio}");
     }
 
     /// The standings do not depend on how the world's axes are turned or on the unit of
