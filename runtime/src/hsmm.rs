@@ -596,14 +596,29 @@ pub fn plan(
     horizon: usize,
 ) -> StatePlan {
     let mut forward = Forward::new(hsmm);
-    let mut occupancy = DMatrix::zeros(hsmm.states(), horizon);
+    let so_far: Vec<Vec<f64>> = observed
+        .iter()
+        .take(horizon)
+        .map(|x| {
+            forward.step(Some(&log_emissions_in(layout, components, x)));
+            forward.occupancy().to_vec()
+        })
+        .collect();
+    plan_ahead(forward, &so_far, horizon)
+}
+
+/// The plan over `horizon` steps of a forward variable that has taken the steps whose
+/// occupancies are `so_far` (one per step): those steps as they were, then the forward
+/// variable continued without observations (Eq. 15). A control loop keeps the forward
+/// variable of the motion so far and plans from a copy of it (`skill::Replanner`).
+pub fn plan_ahead(mut forward: Forward, so_far: &[Vec<f64>], horizon: usize) -> StatePlan {
+    let mut occupancy = DMatrix::zeros(forward.k, horizon);
     let mut states = Vec::with_capacity(horizon);
     for t in 0..horizon {
-        match observed.get(t) {
-            Some(x) => forward.step(Some(&log_emissions_in(layout, components, x))),
-            None => forward.step(None),
+        if t >= so_far.len() {
+            forward.step(None);
         }
-        let h = forward.occupancy();
+        let h = so_far.get(t).map_or(forward.occupancy(), Vec::as_slice);
         states.push(argmax(h));
         occupancy.column_mut(t).copy_from_slice(h);
     }

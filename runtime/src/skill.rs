@@ -416,16 +416,7 @@ fn track_plan(
     horizon: usize,
 ) -> Result<Reproduction, RunError> {
     let layout = &program.spec.layout;
-    let observed = situation.observed.len();
-    let aligned_observations: Vec<DVector<f64>> = situation
-        .observed
-        .iter()
-        .map(|point| {
-            let mut point = point.clone();
-            align_point(layout, point.as_mut_slice(), &adapted.current);
-            point
-        })
-        .collect();
+    let aligned_observations = aligned_to(layout, &situation.observed, &adapted.current);
     let plan = match model {
         Learned::Hsmm(hsmm) => {
             hsmm::plan(layout, hsmm, adapted.at(0), &aligned_observations, horizon)
@@ -435,19 +426,43 @@ fn track_plan(
         }
         Learned::Mixture(_) => return Err(PlanError::NoTemporalModel.into()),
     };
-    // The reference from the last observed step on: targets are the planned states'
-    // components (at the step's frames when they move).
-    let (mut targets, sequence) = step_targets(&plan.states[observed - 1..], |t| {
-        adapted.at(observed - 1 + t)
-    });
+    track_planned(program, adapted, plan, &aligned_observations, horizon)
+}
+
+/// The observed points with their quaternions in the hemisphere of `current`'s.
+fn aligned_to(layout: &Layout, observed: &[DVector<f64>], current: &[f64]) -> Vec<DVector<f64>> {
+    observed
+        .iter()
+        .map(|point| {
+            let mut point = point.clone();
+            align_point(layout, point.as_mut_slice(), current);
+            point
+        })
+        .collect()
+}
+
+/// LQT on `plan` from the last of the `observed` points (aligned to `adapted`'s current
+/// state): the reference from the last observed step on is the planned states' components
+/// (at the step's frames when they move).
+fn track_planned(
+    program: &Program,
+    adapted: &Adapted,
+    plan: StatePlan,
+    observed: &[DVector<f64>],
+    horizon: usize,
+) -> Result<Reproduction, RunError> {
+    let layout = &program.spec.layout;
+    let steps = observed.len();
+    let (mut targets, sequence) =
+        step_targets(&plan.states[steps - 1..], |t| adapted.at(steps - 1 + t));
     chain_hemispheres(layout, &mut targets, &adapted.current);
-    let tracked = track(program, &targets, sequence, &aligned_observations, horizon)?;
+    let tracked = track(program, &targets, sequence, observed, horizon)?;
     Ok(Reproduction {
         states: tracked.states,
         plan,
         gains: tracked.gains,
         targets: tracked.targets,
-        observed,
+        observed: steps,
     })
 }
 

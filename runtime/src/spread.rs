@@ -41,18 +41,8 @@ mod relevance;
 pub use relevance::{Standing, prediction_errors, relevance};
 
 /// `B_i^(j)` of every frame j (outer) and component i (inner), D x D: the scatter of the
-/// component's per-demonstration means, weighted by the responsibilities of Eq. 12 under
-/// `model`.
-pub fn between_demonstrations(
-    model: &TpGmm,
-    data: &Observations,
-) -> Result<Vec<Vec<DMatrix<f64>>>, TrainError> {
-    let (responsibilities, _) = model.responsibilities(data)?;
-    Ok(scatters_of_means(data, &responsibilities))
-}
-
-/// [`scatter_of_means`] of every frame (outer) and component (inner) under
-/// `responsibilities` (K x N).
+/// component's per-demonstration means ([`scatter_of_means`]) under `responsibilities`
+/// (K x N, Eq. 12).
 fn scatters_of_means(
     data: &Observations,
     responsibilities: &DMatrix<f64>,
@@ -107,7 +97,7 @@ pub fn scatter_of_means<'a>(
 }
 
 /// Sets `model`'s spread to `spread` times the scatter of its per-demonstration means in
-/// `data` ([`between_demonstrations`]), weighed between the frames by how well each predicts
+/// `data` ([`scatters_of_means`]), weighed between the frames by how well each predicts
 /// the `demonstrations` (the training ones, in `data`'s order; [`relevance`]); with
 /// `spread = 0` it has none.
 pub fn widen(

@@ -9,11 +9,10 @@
 use nalgebra::DVector;
 
 use super::{
-    Adapted, Learned, Reproduction, RunError, Situation, chain_hemispheres, reproduce,
-    step_targets, track,
+    Adapted, Learned, Reproduction, RunError, Situation, aligned_to, reproduce, track_planned,
 };
-use crate::frames::{align_gaussian, align_point};
-use crate::hsmm::{self, Forward, Hsmm, StatePlan};
+use crate::frames::align_gaussian;
+use crate::hsmm::{self, Forward};
 use crate::plan::Program;
 
 /// A skill's reproduction in one situation, replanned after every observed state.
@@ -23,15 +22,13 @@ pub struct Replanner<'a> {
     situation: Situation,
     horizon: usize,
     /// With an HSMM: the components adapted once and the forward variable so far.
-    incremental: Option<Incremental<'a>>,
+    incremental: Option<Incremental>,
 }
 
-/// The forward variable over the observed steps and what it planned at each.
-struct Incremental<'a> {
-    hsmm: &'a Hsmm,
+/// The forward variable over the observed steps and its occupancy at each.
+struct Incremental {
     adapted: Adapted,
     forward: Forward,
-    states: Vec<usize>,
     occupancy: Vec<Vec<f64>>,
 }
 
@@ -51,10 +48,8 @@ impl<'a> Replanner<'a> {
                 let adapted =
                     Adapted::new(model.emissions(), &program.spec.layout, &situation, horizon)?;
                 let mut incremental = Incremental {
-                    hsmm,
                     forward: Forward::new(hsmm),
                     adapted,
-                    states: Vec::new(),
                     occupancy: Vec::new(),
                 };
                 for point in &situation.observed {
@@ -109,34 +104,17 @@ impl<'a> Replanner<'a> {
         let layout = &self.program.spec.layout;
         let current = self.situation.observed[self.observed() - 1].as_slice();
         let adapted = incremental.adapted.aligned_to(layout, current);
-        let plan = incremental.plan_ahead(self.horizon);
-        let observed = self.observed();
-        let aligned: Vec<DVector<f64>> = self
-            .situation
-            .observed
-            .iter()
-            .map(|point| {
-                let mut point = point.clone();
-                align_point(layout, point.as_mut_slice(), current);
-                point
-            })
-            .collect();
-        let (mut targets, sequence) = step_targets(&plan.states[observed - 1..], |t| {
-            adapted.at(observed - 1 + t)
-        });
-        chain_hemispheres(layout, &mut targets, current);
-        let tracked = track(self.program, &targets, sequence, &aligned, self.horizon)?;
-        Ok(Reproduction {
-            states: tracked.states,
-            plan,
-            gains: tracked.gains,
-            targets: tracked.targets,
-            observed,
-        })
+        let plan = hsmm::plan_ahead(
+            incremental.forward.clone(),
+            &incremental.occupancy,
+            self.horizon,
+        );
+        let aligned = aligned_to(layout, &self.situation.observed, current);
+        track_planned(self.program, &adapted, plan, &aligned, self.horizon)
     }
 }
 
-impl Incremental<'_> {
+impl Incremental {
     /// One observed step of the forward variable. The emissions do not depend on the
     /// hemisphere of the point or of the components (`hsmm::log_emissions_in`); as
     /// `reproduce` plans, the observed steps are weighed by the components at the frames'
@@ -144,31 +122,7 @@ impl Incremental<'_> {
     fn observe(&mut self, layout: &crate::layout::Layout, point: &DVector<f64>) {
         let emissions = hsmm::log_emissions_in(layout, self.adapted.at(0), point);
         self.forward.step(Some(&emissions));
-        self.record(self.forward.occupancy().to_vec());
-    }
-
-    fn record(&mut self, occupancy: Vec<f64>) {
-        self.states.push(hsmm::argmax(&occupancy));
-        self.occupancy.push(occupancy);
-    }
-
-    /// The plan over the horizon: the observed steps as they were, then the forward
-    /// variable continued without observations (Eq. 15).
-    fn plan_ahead(&self, horizon: usize) -> StatePlan {
-        let k = self.hsmm.states();
-        let mut forward = self.forward.clone();
-        let mut states = self.states.clone();
-        let mut occupancy = nalgebra::DMatrix::zeros(k, horizon);
-        for (t, h) in self.occupancy.iter().enumerate() {
-            occupancy.column_mut(t).copy_from_slice(h);
-        }
-        for t in self.occupancy.len()..horizon {
-            forward.step(None);
-            let h = forward.occupancy();
-            states.push(hsmm::argmax(h));
-            occupancy.column_mut(t).copy_from_slice(h);
-        }
-        StatePlan { states, occupancy }
+        self.occupancy.push(self.forward.occupancy().to_vec());
     }
 }
 
