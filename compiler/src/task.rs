@@ -12,7 +12,7 @@ use taskc_lang::Span;
 pub use taskc_runtime::frames::FrameKind;
 pub use taskc_runtime::layout::Space;
 pub use taskc_runtime::plan::{
-    BasisUpdate, FrameSource, Init, Reproduce, Solver, Temporal, Topology,
+    Acceleration, BasisUpdate, FrameSource, Init, Reproduce, Solver, Temporal, Topology,
 };
 
 use crate::source::FileId;
@@ -108,6 +108,7 @@ pub struct Model {
     pub min_iter: Option<usize>,
     pub max_iter: Option<usize>,
     pub tol: Option<f64>,
+    pub acceleration: Option<Acceleration>,
     pub b0: Option<f64>,
     pub update: Option<BasisUpdate>,
     pub sweeps: Option<usize>,

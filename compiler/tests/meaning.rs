@@ -4,7 +4,8 @@
 use std::path::Path;
 
 use taskc_compiler::task::{
-    BasisUpdate, ControlWeight, FrameSource, Init, LimitTarget, SceneKind, Solver, Space, Task,
+    Acceleration, BasisUpdate, ControlWeight, FrameSource, Init, LimitTarget, SceneKind, Solver,
+    Space, Task,
 };
 use taskc_compiler::{MemoryLoader, check_path};
 
@@ -219,6 +220,28 @@ fn one_mistake_gives_one_diagnostic() {
     let bad_space = BASE.replace("quat }", "quaternion }")
         + "controller { limits { orientation = { abs = 1 } } }\n";
     assert_eq!(codes(&bad_space), ["E0109"]);
+}
+
+/// The checker's names for EM's acceleration are the schema's options, and each means the
+/// runtime scheme of the same name; an unknown one is one error.
+#[test]
+fn every_acceleration_option_names_the_runtime_scheme() {
+    for name in taskc_lang::schema::ACCELERATION_OPTIONS {
+        let source = BASE.replace(
+            "model { k = 3 }",
+            &format!("model {{ k = 3\n em {{ acceleration = {name} }} }}"),
+        );
+        let acceleration: Acceleration = task(&source, "")
+            .model
+            .acceleration
+            .expect("an acceleration");
+        assert_eq!(acceleration.name(), *name);
+    }
+    let unknown = BASE.replace(
+        "model { k = 3 }",
+        "model { k = 3\n em { acceleration = anderson } }",
+    );
+    assert_eq!(codes(&unknown).len(), 1);
 }
 
 /// The checker's names for the semi-tied basis update are the schema's options, and each

@@ -59,6 +59,7 @@ pub const INIT_OPTIONS: &[&str] = &["kmeans", "kbins"];
 pub const TOPOLOGY_OPTIONS: &[&str] = &["left_right", "ergodic"];
 pub const TEMPORAL_OPTIONS: &[&str] = &["hsmm", "hmm", "none"];
 pub const UPDATE_OPTIONS: &[&str] = &["rows", "newton"];
+pub const ACCELERATION_OPTIONS: &[&str] = &["none", "squarem"];
 pub const REPRODUCE_OPTIONS: &[&str] = &["lqt", "gmr", "gmr_lqt"];
 pub const SOLVER_OPTIONS: &[&str] = &["riccati", "batch", "qp"];
 pub const FRAME_SOURCES: &[&str] = &["columns", "constant", "pose", "identity"];
@@ -304,6 +305,11 @@ const EM: &[Field] = &[
         "tol",
         Shape::Quantity,
         "EM and Baum-Welch stop when the objective (log-likelihood plus the regulariser's log-prior) per datapoint rises by less than this. Default 1e-4.",
+    ),
+    field(
+        "acceleration",
+        Shape::Choice(ACCELERATION_OPTIONS),
+        "How EM and Baum-Welch move between models: `none` (one M-step per E-step, the paper's; default) or `squarem` (near the optimum, an extrapolation along every two M-steps, kept only when it raises the objective: the same optimum in fewer iterations). Semi-tied blends (0 < alpha < 1) always take plain steps.",
     ),
 ];
 

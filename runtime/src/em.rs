@@ -2,12 +2,28 @@
 //! measure the model (E-step), stop by the rule of [`convergence`] or at `max_iter`, else
 //! re-estimate (M-step) and go on. Each caller supplies its E-step and M-step; the driver
 //! keeps the trace and says why it stopped, as argmin's solvers report a termination
-//! reason.
+//! reason. The driver either takes one M-step per E-step or accelerates with
+//! [`squarem`], as the settings say.
+
+pub mod squarem;
 
 use std::time::Instant;
 
 use crate::error::TrainError;
-use crate::plan::EmSettings;
+use crate::plan::{Acceleration, EmSettings};
+
+/// A model whose free parameters EM may extrapolate ([`squarem`]): the parameters as
+/// coordinates of a vector space, chosen so that points near EM's path are valid models
+/// (log priors, log variances).
+pub trait Extrapolate: Sized {
+    /// The coordinates, or `None` when this model cannot be extrapolated; EM then takes
+    /// plain steps from it.
+    fn coordinates(&self) -> Option<Vec<f64>>;
+
+    /// The model at `coordinates`, shaped like `self` in all else, or `None` when they
+    /// name no valid model (a singular basis, a prior that vanished).
+    fn at(&self, coordinates: &[f64]) -> Option<Self>;
+}
 
 /// What an E-step measured: the posterior the M-step needs, and the model's log-likelihood
 /// and objective per datapoint.
@@ -87,8 +103,10 @@ impl Termination {
 /// What training did.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrainingReport {
-    /// Average log-likelihood per datapoint of the parameters after each M-step, starting
-    /// with those of the initialisation.
+    /// Average log-likelihood per datapoint of each model EM kept, starting with the
+    /// initialisation: one after each M-step with plain steps; with SQUAREM, one after each
+    /// cycle's first M-step and one for the model the cycle ends with (its extrapolation,
+    /// or its second M-step).
     pub log_likelihood: Vec<f64>,
     /// The same with the regulariser's penalty (see [`crate::gmm::mstep`]): what EM increases.
     pub objective: Vec<f64>,
@@ -101,48 +119,89 @@ pub struct TrainingReport {
 /// EM from `start` (built since `started`): `expect` measures a model at an iteration,
 /// `maximise` re-estimates it from the posterior for the next iteration; `on_iteration`
 /// hears each measured objective. The model returned is the one last measured.
-pub fn run<M, P>(
+pub fn run<M: Extrapolate, P>(
     settings: &EmSettings,
     start: M,
     started: Instant,
+    expect: impl FnMut(&M, usize) -> Result<Measured<P>, TrainError>,
+    maximise: impl FnMut(&M, P, usize) -> Result<Step<M>, TrainError>,
+    on_iteration: &mut dyn FnMut(usize, f64),
+) -> Result<(M, TrainingReport), TrainError> {
+    let (model, trace) = match settings.acceleration {
+        Acceleration::None => plain(settings, start, expect, maximise, on_iteration)?,
+        Acceleration::Squarem => squarem::run(settings, start, expect, maximise, on_iteration)?,
+    };
+    Ok((model, trace.report(started)))
+}
+
+/// EM with one M-step after each E-step (Alg. 1).
+fn plain<M, P>(
+    settings: &EmSettings,
+    start: M,
     mut expect: impl FnMut(&M, usize) -> Result<Measured<P>, TrainError>,
     mut maximise: impl FnMut(&M, P, usize) -> Result<Step<M>, TrainError>,
     on_iteration: &mut dyn FnMut(usize, f64),
-) -> Result<(M, TrainingReport), TrainError> {
+) -> Result<(M, Trace), TrainError> {
     let mut model = start;
-    let mut log_likelihood = Vec::new();
-    let mut objective = Vec::new();
-    let mut termination = Termination::MaxIterations;
-    let mut iterations = 0;
+    let mut trace = Trace::default();
     loop {
-        let measured = expect(&model, iterations)?;
-        log_likelihood.push(measured.log_likelihood);
-        objective.push(measured.objective);
-        on_iteration(iterations, measured.objective);
-        if let Some(converged) = convergence(&objective, iterations, settings) {
-            termination = converged;
+        let measured = expect(&model, trace.iterations)?;
+        trace.record(&measured, on_iteration);
+        if let Some(converged) = convergence(&trace.objective, trace.iterations, settings) {
+            trace.termination = converged;
             break;
         }
-        if iterations == settings.max_iter {
+        if trace.iterations == settings.max_iter {
             break;
         }
-        match maximise(&model, measured.posterior, iterations + 1)? {
+        match maximise(&model, measured.posterior, trace.iterations + 1)? {
             Step::Next(next) => model = next,
             Step::Stop(reason) => {
-                termination = reason;
+                trace.termination = reason;
                 break;
             }
         }
-        iterations += 1;
+        trace.iterations += 1;
     }
-    let report = TrainingReport {
-        log_likelihood,
-        objective,
-        iterations,
-        termination,
-        seconds: started.elapsed().as_secs_f64(),
-    };
-    Ok((model, report))
+    Ok((model, trace))
+}
+
+/// What EM has done so far: the measurements of the models it kept, its M-steps, and why
+/// it stopped (`MaxIterations` until it stops for another reason).
+struct Trace {
+    log_likelihood: Vec<f64>,
+    objective: Vec<f64>,
+    iterations: usize,
+    termination: Termination,
+}
+
+impl Default for Trace {
+    fn default() -> Trace {
+        Trace {
+            log_likelihood: Vec::new(),
+            objective: Vec::new(),
+            iterations: 0,
+            termination: Termination::MaxIterations,
+        }
+    }
+}
+
+impl Trace {
+    fn record<P>(&mut self, measured: &Measured<P>, on_iteration: &mut dyn FnMut(usize, f64)) {
+        self.log_likelihood.push(measured.log_likelihood);
+        self.objective.push(measured.objective);
+        on_iteration(self.iterations, measured.objective);
+    }
+
+    fn report(self, started: Instant) -> TrainingReport {
+        TrainingReport {
+            log_likelihood: self.log_likelihood,
+            objective: self.objective,
+            iterations: self.iterations,
+            termination: self.termination,
+            seconds: started.elapsed().as_secs_f64(),
+        }
+    }
 }
 
 #[cfg(test)]

@@ -12,8 +12,9 @@ use std::time::Instant;
 
 use nalgebra::{DMatrix, DMatrixView};
 
-use crate::em::{self, Measured, Step, Termination, TrainingReport};
+use crate::em::{self, Extrapolate, Measured, Step, Termination, TrainingReport};
 use crate::error::TrainError;
+use crate::gmm::extrapolate::{Cursor, normalised_exp};
 use crate::gmm::{Evaluator, TpGmm, initial_model, m_step};
 use crate::observations::Observations;
 use crate::plan::{EmSettings, Topology};
@@ -25,6 +26,62 @@ pub struct Hmm {
     pub initial: Vec<f64>,
     /// `a_ij`, row i to column j; rows sum to 1.
     pub transitions: DMatrix<f64>,
+}
+
+/// The HMM's coordinates for EM's extrapolation ([`crate::em::squarem`]): the emissions,
+/// then the logs of the initial probabilities and transitions. A probability that is zero
+/// (the structure of a left-right model) stays zero.
+impl Extrapolate for Hmm {
+    fn coordinates(&self) -> Option<Vec<f64>> {
+        let mut out = self.emissions.coordinates()?;
+        let logs = |p: &f64| p.max(f64::MIN_POSITIVE).ln();
+        out.extend(self.initial.iter().map(logs));
+        out.extend(self.transitions.iter().map(logs));
+        Some(out)
+    }
+
+    fn at(&self, coordinates: &[f64]) -> Option<Hmm> {
+        let mut cursor = Cursor(coordinates);
+        let emissions = self.emissions.read(&mut cursor)?;
+        let initial = with_zeros_of(&self.initial, cursor.take(self.initial.len())?)?;
+        let k = self.transitions.nrows();
+        let logs = cursor.take(k * k)?;
+        let mut transitions = DMatrix::zeros(k, k);
+        for i in 0..k {
+            let shape: Vec<f64> = self.transitions.row(i).iter().copied().collect();
+            let row: Vec<f64> = (0..k).map(|j| logs[j * k + i]).collect();
+            let probabilities = with_zeros_of(&shape, &row)?;
+            transitions.row_mut(i).copy_from_slice(&probabilities);
+        }
+        cursor.0.is_empty().then_some(Hmm {
+            emissions,
+            initial,
+            transitions,
+        })
+    }
+}
+
+/// Probabilities from their logs where `shape` is positive, zero where it is zero.
+fn with_zeros_of(shape: &[f64], logs: &[f64]) -> Option<Vec<f64>> {
+    let positive: Vec<f64> = shape
+        .iter()
+        .zip(logs)
+        .filter(|(p, _)| **p > 0.0)
+        .map(|(_, log)| *log)
+        .collect();
+    let mut values = normalised_exp(&positive)?.into_iter();
+    Some(
+        shape
+            .iter()
+            .map(|&p| {
+                if p > 0.0 {
+                    values.next().unwrap_or(0.0)
+                } else {
+                    0.0
+                }
+            })
+            .collect(),
+    )
 }
 
 /// The initial state probabilities and transitions of a topology for K states and

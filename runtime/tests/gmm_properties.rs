@@ -11,7 +11,7 @@ use taskc_runtime::gaussian::{Gaussian, log_sum_exp};
 use taskc_runtime::gmm::{Evaluator, TpGmm, train};
 use taskc_runtime::layout::{Block, Layout, Space};
 use taskc_runtime::observations::{Demonstration, Observations};
-use taskc_runtime::plan::{BasisUpdate, EmSettings, Init};
+use taskc_runtime::plan::{Acceleration, BasisUpdate, EmSettings, Init};
 use taskc_runtime::quat;
 
 /// Three noisy clusters in D dimensions seen from two frames (the second a fixed offset of
@@ -49,13 +49,16 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
 
     #[test]
-    fn the_objective_never_decreases(seed in any::<u64>(), k in 1..5usize, dim in 1..5usize, tied in any::<bool>(), kbins in any::<bool>(), newton in any::<bool>()) {
+    fn the_objective_never_decreases(seed in any::<u64>(), k in 1..5usize, dim in 1..5usize, tied in any::<bool>(), kbins in any::<bool>(), newton in any::<bool>(), squarem in any::<bool>()) {
         let data = clusters(seed, dim);
         let mut settings = settings(k, if tied { 1.0 } else { 0.0 }, seed);
         settings.init = if kbins { Init::KBins } else { Init::KMeans };
         if newton {
             settings.update = BasisUpdate::Newton;
             settings.sweeps = BasisUpdate::Newton.default_sweeps();
+        }
+        if squarem {
+            settings.acceleration = Acceleration::Squarem;
         }
         let (_, report) = train(&data, &settings).unwrap();
         prop_assert!(non_decreasing(&report.objective), "{:?}", report.objective);

@@ -6,7 +6,7 @@ use taskc_runtime::caps;
 
 use crate::check::Place;
 use crate::check::values::{Checker, Dim};
-use crate::task::{BasisUpdate, Init, Model, Temporal, Topology};
+use crate::task::{Acceleration, BasisUpdate, Init, Model, Temporal, Topology};
 
 /// The largest covariance regulariser: a variance of 10^6 (a metre squared in millimetres)
 /// is more than any coordinate of a demonstration spreads, so a larger one erases what the
@@ -88,6 +88,10 @@ pub(crate) fn check(
         );
     }
     let tol = checker.optional(em, "tol", &mut ok, |c, e| c.positive(e, Dim::Plain));
+    let acceleration = checker.optional(em, "acceleration", &mut ok, |c, e| match c.name(e)? {
+        "squarem" => Some(Acceleration::Squarem),
+        _ => Some(Acceleration::None),
+    });
 
     let semi_tied = table.and_then(|table| table.table("semi_tied"));
     let b0 = checker.optional(semi_tied, "b0", &mut ok, |c, e| c.positive(e, Dim::Plain));
@@ -124,6 +128,7 @@ pub(crate) fn check(
         min_iter: min_iter.map(|v| v as usize),
         max_iter: max_iter.map(|v| v as usize),
         tol,
+        acceleration,
         b0,
         update,
         sweeps: sweeps.map(|v| v as usize),

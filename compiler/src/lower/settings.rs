@@ -78,6 +78,7 @@ pub fn model_plan(task: &Task, training_lengths: &[usize]) -> Result<ModelPlan, 
     set(&mut em.min_iter, m.min_iter);
     set(&mut em.max_iter, m.max_iter);
     set(&mut em.tol, m.tol);
+    set(&mut em.acceleration, m.acceleration);
     set(&mut em.b0, m.b0);
     set(&mut em.update, m.update);
     em.sweeps = m.sweeps.unwrap_or_else(|| em.update.default_sweeps());
@@ -459,6 +460,10 @@ pub fn defaults(
         format!("model.em.max_iter = {}", em.max_iter),
     );
     note(m.tol.is_none(), format!("model.em.tol = {:e}", em.tol));
+    note(
+        m.acceleration.is_none(),
+        format!("model.em.acceleration = {}", em.acceleration.name()),
+    );
     note(m.b0.is_none(), format!("model.semi_tied.b0 = {}", em.b0));
     note(
         m.update.is_none(),

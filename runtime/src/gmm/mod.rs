@@ -5,6 +5,7 @@
 //! With one frame this is the plain (semi-tied) GMM of Alg. 1.
 
 pub mod estep;
+pub(crate) mod extrapolate;
 pub mod mstep;
 pub mod semi_tied;
 

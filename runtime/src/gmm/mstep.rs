@@ -72,43 +72,32 @@ pub fn m_step_factored(
     let priors: Vec<f64> = weights.iter().map(|w| w / n as f64).collect();
     let frame_count = data.frame_count();
     let components_in_parallel = settings.parallel && frame_count == 1;
-    // Every frame's means and weighted, centred datapoints Y_i (D x m_i).
-    let centred: Vec<Vec<(DVector<f64>, DMatrix<f64>)>> = (0..frame_count)
-        .map(|j| {
-            map_indices(k, components_in_parallel, |i| {
-                centred_points(data.frame(j), gamma, i, &active[i], weights[i])
-            })
-        })
-        .collect();
     let ridge = settings.cov_reg;
-    // Up to DIRECT_DIM the dense factorisations are cheap and the datapoints are not kept.
+    let dim = data.frame(0).nrows();
+    // Full covariances of few datapoints each go to the E-step as factors.
     let factored = settings.alpha == 0.0
         && ridge > 0.0
-        && centred
-            .iter()
-            .flatten()
-            .all(|(_, y)| y.nrows() > DIRECT_DIM && y.ncols() * LOW_RANK <= y.nrows());
+        && dim > DIRECT_DIM
+        && active.iter().all(|points| points.len() * LOW_RANK <= dim);
     if factored {
+        // Every frame's means and weighted, centred datapoints Y_i (D x m_i).
+        let centred: Vec<Vec<(DVector<f64>, DMatrix<f64>)>> = (0..frame_count)
+            .map(|j| {
+                map_indices(k, components_in_parallel, |i| {
+                    centred_points(data.frame(j), gamma, i, &active[i], weights[i])
+                })
+            })
+            .collect();
         return Ok(factored_model(centred, priors, &weights, settings));
     }
     // Frames are independent given the responsibilities: each is one task when parallel.
     let frames: Vec<Result<FrameGaussians, TrainError>> =
         map_indices(frame_count, settings.parallel && frame_count > 1, |j| {
-            let scatters: Vec<Scatter> = map_indices(k, components_in_parallel, |i| {
-                let points = &centred[j][i].1;
-                let mut covariance = sample_covariance(points, weights[i]);
-                for d in 0..covariance.nrows() {
-                    covariance[(d, d)] += ridge;
-                }
-                Scatter {
-                    covariance,
-                    // Kept where Eq. 9 may be cheaper from them (see `semi_tied`).
-                    points: (points.nrows() > DIRECT_DIM).then(|| points.clone()),
-                    weight: weights[i],
-                    ridge,
-                }
-            });
-            let means = centred[j].iter().map(|(mean, _)| mean.clone()).collect();
+            let (means, scatters): (Vec<_>, Vec<_>) = map_indices(k, components_in_parallel, |i| {
+                scatter(data.frame(j), gamma, i, &active[i], weights[i], ridge)
+            })
+            .into_iter()
+            .unzip();
             tie(j, means, scatters, settings, previous, iteration)
         });
     let model = TpGmm {
@@ -304,6 +293,77 @@ fn centred_points(
         DVector::from_vec(mean),
         DMatrix::from_vec(dim, active.len(), rows),
     )
+}
+
+/// Component i's weighted mean (Eq. 8) in one frame and its [`Scatter`]: the regularised
+/// sample covariance, with the weighted, centred datapoints where Eq. 9 may be cheaper from
+/// them (above [`DIRECT_DIM`]). Below, the datapoints are centred in a buffer each thread
+/// reuses: a fresh one per component, freed at the end of every M-step, cost the valve's
+/// training a fifth of its time in page faults and zeroing.
+fn scatter(
+    x: &DMatrix<f64>,
+    gamma: &DMatrix<f64>,
+    i: usize,
+    active: &[usize],
+    weight: f64,
+    ridge: f64,
+) -> (DVector<f64>, Scatter) {
+    let dim = x.nrows();
+    let (mean, covariance, points) = if dim > DIRECT_DIM {
+        let (mean, points) = centred_points(x, gamma, i, active, weight);
+        let covariance = sample_covariance(&points, weight);
+        (mean, covariance, Some(points))
+    } else {
+        let (mean, covariance) = small_moments(x, gamma, i, active, weight);
+        (mean, covariance, None)
+    };
+    let mut covariance = covariance;
+    for d in 0..dim {
+        covariance[(d, d)] += ridge;
+    }
+    let scatter = Scatter {
+        covariance,
+        points,
+        weight,
+        ridge,
+    };
+    (mean, scatter)
+}
+
+thread_local! {
+    /// The rows [`small_moments`] centres its datapoints in.
+    static ROWS: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// The weighted mean and sample covariance of component i at a dimension up to
+/// [`DIRECT_DIM`], as [`centred_points`] and [`sample_covariance`] give them, without
+/// keeping the centred datapoints.
+fn small_moments(
+    x: &DMatrix<f64>,
+    gamma: &DMatrix<f64>,
+    i: usize,
+    active: &[usize],
+    weight: f64,
+) -> (DVector<f64>, DMatrix<f64>) {
+    let dim = x.nrows();
+    let k = gamma.nrows();
+    let (points, responsibilities) = (x.as_slice(), gamma.as_slice());
+    let mut mean = vec![0.0; dim];
+    let mut covariance = DMatrix::zeros(dim, dim);
+    ROWS.with_borrow_mut(|rows| {
+        let len = active.len() * dim;
+        if rows.len() < len {
+            rows.resize(len, 0.0);
+        }
+        let rows = &mut rows[..len];
+        let weighted = active.iter().map(|&t| (t, responsibilities[t * k + i]));
+        crate::kernels::dispatch_dim!(dim, D => crate::kernels::centred_rows::<D>(&mut mean, rows, points, weighted, weight),
+            _ => crate::kernels::centred_rows_any(&mut mean, rows, points, weighted, weight));
+        crate::kernels::dispatch_dim!(dim, D => crate::kernels::gram::<D>(covariance.as_mut_slice(), rows),
+            _ => crate::kernels::gram_any(covariance.as_mut_slice(), rows, dim));
+    });
+    covariance /= weight;
+    (DVector::from_vec(mean), covariance)
 }
 
 /// The sample covariance `Y Y^T / n` of Eq. 8 from the weighted, centred datapoints Y

@@ -4,8 +4,8 @@ use std::fmt;
 
 use crate::layout::{Layout, Space};
 use crate::plan::{
-    BasisUpdate, Bound, FramePlan, FrameSource, Program, Reproduce, Role, ScenePlan, Temporal,
-    TrainingPlan,
+    Acceleration, BasisUpdate, Bound, FramePlan, FrameSource, Program, Reproduce, Role, ScenePlan,
+    Temporal, TrainingPlan,
 };
 
 fn space_text(space: Space) -> String {
@@ -98,10 +98,14 @@ impl fmt::Display for TrainingPlan {
         )?;
         writeln!(
             f,
-            "    EM: {} to {} iterations, tolerance {:e}; B = {} I, {} per iteration",
+            "    EM: {} to {} iterations, tolerance {:e}{}; B = {} I, {} per iteration",
             em.min_iter,
             em.max_iter,
             em.tol,
+            match em.acceleration {
+                Acceleration::None => "",
+                Acceleration::Squarem => ", SQUAREM near the optimum",
+            },
             em.b0,
             match em.update {
                 BasisUpdate::Rows => format!("{} sweep(s) over its rows", em.sweeps),

@@ -20,7 +20,9 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 pub use controller::{Bound, ControllerPlan, Limits, Reproduce, Solver};
-pub use model::{ALPHA_RANGE, BasisUpdate, EmSettings, Init, ModelPlan, Temporal, Topology};
+pub use model::{
+    ALPHA_RANGE, Acceleration, BasisUpdate, EmSettings, Init, ModelPlan, Temporal, Topology,
+};
 pub use scene::ScenePlan;
 
 use nalgebra::{DMatrix, DVector};

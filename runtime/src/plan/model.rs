@@ -110,6 +110,30 @@ impl BasisUpdate {
     }
 }
 
+/// How EM moves from one model to the next. Both climb the same objective to the same
+/// optimum; they differ in how many E- and M-steps it takes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Acceleration {
+    /// One M-step after each E-step, as the paper and its code do.
+    #[default]
+    None,
+    /// SQUAREM (Varadhan & Roland 2008): after every two M-steps, a step along the squared
+    /// extrapolation of their path, kept only when it raises the objective (see
+    /// [`crate::em::squarem`]).
+    Squarem,
+}
+
+impl Acceleration {
+    /// The name a task file uses.
+    pub fn name(self) -> &'static str {
+        match self {
+            Acceleration::None => "none",
+            Acceleration::Squarem => "squarem",
+        }
+    }
+}
+
 /// The range of the tying factor alpha of Eq. 10, the one place it is written.
 pub const ALPHA_RANGE: std::ops::RangeInclusive<f64> = 0.0..=1.0;
 
@@ -136,6 +160,9 @@ pub struct EmSettings {
     pub update: BasisUpdate,
     /// Row-by-row sweeps over B (or quasi-Newton steps) per EM iteration.
     pub sweeps: usize,
+    /// How EM moves between models.
+    #[serde(default)]
+    pub acceleration: Acceleration,
     /// Spread the E-step and the M-step over the rayon pool. The results are bit-identical
     /// to a sequential run, so this is how training runs, not what it learns, and no plan
     /// carries it. It pays at the whole-body size (K = 75, D = 94: 9.5 -> 5.7 ms per
@@ -162,6 +189,7 @@ impl EmSettings {
             b0: 0.1,
             update: BasisUpdate::Rows,
             sweeps: BasisUpdate::Rows.default_sweeps(),
+            acceleration: Acceleration::None,
             parallel: false,
         }
     }
