@@ -15,9 +15,10 @@
 //! shrinks four-fold (not below 1) each time an extrapolation is refused: the authors'
 //! defaults (`step.max0 = 1`, `mstep = 4`).
 //!
-//! The stopping rule is [`convergence`] applied to the models each cycle ends with, so the
-//! tolerance bounds the objective's change over one cycle of two M-steps and an
-//! extrapolation. The iterations reported are the M-steps.
+//! Extrapolation waits until EM is near an optimum ([`NEAR`]); until then the path is
+//! plain EM's, bit for bit. The stopping rule is [`convergence`] on the trace of kept
+//! models, tested after every M-step as well as after every extrapolation, so a tolerance
+//! means what it means for plain EM. The iterations reported are the M-steps.
 
 use super::{Extrapolate, Measured, Step, Termination, Trace, convergence};
 use crate::error::TrainError;
@@ -27,7 +28,8 @@ use crate::plan::EmSettings;
 /// datapoint. Far from an optimum EM's path bends, and a step along its chord can leave for
 /// another optimum: on the valve demonstrations (alpha = 1) SQUAREM from the first
 /// iteration ends at an objective 0.85 higher than plain EM's. Gated at 1e-2 it converges
-/// to plain EM's own optimum on every bundled task we measured (EXPERIMENTS.md).
+/// to plain EM's own optimum on the valve (alpha 0 and 1), the pick-and-place and the
+/// simulated valve demonstrations (EXPERIMENTS.md).
 const NEAR: f64 = 1e-2;
 
 /// The longest extrapolation step at the start.
