@@ -232,7 +232,7 @@ def test_the_array_route_equals_the_task_file_route(model):
         seed=1,
         cov_reg=1e-4,
         topology="left_right",
-        em={"min_iter": 5, "max_iter": 100, "tol": 1e-5},
+        em={"min_iter": 5, "max_iter": 100, "tol": 1e-5, "acceleration": "squarem"},
         semi_tied={"b0": 0.1, "sweeps": 1},
         hsmm={"d_max": "100 steps", "duration_floor": "1 steps"},
         controller={"horizon": "200 steps", "r": 9, "q_reg": 2e-3, "solver": "riccati"},
