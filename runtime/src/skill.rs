@@ -385,16 +385,7 @@ impl Adapted {
         let current = situation.observed[situation.observed.len() - 1]
             .as_slice()
             .to_vec();
-        for set in &mut sets {
-            for gaussian in set.iter_mut() {
-                align_gaussian(
-                    layout,
-                    &mut gaussian.mean,
-                    &mut gaussian.covariance,
-                    &current,
-                );
-            }
-        }
+        align_sets(&mut sets, layout, &current);
         Ok(Adapted {
             sets,
             constant,
@@ -404,6 +395,18 @@ impl Adapted {
 
     fn at(&self, t: usize) -> &Vec<Gaussian> {
         &self.sets[if self.constant { 0 } else { t }]
+    }
+}
+
+/// Every component of `sets` brought to the hemisphere of `current`'s quaternions.
+fn align_sets(sets: &mut [Vec<Gaussian>], layout: &Layout, current: &[f64]) {
+    for gaussian in sets.iter_mut().flatten() {
+        align_gaussian(
+            layout,
+            &mut gaussian.mean,
+            &mut gaussian.covariance,
+            current,
+        );
     }
 }
 

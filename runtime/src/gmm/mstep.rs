@@ -282,17 +282,30 @@ fn centred_points(
     weight: f64,
 ) -> (DVector<f64>, DMatrix<f64>) {
     let dim = x.nrows();
-    let k = gamma.nrows();
-    let (points, responsibilities) = (x.as_slice(), gamma.as_slice());
     let mut mean = vec![0.0; dim];
     let mut rows = vec![0.0; active.len() * dim];
-    let weighted = active.iter().map(|&t| (t, responsibilities[t * k + i]));
-    crate::kernels::dispatch_dim!(dim, D => crate::kernels::centred_rows::<D>(&mut mean, &mut rows, points, weighted, weight),
-        _ => crate::kernels::centred_rows_any(&mut mean, &mut rows, points, weighted, weight));
+    centre_into(&mut mean, &mut rows, x, gamma, i, active, weight);
     (
         DVector::from_vec(mean),
         DMatrix::from_vec(dim, active.len(), rows),
     )
+}
+
+/// [`centred_points`] into `mean` (D values) and `rows` (D per active datapoint).
+fn centre_into(
+    mean: &mut [f64],
+    rows: &mut [f64],
+    x: &DMatrix<f64>,
+    gamma: &DMatrix<f64>,
+    i: usize,
+    active: &[usize],
+    weight: f64,
+) {
+    let k = gamma.nrows();
+    let (points, responsibilities) = (x.as_slice(), gamma.as_slice());
+    let weighted = active.iter().map(|&t| (t, responsibilities[t * k + i]));
+    crate::kernels::dispatch_dim!(mean.len(), D => crate::kernels::centred_rows::<D>(mean, rows, points, weighted, weight),
+        _ => crate::kernels::centred_rows_any(mean, rows, points, weighted, weight));
 }
 
 /// Component i's weighted mean (Eq. 8) in one frame and its [`Scatter`]: the regularised
@@ -309,7 +322,7 @@ fn scatter(
     ridge: f64,
 ) -> (DVector<f64>, Scatter) {
     let dim = x.nrows();
-    let (mean, covariance, points) = if dim > DIRECT_DIM {
+    let (mean, mut covariance, points) = if dim > DIRECT_DIM {
         let (mean, points) = centred_points(x, gamma, i, active, weight);
         let covariance = sample_covariance(&points, weight);
         (mean, covariance, Some(points))
@@ -317,7 +330,6 @@ fn scatter(
         let (mean, covariance) = small_moments(x, gamma, i, active, weight);
         (mean, covariance, None)
     };
-    let mut covariance = covariance;
     for d in 0..dim {
         covariance[(d, d)] += ridge;
     }
@@ -346,38 +358,37 @@ fn small_moments(
     weight: f64,
 ) -> (DVector<f64>, DMatrix<f64>) {
     let dim = x.nrows();
-    let k = gamma.nrows();
-    let (points, responsibilities) = (x.as_slice(), gamma.as_slice());
     let mut mean = vec![0.0; dim];
-    let mut covariance = DMatrix::zeros(dim, dim);
-    ROWS.with_borrow_mut(|rows| {
+    let covariance = ROWS.with_borrow_mut(|rows| {
         let len = active.len() * dim;
         if rows.len() < len {
             rows.resize(len, 0.0);
         }
         let rows = &mut rows[..len];
-        let weighted = active.iter().map(|&t| (t, responsibilities[t * k + i]));
-        crate::kernels::dispatch_dim!(dim, D => crate::kernels::centred_rows::<D>(&mut mean, rows, points, weighted, weight),
-            _ => crate::kernels::centred_rows_any(&mut mean, rows, points, weighted, weight));
-        crate::kernels::dispatch_dim!(dim, D => crate::kernels::gram::<D>(covariance.as_mut_slice(), rows),
-            _ => crate::kernels::gram_any(covariance.as_mut_slice(), rows, dim));
+        centre_into(&mut mean, rows, x, gamma, i, active, weight);
+        gram_over(rows, dim, weight)
     });
-    covariance /= weight;
     (DVector::from_vec(mean), covariance)
+}
+
+/// `Y Y^T / weight` of the rows `y` (D values per datapoint) by the Gram kernels, which
+/// mirror the lower triangle, so the result is symmetric as it stands.
+fn gram_over(y: &[f64], dim: usize, weight: f64) -> DMatrix<f64> {
+    let mut covariance = DMatrix::zeros(dim, dim);
+    crate::kernels::dispatch_dim!(dim, D => crate::kernels::gram::<D>(covariance.as_mut_slice(), y),
+        _ => crate::kernels::gram_any(covariance.as_mut_slice(), y, dim));
+    covariance /= weight;
+    covariance
 }
 
 /// The sample covariance `Y Y^T / n` of Eq. 8 from the weighted, centred datapoints Y
 /// (see [`centred_points`]), exactly symmetric.
 fn sample_covariance(points: &DMatrix<f64>, weight: f64) -> DMatrix<f64> {
     let dim = points.nrows();
-    let mut covariance = DMatrix::zeros(dim, dim);
     if dim <= DIRECT_DIM || points.ncols() <= FEW_POINTS {
-        // Both kernels mirror the lower triangle, so the result is symmetric as it stands.
-        crate::kernels::dispatch_dim!(dim, D => crate::kernels::gram::<D>(covariance.as_mut_slice(), points.as_slice()),
-            _ => crate::kernels::gram_any(covariance.as_mut_slice(), points.as_slice(), dim));
-        covariance /= weight;
-        return covariance;
+        return gram_over(points.as_slice(), dim, weight);
     }
+    let mut covariance = DMatrix::zeros(dim, dim);
     crate::dense::gemm(
         &mut covariance,
         1.0 / weight,

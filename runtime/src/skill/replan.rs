@@ -11,7 +11,6 @@ use nalgebra::DVector;
 use super::{
     Adapted, Learned, Reproduction, RunError, Situation, aligned_to, reproduce, track_planned,
 };
-use crate::frames::align_gaussian;
 use crate::hsmm::{self, Forward};
 use crate::plan::Program;
 
@@ -130,16 +129,7 @@ impl Adapted {
     /// The same components brought to the hemisphere of `current`'s quaternions.
     fn aligned_to(&self, layout: &crate::layout::Layout, current: &[f64]) -> Adapted {
         let mut sets = self.sets.clone();
-        for set in &mut sets {
-            for gaussian in set.iter_mut() {
-                align_gaussian(
-                    layout,
-                    &mut gaussian.mean,
-                    &mut gaussian.covariance,
-                    current,
-                );
-            }
-        }
+        super::align_sets(&mut sets, layout, current);
         Adapted {
             sets,
             constant: self.constant,
