@@ -12,6 +12,8 @@ mod pipeline;
 mod plot_cmd;
 mod progress;
 mod run_cmd;
+mod serve_cmd;
+mod sim_client;
 mod sim_cmd;
 mod sweep_cmd;
 mod train_cmd;
@@ -63,6 +65,9 @@ enum Command {
     Train(train_cmd::Options),
     /// Reproduce the skill in a situation and write the trajectory (CSV, standard output by default).
     Run(run_cmd::Options),
+    /// Serve the skill to a robot's control loop: JSON lines over standard input and output
+    /// or TCP, a command back for every state (docs/serve.md).
+    Serve(serve_cmd::Options),
     /// Table I: train for each tying factor and report train and test MSE.
     Eval {
         task: PathBuf,
@@ -116,6 +121,9 @@ enum SimCommand {
     /// Write the whole-body motion of two subjects dancing (time + 31 joints x 3, D = 94)
     /// into DIR as subject_1.csv and subject_2.csv.
     Dance(sim_cmd::DanceOptions),
+    /// Run the task's scene with the simulated arm as a client of `taskc serve`, the loop
+    /// closed through the server, and print the scene's success report.
+    Client(sim_client::ClientOptions),
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -154,6 +162,7 @@ fn main() -> ExitCode {
         } => pipeline_result(compile_cmd::run(&task, format, output.as_deref()), format),
         Command::Train(options) => pipeline_result(train_cmd::run(&options), options.format),
         Command::Run(options) => pipeline_result(run_cmd::run(&options), options.format),
+        Command::Serve(options) => pipeline_result(serve_cmd::run(&options), output::Format::Text),
         Command::Plot(options) => pipeline_result(plot_cmd::plot(&options), options.format),
         Command::Report(options) => pipeline_result(plot_cmd::report(&options), options.format),
         Command::Sim {
@@ -162,6 +171,9 @@ fn main() -> ExitCode {
         Command::Sim {
             command: SimCommand::Dance(options),
         } => pipeline_result(sim_cmd::dance(&options), options.format),
+        Command::Sim {
+            command: SimCommand::Client(options),
+        } => pipeline_result(sim_client::run(&options), options.format),
         Command::Eval {
             task,
             alphas,

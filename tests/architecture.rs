@@ -34,6 +34,7 @@ fn is_path(item: &str) -> bool {
         "runtime/",
         "sim/",
         "eval/",
+        "serve/",
         "tests/",
         "docs/",
         "fuzz/",

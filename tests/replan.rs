@@ -75,3 +75,58 @@ fn what_cannot_be_observed_is_refused() {
     assert_eq!(replanner.observed(), 2);
     assert!(replanner.plan().is_ok());
 }
+
+/// The frames' poses between the first step and the current one are never read: the
+/// observed steps are weighed by the first poses and tracking starts at the current step.
+/// A situation whose frames wander over those steps reproduces exactly as one whose frames
+/// hold still there, and one whose frames move after the current step does not.
+#[test]
+fn frames_between_the_first_and_the_current_step_are_not_read() {
+    use taskc_runtime::frames::{Frame, FramePoses, Pose};
+    let (lowered, model) = valve();
+    let demo = &lowered.demonstrations[&5];
+    let horizon = demo.trajectory.ncols();
+    let program = &lowered.program;
+    let observed = 40;
+    let held = skill::situation_of(demo, observed);
+    let first: Vec<Frame> = held
+        .frames
+        .iter()
+        .map(|poses| poses.at(0).clone())
+        .collect();
+    let elsewhere = |t: usize| -> Frame {
+        let pose = Pose::new(
+            [0.01 * t as f64, -0.02, 0.03 * (t % 3) as f64],
+            [1.0, 0.0, 0.0, 0.0],
+        );
+        Frame::new(pose.unwrap())
+    };
+    let wandering = |until: usize| -> Vec<FramePoses> {
+        first
+            .iter()
+            .map(|frame| {
+                FramePoses::Varying(
+                    (0..horizon)
+                        .map(|t| {
+                            if t > 0 && t < until {
+                                elsewhere(t)
+                            } else {
+                                frame.clone()
+                            }
+                        })
+                        .collect(),
+                )
+            })
+            .collect()
+    };
+    let reproduce = |frames: Vec<FramePoses>| {
+        let situation = skill::Situation {
+            frames,
+            observed: held.observed.clone(),
+        };
+        skill::reproduce(program, &model, &situation, horizon).unwrap()
+    };
+    let still = skill::reproduce(program, &model, &held, horizon).unwrap();
+    assert_eq!(reproduce(wandering(observed - 1)), still);
+    assert_ne!(reproduce(wandering(observed + 5)).states, still.states);
+}

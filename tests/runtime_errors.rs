@@ -114,6 +114,12 @@ fn sample(code: &str) -> Option<Box<dyn Coded>> {
         }),
         "E0416" => Box::new(RunError::Takeover("gmr")),
         "E0417" => Box::new(RunError::Regression(2)),
+        "E0418" => Box::new(RunError::NotFinite { step: 3, index: 1 }),
+        "E0419" => Box::new(RunError::Step {
+            step: 24,
+            first: 0,
+            last: 23,
+        }),
         "E0414" => Box::new(RunError::Lqt(LqtError::Solver(
             "maximum iterations reached".into(),
         ))),

@@ -11,6 +11,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod closed_loop;
 pub mod scene_run;
 pub mod sweep;
 pub mod table;

@@ -459,3 +459,68 @@ def test_the_array_route_passes_the_spread_to_the_plan():
         taskc.TPSemiTiedHSMM(3, spread=-1, layout=[("position", 3), ("orientation", "quat")],
                              frames={"valve_start": "pose", "valve_goal": "pose"}).fit(demos, frames)
     assert caught.value.code == "E0104" and "spread" in str(caught.value)
+
+
+def _fake_ros():
+    """Stand-ins for rclpy and std_msgs: the example runs without ROS."""
+    import types
+
+    class Node:
+        def __init__(self, name):
+            self.name, self.published, self.callbacks = name, [], {}
+
+        def create_publisher(self, kind, topic, depth):
+            node = self
+
+            class Publisher:
+                def publish(self, message):
+                    node.published.append((topic, message))
+
+            return Publisher()
+
+        def create_subscription(self, kind, topic, callback, depth):
+            self.callbacks[topic] = callback
+
+    class Float64MultiArray:
+        def __init__(self, data=()):
+            self.data = list(data)
+
+    rclpy = types.ModuleType("rclpy")
+    rclpy_node = types.ModuleType("rclpy.node")
+    rclpy_node.Node = Node
+    std_msgs = types.ModuleType("std_msgs")
+    std_msgs_msg = types.ModuleType("std_msgs.msg")
+    std_msgs_msg.Float64MultiArray = Float64MultiArray
+    return {"rclpy": rclpy, "rclpy.node": rclpy_node, "std_msgs": std_msgs, "std_msgs.msg": std_msgs_msg}
+
+
+def test_the_ros_node_example_serves_commands(tmp_path, monkeypatch):
+    """The README's rclpy-style node, on stand-ins for ROS, gets the commands a direct client
+    gets for the same states."""
+    from taskc.serve import ServeClient, ServeError
+
+    model = tmp_path / "valve.model.json"
+    subprocess.run([taskc_cli(), "train", str(ROOT / "tasks" / "valve.task"), "-o", str(model)], check=True, capture_output=True)
+    rows = list(csv.DictReader(open(ROOT / "data" / "baxter_valve" / "demo_5.csv")))
+    names = "x y z qw qx qy qz dx dy dz dqw dqx dqy dqz".split()
+    state = [float(rows[0][n]) for n in names]
+    frames = {f: {k: float(rows[0][f + "." + k]) for k in ["p.x", "p.y", "p.z", "q.w", "q.x", "q.y", "q.z"]} for f in ["valve_start", "valve_goal"]}
+    for name, module in _fake_ros().items():
+        monkeypatch.setitem(sys.modules, name, module)
+    monkeypatch.syspath_prepend(str(ROOT / "python" / "examples"))
+    import ros_node
+
+    direct = ServeClient.spawn(ROOT / "tasks" / "valve.task", model, taskc=taskc_cli())
+    served = ServeClient.spawn(ROOT / "tasks" / "valve.task", model, taskc=taskc_cli())
+    with direct, served:
+        assert direct.start(frames, state)["protocol"] == 1
+        served.start(frames, state)
+        node = ros_node.SkillNode(served)
+        for step in range(5):
+            node.callbacks["robot/state"](sys.modules["std_msgs.msg"].Float64MultiArray(data=state))
+            expected = direct.state(step, state)["reference"]
+            assert node.published[-1][1].data == expected
+            state = expected
+        with pytest.raises(ServeError) as error:
+            served.state(2, state)
+        assert error.value.code == "E0705"

@@ -572,14 +572,47 @@ pub fn log_emissions_in(layout: &Layout, components: &[Gaussian], x: &DVector<f6
     if layout.quaternions().next().is_none() {
         return log_emissions(components, x);
     }
-    components
-        .iter()
-        .map(|component| {
-            let mut near = x.clone();
-            align_point(layout, near.as_mut_slice(), component.mean.as_slice());
-            component.log_density(&near).unwrap_or(f64::NEG_INFINITY)
-        })
-        .collect()
+    Emissions::new(components).log_emissions_in(layout, x)
+}
+
+/// Adapted components factored once, for the emissions of many steps: what
+/// [`log_emissions_in`] computes, without a Cholesky factorisation per step and component.
+#[derive(Clone, Debug)]
+pub struct Emissions {
+    means: Vec<DVector<f64>>,
+    factors: Vec<Option<crate::gaussian::Factor>>,
+}
+
+impl Emissions {
+    pub fn new(components: &[Gaussian]) -> Emissions {
+        Emissions {
+            means: components.iter().map(|c| c.mean.clone()).collect(),
+            factors: components
+                .iter()
+                .map(|c| crate::gaussian::Factor::new(c.covariance.clone()))
+                .collect(),
+        }
+    }
+
+    /// [`log_emissions_in`] of `x`.
+    pub fn log_emissions_in(&self, layout: &Layout, x: &DVector<f64>) -> Vec<f64> {
+        let aligns = layout.quaternions().next().is_some();
+        self.means
+            .iter()
+            .zip(&self.factors)
+            .map(|(mean, factor)| {
+                let Some(factor) = factor else {
+                    return f64::NEG_INFINITY;
+                };
+                if !aligns {
+                    return factor.log_density(mean, x);
+                }
+                let mut near = x.clone();
+                align_point(layout, near.as_mut_slice(), mean.as_slice());
+                factor.log_density(mean, &near)
+            })
+            .collect()
+    }
 }
 
 /// Plans `horizon` steps from the observations `observed` (at least the current state):

@@ -26,8 +26,10 @@ use crate::observations::{Demonstration, Observations};
 use crate::plan::{Demonstrations, Program, Reproduce, Role, Solver, Temporal, TrainingPlan};
 use crate::pog::{self, PogError};
 
+mod command;
 mod replan;
 
+pub use command::Command;
 pub use replan::Replanner;
 
 /// A trained skill: what training learned and what it did.
@@ -204,6 +206,14 @@ pub enum RunError {
     Frames { model: usize, given: usize },
     #[error("a state has {found} values, but the layout has {expected}")]
     State { expected: usize, found: usize },
+    #[error("value {} of the state at step {step} is not a finite number", index + 1)]
+    NotFinite { step: usize, index: usize },
+    #[error("step {step} has no command: the reproduction commands steps {first} to {last}")]
+    Step {
+        step: usize,
+        first: usize,
+        last: usize,
+    },
     #[error(
         "the horizon ({horizon} steps) must be longer than the observed motion ({observed} steps)"
     )]
@@ -226,6 +236,21 @@ pub enum RunError {
         "the regression of component {0}'s outputs on the inputs failed: its input covariance is not positive definite"
     )]
     Regression(usize),
+}
+
+/// An observed state must be a datapoint of the layout, every value finite: a NaN would
+/// pass through the forward variable and the controller into every command.
+pub fn check_state(layout: &Layout, point: &DVector<f64>, step: usize) -> Result<(), RunError> {
+    if point.len() != layout.dim() {
+        return Err(RunError::State {
+            expected: layout.dim(),
+            found: point.len(),
+        });
+    }
+    match point.iter().position(|value| !value.is_finite()) {
+        Some(index) => Err(RunError::NotFinite { step, index }),
+        None => Ok(()),
+    }
 }
 
 /// A situation to reproduce the skill in: the frames' poses (one per step of the horizon
@@ -325,15 +350,8 @@ pub fn reproduce(
     if observed == 0 || horizon <= observed {
         return Err(RunError::Horizon { horizon, observed });
     }
-    if let Some(point) = situation
-        .observed
-        .iter()
-        .find(|point| point.len() != layout.dim())
-    {
-        return Err(RunError::State {
-            expected: layout.dim(),
-            found: point.len(),
-        });
+    for (step, point) in situation.observed.iter().enumerate() {
+        check_state(layout, point, step)?;
     }
     match program.controller.reproduce {
         Reproduce::Lqt => {
@@ -349,11 +367,14 @@ pub fn reproduce(
     }
 }
 
-/// The components adapted to the frames at each step (once, for frames that do not move),
-/// each brought to the hemisphere of the current state's quaternions.
+/// The components adapted to the frames at each step, each brought to the hemisphere of
+/// the current state's quaternions. Frames are adapted to once per pose they hold: once for
+/// frames that do not move, and once per change for frames that move now and then (an
+/// object moved during a served motion).
 struct Adapted {
     sets: Vec<Vec<Gaussian>>,
-    constant: bool,
+    /// The set of each step (empty: the one set serves every step).
+    steps: Vec<usize>,
     /// The current state: the last observed one.
     current: Vec<f64>,
 }
@@ -376,10 +397,26 @@ impl Adapted {
             .frames
             .iter()
             .all(|poses| matches!(poses, FramePoses::Constant(_)));
-        let mut sets = vec![pog::adapt(model, layout, &frames_at(0))?];
+        let mut held = frames_at(0);
+        let mut sets = vec![pog::adapt(model, layout, &held)?];
+        let mut steps = Vec::new();
+        // The steps after the first and before the current one are never read: the forward
+        // variable weighs the observed steps by the frames' first poses, and tracking starts
+        // at the current step. They are given the first step's set.
+        let now = situation.observed.len().saturating_sub(1);
         if !constant {
+            steps.push(0);
             for t in 1..horizon {
-                sets.push(pog::adapt(model, layout, &frames_at(t))?);
+                if t < now {
+                    steps.push(0);
+                    continue;
+                }
+                let frames = frames_at(t);
+                if frames != held {
+                    sets.push(pog::adapt(model, layout, &frames)?);
+                    held = frames;
+                }
+                steps.push(sets.len() - 1);
             }
         }
         let current = situation.observed[situation.observed.len() - 1]
@@ -388,13 +425,18 @@ impl Adapted {
         align_sets(&mut sets, layout, &current);
         Ok(Adapted {
             sets,
-            constant,
+            steps,
             current,
         })
     }
 
+    /// The index in `sets` of step `t`'s components.
+    fn set_of(&self, t: usize) -> usize {
+        self.steps.get(t).copied().unwrap_or(0)
+    }
+
     fn at(&self, t: usize) -> &Vec<Gaussian> {
-        &self.sets[if self.constant { 0 } else { t }]
+        &self.sets[self.set_of(t)]
     }
 }
 
@@ -641,8 +683,8 @@ impl Outputs {
     }
 }
 
-/// The regressions of a reproduction by GMR, and whether they are one for every step (the
-/// frames do not move) rather than one per step. A model of one frame that is the identity,
+/// The regressions of a reproduction by GMR (one per pose the frames hold) and the
+/// regression of each step. A model of one frame that is the identity,
 /// without quaternions to align, is regressed from its own components; otherwise from the
 /// components adapted to the frames (Eq. 14).
 fn regressions(
@@ -651,7 +693,7 @@ fn regressions(
     situation: &Situation,
     horizon: usize,
     tracking: bool,
-) -> Result<(Vec<Regression>, bool), RunError> {
+) -> Result<(Vec<Regression>, Vec<usize>), RunError> {
     let layout = &program.spec.layout;
     let (inputs, outputs) = program.spec.input_coordinates();
     if let [FramePoses::Constant(frame)] = situation.frames.as_slice()
@@ -668,7 +710,7 @@ fn regressions(
             &outputs,
         )
         .map_err(RunError::Regression)?;
-        return Ok((vec![regression], true));
+        return Ok((vec![regression], vec![0; horizon]));
     }
     let adapted = Adapted::new(model, layout, situation, horizon)?;
     let build = |set: &Vec<Gaussian>| {
@@ -680,7 +722,8 @@ fn regressions(
         prepare(&model.priors, set, &inputs, &outputs).map_err(RunError::Regression)
     };
     let regressions = adapted.sets.iter().map(build).collect::<Result<_, _>>()?;
-    Ok((regressions, adapted.constant))
+    let steps = (0..horizon).map(|t| adapted.set_of(t)).collect();
+    Ok((regressions, steps))
 }
 
 /// Gaussian mixture regression of the outputs on the inputs at every step (`gmr`), or LQT
@@ -697,7 +740,7 @@ fn regress_inputs(
     let first = &situation.observed[0];
     // Only a tracking controller needs the regression's covariance.
     let tracking = program.controller.reproduce == Reproduce::GmrLqt;
-    let (regressions, constant) = regressions(program, model, situation, horizon, tracking)?;
+    let (regressions, steps) = regressions(program, model, situation, horizon, tracking)?;
     let k = model.components();
     let mut occupancy = DMatrix::zeros(k, horizon);
     let mut states = Vec::with_capacity(horizon);
@@ -711,7 +754,7 @@ fn regress_inputs(
         for (value, &i) in x.iter_mut().zip(&inputs) {
             *value = first[i] + t as f64 * spec.dt;
         }
-        let regression = &regressions[if constant { 0 } else { t }];
+        let regression = &regressions[steps[t]];
         if tracking {
             let (gaussian, weights) = regression.at(&x);
             targets.push(gaussian);
@@ -865,6 +908,8 @@ impl Coded for RunError {
             RunError::Lqt(error) => error.code(),
             RunError::Frames { .. } => "E0401",
             RunError::State { .. } => "E0402",
+            RunError::NotFinite { .. } => "E0418",
+            RunError::Step { .. } => "E0419",
             RunError::Horizon { .. } => "E0403",
             RunError::QpUnavailable => "E0404",
             RunError::Temporal { .. } => "E0415",
@@ -880,7 +925,8 @@ impl Coded for RunError {
             RunError::Pog(error) => error.subject(),
             RunError::Lqt(error) => error.subject(),
             RunError::Frames { .. } => Subject::section("frame"),
-            RunError::State { .. } => Subject::section("state"),
+            RunError::State { .. } | RunError::NotFinite { .. } => Subject::section("state"),
+            RunError::Step { .. } => Subject::key("controller", "horizon"),
             RunError::Horizon { .. } => Subject::key("controller", "horizon"),
             RunError::QpUnavailable => Subject::key("controller", "solver"),
             RunError::Temporal { .. } => Subject::key("model", "temporal"),

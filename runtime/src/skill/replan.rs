@@ -11,6 +11,7 @@ use nalgebra::DVector;
 use super::{
     Adapted, Learned, Reproduction, RunError, Situation, aligned_to, reproduce, track_planned,
 };
+use crate::frames::FramePoses;
 use crate::hsmm::{self, Forward};
 use crate::plan::Program;
 
@@ -27,6 +28,8 @@ pub struct Replanner<'a> {
 /// The forward variable over the observed steps and its occupancy at each.
 struct Incremental {
     adapted: Adapted,
+    /// The components at the frames' first poses, factored, which weigh the observations.
+    emissions: hsmm::Emissions,
     forward: Forward,
     occupancy: Vec<Vec<f64>>,
 }
@@ -40,14 +43,25 @@ impl<'a> Replanner<'a> {
         situation: Situation,
         horizon: usize,
     ) -> Result<Replanner<'a>, RunError> {
+        Replanner::start(program, model, situation, horizon).map(|(replanner, _)| replanner)
+    }
+
+    /// A replanner, and the plan of its situation as it is (which checks it).
+    pub fn start(
+        program: &'a Program,
+        model: &'a Learned,
+        situation: Situation,
+        horizon: usize,
+    ) -> Result<(Replanner<'a>, Reproduction), RunError> {
         // The first plan checks the program, the model, the frames and the states.
-        reproduce(program, model, &situation, horizon)?;
+        let first = reproduce(program, model, &situation, horizon)?;
         let incremental = match model {
             Learned::Hsmm(hsmm) => {
                 let adapted =
                     Adapted::new(model.emissions(), &program.spec.layout, &situation, horizon)?;
                 let mut incremental = Incremental {
                     forward: Forward::new(hsmm),
+                    emissions: hsmm::Emissions::new(adapted.at(0)),
                     adapted,
                     occupancy: Vec::new(),
                 };
@@ -58,13 +72,50 @@ impl<'a> Replanner<'a> {
             }
             _ => None,
         };
-        Ok(Replanner {
+        let replanner = Replanner {
             program,
             model,
             situation,
             horizon,
             incremental,
-        })
+        };
+        Ok((replanner, first))
+    }
+
+    /// The horizon planned over.
+    pub fn horizon(&self) -> usize {
+        self.horizon
+    }
+
+    /// The situation so far: the frames and the observed motion.
+    pub fn situation(&self) -> &Situation {
+        &self.situation
+    }
+
+    /// New frames' poses (one per step of the horizon for frames that move), for the plans
+    /// from now on. The forward variable over the steps observed so far weighs them by the
+    /// frames' first poses; while those stay, it is kept, and only the components are
+    /// adapted again. New first poses start the replanner afresh.
+    pub fn set_frames(&mut self, frames: Vec<FramePoses>) -> Result<(), RunError> {
+        let first = |frames: &[FramePoses]| -> Vec<crate::frames::Frame> {
+            frames.iter().map(|poses| poses.at(0).clone()).collect()
+        };
+        let same_start = frames.len() == self.situation.frames.len()
+            && first(&frames) == first(&self.situation.frames);
+        let mut situation = self.situation.clone();
+        situation.frames = frames;
+        if !same_start || self.incremental.is_none() {
+            *self = Replanner::new(self.program, self.model, situation, self.horizon)?;
+            return Ok(());
+        }
+        let layout = &self.program.spec.layout;
+        let adapted = Adapted::new(self.model.emissions(), layout, &situation, self.horizon)?;
+        if let Some(incremental) = &mut self.incremental {
+            incremental.emissions = hsmm::Emissions::new(adapted.at(0));
+            incremental.adapted = adapted;
+        }
+        self.situation = situation;
+        Ok(())
     }
 
     /// The steps observed so far.
@@ -74,13 +125,7 @@ impl<'a> Replanner<'a> {
 
     /// Takes the next observed state (the layout's values and rates).
     pub fn observe(&mut self, state: DVector<f64>) -> Result<(), RunError> {
-        let dim = self.program.spec.layout.dim();
-        if state.len() != dim {
-            return Err(RunError::State {
-                expected: dim,
-                found: state.len(),
-            });
-        }
+        super::check_state(&self.program.spec.layout, &state, self.observed())?;
         if self.observed() + 1 >= self.horizon {
             return Err(RunError::Horizon {
                 horizon: self.horizon,
@@ -92,6 +137,27 @@ impl<'a> Replanner<'a> {
         }
         self.situation.observed.push(state);
         Ok(())
+    }
+
+    /// The rescaled forward variable at the last observed step (it sums to 1): the phase
+    /// the motion so far is in.
+    pub fn shares(&self) -> Result<Vec<f64>, RunError> {
+        let Some(incremental) = &self.incremental else {
+            let plan = self.plan()?.plan.shares();
+            return Ok(plan.column(self.observed() - 1).iter().copied().collect());
+        };
+        // As `StatePlan::shares` rescales a plan's occupancy.
+        let last = incremental.occupancy.last().map_or(&[][..], Vec::as_slice);
+        let kept: Vec<f64> = last
+            .iter()
+            .map(|&h| if h.is_finite() && h > 0.0 { h } else { 0.0 })
+            .collect();
+        let total: f64 = kept.iter().sum();
+        Ok(if total > 0.0 {
+            kept.iter().map(|h| h / total).collect()
+        } else {
+            kept
+        })
     }
 
     /// The plan from the motion so far and its tracking: what [`reproduce`] gives for the
@@ -119,7 +185,7 @@ impl Incremental {
     /// `reproduce` plans, the observed steps are weighed by the components at the frames'
     /// first poses.
     fn observe(&mut self, layout: &crate::layout::Layout, point: &DVector<f64>) {
-        let emissions = hsmm::log_emissions_in(layout, self.adapted.at(0), point);
+        let emissions = self.emissions.log_emissions_in(layout, point);
         self.forward.step(Some(&emissions));
         self.occupancy.push(self.forward.occupancy().to_vec());
     }
@@ -132,7 +198,7 @@ impl Adapted {
         super::align_sets(&mut sets, layout, current);
         Adapted {
             sets,
-            constant: self.constant,
+            steps: self.steps.clone(),
             current: current.to_vec(),
         }
     }
