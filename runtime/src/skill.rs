@@ -320,14 +320,14 @@ pub fn default_start(
     Ok(start)
 }
 
-/// Reproduces the skill for `situation` over `horizon` steps, as the program's
-/// `reproduce` says: LQT on the temporal model's plan, or regression on the inputs.
-pub fn reproduce(
+/// What [`reproduce`] checks before it plans: the program, the model's temporal model
+/// against the task's, the planning work of the horizon, the frames and the states.
+fn check_situation(
     program: &Program,
     model: &Learned,
     situation: &Situation,
     horizon: usize,
-) -> Result<Reproduction, RunError> {
+) -> Result<(), RunError> {
     program.check()?;
     if model.temporal() != program.spec.temporal {
         return Err(RunError::Temporal {
@@ -338,7 +338,6 @@ pub fn reproduce(
     if let Some(hsmm) = model.hsmm() {
         hsmm.check_planning(horizon)?;
     }
-    let layout = &program.spec.layout;
     let emissions = model.emissions();
     if situation.frames.len() != emissions.frames.len() {
         return Err(RunError::Frames {
@@ -351,8 +350,23 @@ pub fn reproduce(
         return Err(RunError::Horizon { horizon, observed });
     }
     for (step, point) in situation.observed.iter().enumerate() {
-        check_state(layout, point, step)?;
+        check_state(&program.spec.layout, point, step)?;
     }
+    Ok(())
+}
+
+/// Reproduces the skill for `situation` over `horizon` steps, as the program's
+/// `reproduce` says: LQT on the temporal model's plan, or regression on the inputs.
+pub fn reproduce(
+    program: &Program,
+    model: &Learned,
+    situation: &Situation,
+    horizon: usize,
+) -> Result<Reproduction, RunError> {
+    check_situation(program, model, situation, horizon)?;
+    let layout = &program.spec.layout;
+    let emissions = model.emissions();
+    let observed = situation.observed.len();
     match program.controller.reproduce {
         Reproduce::Lqt => {
             let adapted = Adapted::new(emissions, layout, situation, horizon)?;

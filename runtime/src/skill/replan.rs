@@ -9,11 +9,13 @@
 use nalgebra::DVector;
 
 use super::{
-    Adapted, Learned, Reproduction, RunError, Situation, aligned_to, reproduce, track_planned,
+    Adapted, Learned, Reproduction, RunError, Situation, aligned_to, check_situation, reproduce,
+    track_planned,
 };
 use crate::frames::FramePoses;
 use crate::hsmm::{self, Forward};
 use crate::plan::Program;
+use crate::plan::Reproduce;
 
 /// A skill's reproduction in one situation, replanned after every observed state.
 pub struct Replanner<'a> {
@@ -53,10 +55,9 @@ impl<'a> Replanner<'a> {
         situation: Situation,
         horizon: usize,
     ) -> Result<(Replanner<'a>, Reproduction), RunError> {
-        // The first plan checks the program, the model, the frames and the states.
-        let first = reproduce(program, model, &situation, horizon)?;
-        let incremental = match model {
-            Learned::Hsmm(hsmm) => {
+        let incremental = match (model, program.controller.reproduce) {
+            (Learned::Hsmm(hsmm), Reproduce::Lqt) => {
+                check_situation(program, model, &situation, horizon)?;
                 let adapted =
                     Adapted::new(model.emissions(), &program.spec.layout, &situation, horizon)?;
                 let mut incremental = Incremental {
@@ -79,6 +80,8 @@ impl<'a> Replanner<'a> {
             horizon,
             incremental,
         };
+        // The first plan: `reproduce`'s, which also checks what the replanner does not use.
+        let first = replanner.plan()?;
         Ok((replanner, first))
     }
 
