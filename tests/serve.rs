@@ -415,8 +415,8 @@ mod in_process {
             json!({"type": "state", "step": 30, "state": state, "frames": {"valve_goal": frames["valve_goal"]}}),
         );
         assert!(same.get("replanned").is_none(), "{same}");
+        motion.push(state);
         let state = numbers(&same["reference"]);
-        motion.push(numbers(&json!(state)));
         let mut goal = frames["valve_goal"].clone();
         goal["p.x"] = json!(goal["p.x"].as_f64().unwrap() + 0.05);
         let moved = send(
@@ -424,7 +424,7 @@ mod in_process {
             json!({"type": "state", "step": 31, "state": state, "frames": {"valve_goal": goal}}),
         );
         assert_eq!(moved["replanned"], "frames", "{moved}");
-        motion.push(DVector::from_vec(state.clone()).iter().copied().collect());
+        motion.push(state.clone());
 
         let old = super::frames_of(&service, &frames);
         let mut new_frames = frames.clone();
@@ -460,6 +460,82 @@ mod in_process {
         let difference = super::largest_difference(&numbers(&moved["command"]), &expected);
         assert!(difference < 1e-12, "{difference}");
         assert_ne!(numbers(&same["command"]).len(), 0);
+    }
+
+    /// A frame moved at step 20, moved on at 21 and back at 25 gives, at each of those
+    /// steps, the command of a fresh reproduction with its poses piece by piece.
+    #[test]
+    fn a_frame_moved_again_and_back_replans_with_every_pose_it_held() {
+        let service = service();
+        let mut session = Session::new(&service);
+        let frames = valve_frames(5);
+        let started = send(
+            &mut session,
+            json!({"type": "start", "frames": frames, "state": start_state()}),
+        );
+        let horizon = started["horizon"].as_u64().unwrap() as usize;
+        let (mut motion, mut state) = run_to(&mut session, start_state(), 0, 20);
+        let goal_at = |dx: f64| {
+            let mut goal = frames["valve_goal"].clone();
+            goal["p.x"] = json!(goal["p.x"].as_f64().unwrap() + dx);
+            goal
+        };
+        // (step, the goal's offset from then on)
+        let moves = [(20, 0.05), (21, -0.03), (25, 0.0)];
+        // The goal's offset at step t as known at step `now`.
+        let offset_at = |t: usize, now: usize| {
+            moves
+                .iter()
+                .rev()
+                .find(|(from, _)| *from <= t.min(now))
+                .map_or(0.0, |(_, dx)| *dx)
+        };
+        for step in 20..26 {
+            let mut message = json!({"type": "state", "step": step, "state": state});
+            let moved = moves.iter().any(|(from, _)| *from == step);
+            if moved {
+                message["frames"] = json!({"valve_goal": goal_at(offset_at(step, step))});
+            }
+            let reply = send(&mut session, message);
+            assert_eq!(reply["type"], "command", "{reply}");
+            motion.push(state.clone());
+            if moved {
+                assert_eq!(reply["replanned"], "frames", "{reply}");
+                let poses = |dx: f64| {
+                    let mut moved = frames.clone();
+                    moved["valve_goal"] = goal_at(dx);
+                    super::frames_of(&service, &moved)
+                };
+                let situation = Situation {
+                    frames: (0..2)
+                        .map(|i| {
+                            FramePoses::Varying(
+                                (0..horizon)
+                                    .map(|t| poses(offset_at(t, step))[i].clone())
+                                    .collect(),
+                            )
+                        })
+                        .collect(),
+                    observed: motion
+                        .iter()
+                        .map(|s| DVector::from_vec(s.clone()))
+                        .collect(),
+                };
+                let fresh = skill::reproduce(&service.program, &service.model, &situation, horizon)
+                    .unwrap();
+                let expected: Vec<f64> = fresh
+                    .command(&service.program, step, &DVector::from_vec(state.clone()))
+                    .unwrap()
+                    .control
+                    .unwrap()
+                    .iter()
+                    .copied()
+                    .collect();
+                let difference = super::largest_difference(&numbers(&reply["command"]), &expected);
+                assert!(difference < 1e-12, "step {step}: {difference}");
+            }
+            state = numbers(&reply["reference"]);
+        }
     }
 
     /// After ten steps without a state, the motion is planned again from the state the

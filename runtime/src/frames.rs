@@ -14,6 +14,8 @@
 //! the pose kinds R and E are orthogonal, so `A^-1 = A^T`, which is what `to_local` applies
 //! block by block; an affine frame keeps its inverse.
 
+use std::sync::Arc;
+
 use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, Matrix4, Vector2, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -273,7 +275,9 @@ pub fn condition_number(a: &DMatrix<f64>) -> f64 {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Frame {
     transform: Transform,
-    acts_on: Option<Vec<usize>>,
+    /// Shared: a frame is copied once per step of a moving frame's poses, and the copies
+    /// should not each allocate.
+    acts_on: Option<Arc<[usize]>>,
     rotation: Matrix3<f64>,
     quat_matrix: Matrix4<f64>,
     rotation2: Matrix2<f64>,
@@ -304,7 +308,7 @@ impl Frame {
         };
         Frame {
             transform,
-            acts_on,
+            acts_on: acts_on.map(Arc::from),
             rotation,
             quat_matrix,
             rotation2,

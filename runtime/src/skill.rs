@@ -425,10 +425,15 @@ impl Adapted {
                     steps.push(0);
                     continue;
                 }
-                let frames = frames_at(t);
-                if frames != held {
-                    sets.push(pog::adapt(model, layout, &frames)?);
-                    held = frames;
+                // Compared in place: a clone per step would cost more than the comparison.
+                let same = situation
+                    .frames
+                    .iter()
+                    .zip(&held)
+                    .all(|(poses, frame)| poses.at(t) == frame);
+                if !same {
+                    held = frames_at(t);
+                    sets.push(pog::adapt(model, layout, &held)?);
                 }
                 steps.push(sets.len() - 1);
             }

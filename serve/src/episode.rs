@@ -188,23 +188,32 @@ impl<'a> Episode<'a> {
         step: usize,
         (given, frames): (FramesMessage, Vec<Frame>),
     ) -> Result<(), ErrorReply> {
-        let mut poses = self.poses.clone();
-        poses.retain(|(from, _)| *from < step);
-        poses.push((step, frames));
-        let old = self.replanner.situation().frames.clone();
+        // Changes from this step on (at most the last: steps only grow) are replaced, and
+        // put back if the plan fails.
+        let kept = self.poses.partition_point(|(from, _)| *from < step);
+        let replaced = self.poses.split_off(kept);
+        self.poses.push((step, frames));
         let horizon = self.horizon();
-        self.replanner
-            .set_frames(situation(&[], horizon, &poses).frames)
-            .map_err(coded)?;
-        match self.replanner.plan() {
+        let planned = self
+            .replanner
+            .set_frames(situation(&[], horizon, &self.poses).frames)
+            .and_then(|old| match self.replanner.plan() {
+                Ok(plan) => Ok(plan),
+                Err(error) => {
+                    let _ = self.replanner.set_frames(old);
+                    Err(error)
+                }
+            });
+        match planned {
             Ok(plan) => {
-                self.poses = poses;
                 self.given = given;
                 self.adopt(plan);
                 Ok(())
             }
             Err(error) => {
-                let _ = self.replanner.set_frames(old);
+                self.poses.pop();
+                self.poses.extend(replaced);
+                debug_assert!(!self.poses.is_empty());
                 Err(coded(error))
             }
         }

@@ -96,29 +96,44 @@ impl<'a> Replanner<'a> {
     }
 
     /// New frames' poses (one per step of the horizon for frames that move), for the plans
-    /// from now on. The forward variable over the steps observed so far weighs them by the
-    /// frames' first poses; while those stay, it is kept, and only the components are
-    /// adapted again. New first poses start the replanner afresh.
-    pub fn set_frames(&mut self, frames: Vec<FramePoses>) -> Result<(), RunError> {
-        let first = |frames: &[FramePoses]| -> Vec<crate::frames::Frame> {
-            frames.iter().map(|poses| poses.at(0).clone()).collect()
-        };
+    /// from now on; returns the poses they replace. The forward variable over the steps
+    /// observed so far weighs them by the frames' first poses; while those stay, it is kept,
+    /// and only the components are adapted again. New first poses start the replanner
+    /// afresh. On an error nothing changes.
+    pub fn set_frames(&mut self, frames: Vec<FramePoses>) -> Result<Vec<FramePoses>, RunError> {
         let same_start = frames.len() == self.situation.frames.len()
-            && first(&frames) == first(&self.situation.frames);
-        let mut situation = self.situation.clone();
-        situation.frames = frames;
-        if !same_start || self.incremental.is_none() {
-            *self = Replanner::new(self.program, self.model, situation, self.horizon)?;
-            return Ok(());
+            && frames
+                .iter()
+                .zip(&self.situation.frames)
+                .all(|(new, old)| new.at(0) == old.at(0));
+        let old = std::mem::replace(&mut self.situation.frames, frames);
+        let changed = match (&mut self.incremental, same_start) {
+            (Some(incremental), true) => {
+                let layout = &self.program.spec.layout;
+                Adapted::new(
+                    self.model.emissions(),
+                    layout,
+                    &self.situation,
+                    self.horizon,
+                )
+                .map(|adapted| {
+                    incremental.emissions = hsmm::Emissions::new(adapted.at(0));
+                    incremental.adapted = adapted;
+                })
+            }
+            _ => {
+                let situation = self.situation.clone();
+                Replanner::new(self.program, self.model, situation, self.horizon)
+                    .map(|replanner| *self = replanner)
+            }
+        };
+        match changed {
+            Ok(()) => Ok(old),
+            Err(error) => {
+                self.situation.frames = old;
+                Err(error)
+            }
         }
-        let layout = &self.program.spec.layout;
-        let adapted = Adapted::new(self.model.emissions(), layout, &situation, self.horizon)?;
-        if let Some(incremental) = &mut self.incremental {
-            incremental.emissions = hsmm::Emissions::new(adapted.at(0));
-            incremental.adapted = adapted;
-        }
-        self.situation = situation;
-        Ok(())
     }
 
     /// The steps observed so far.
