@@ -12,6 +12,12 @@
 //! episodes in the same millisecond, the worst case for a two-core server (eight plans at
 //! once); it is reported, not held to the target.
 //!
+//! A robot's control loop runs at real-time priority, and so does this benchmark where the
+//! machine lets it: it runs itself again under `chrt --fifo 10` (the server and the clients
+//! inherit the policy), so that the kernel's own threads (memory monitoring, RCU), which
+//! hold a CPU for milliseconds at a time on a virtual machine, do not delay the replies.
+//! `TASKC_BENCH_REALTIME=0` runs it at normal priority. The first line says which.
+//!
 //! A latency percentile is not what criterion measures (it fits means), so this is a plain
 //! benchmark binary; it is bounded in count and time (about 40 s).
 
@@ -39,6 +45,16 @@ fn main() {
     if !args.is_empty() && !args.iter().any(|a| "serve".contains(a.as_str())) {
         return;
     }
+    if let Some(code) = run_realtime() {
+        std::process::exit(code);
+    }
+    println!(
+        "priority: {}",
+        match std::env::var("TASKC_BENCH_REALTIME").as_deref() {
+            Ok("1") => "real-time (SCHED_FIFO 10, server and clients)",
+            _ => "normal",
+        }
+    );
     let dir = tempfile::tempdir().expect("a temporary folder");
     let model = dir.path().join("valve.model.json");
     let trained = taskc(&["train", TASK, "-o", model.to_str().unwrap()])
@@ -84,6 +100,33 @@ fn main() {
         eprintln!("targets missed: {}", failed.join("; "));
         std::process::exit(1);
     }
+}
+
+/// Runs this benchmark again under `chrt --fifo 10` when `chrt` may set that policy here
+/// and the environment does not say otherwise; its exit code.
+fn run_realtime() -> Option<i32> {
+    if std::env::var_os("TASKC_BENCH_REALTIME").is_some() {
+        return None;
+    }
+    let quiet = |command: &mut Command| {
+        command
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|status| status.success())
+    };
+    if !quiet(Command::new("chrt").args(["--fifo", "10", "true"])) {
+        return None;
+    }
+    let status = Command::new("chrt")
+        .args(["--fifo", "10"])
+        .arg(std::env::current_exe().ok()?)
+        .args(std::env::args_os().skip(1))
+        .env("TASKC_BENCH_REALTIME", "1")
+        .status()
+        .ok()?;
+    Some(status.code().unwrap_or(1))
 }
 
 fn taskc(args: &[&str]) -> Command {
