@@ -462,8 +462,9 @@ mod in_process {
         assert_ne!(numbers(&same["command"]).len(), 0);
     }
 
-    /// A frame moved at step 20, moved on at 21 and back at 25 gives, at each of those
-    /// steps, the command of a fresh reproduction with its poses piece by piece.
+    /// A frame moved at step 31, moved on at 32 and back at 36 gives, at each of those
+    /// steps, the command of a fresh reproduction with its poses piece by piece (steps where
+    /// the forward variable still weighs two states, so that the first poses matter).
     #[test]
     fn a_frame_moved_again_and_back_replans_with_every_pose_it_held() {
         let service = service();
@@ -474,14 +475,14 @@ mod in_process {
             json!({"type": "start", "frames": frames, "state": start_state()}),
         );
         let horizon = started["horizon"].as_u64().unwrap() as usize;
-        let (mut motion, mut state) = run_to(&mut session, start_state(), 0, 20);
+        let (mut motion, mut state) = run_to(&mut session, start_state(), 0, 31);
         let goal_at = |dx: f64| {
             let mut goal = frames["valve_goal"].clone();
             goal["p.x"] = json!(goal["p.x"].as_f64().unwrap() + dx);
             goal
         };
         // (step, the goal's offset from then on)
-        let moves = [(20, 0.05), (21, -0.03), (25, 0.0)];
+        let moves = [(31, 0.05), (32, -0.03), (36, 0.0)];
         // The goal's offset at step t as known at step `now`.
         let offset_at = |t: usize, now: usize| {
             moves
@@ -490,7 +491,7 @@ mod in_process {
                 .find(|(from, _)| *from <= t.min(now))
                 .map_or(0.0, |(_, dx)| *dx)
         };
-        for step in 20..26 {
+        for step in 31..37 {
             let mut message = json!({"type": "state", "step": step, "state": state});
             let moved = moves.iter().any(|(from, _)| *from == step);
             if moved {
