@@ -241,7 +241,7 @@ fn expect(reply: &str, kind: &str) {
 }
 
 /// When the robots' episodes start.
-#[derive(Clone, Copy, PartialEq)]
+#[derive(Clone, Copy)]
 enum Episodes {
     /// An eighth of an episode apart.
     Staggered,

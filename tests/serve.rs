@@ -395,6 +395,43 @@ mod in_process {
         (motion, state)
     }
 
+    /// Opens an episode in demo 5's situation: its frames and the planned horizon.
+    fn open(session: &mut Session) -> (Value, usize) {
+        let frames = valve_frames(5);
+        let started = send(
+            session,
+            json!({"type": "start", "frames": frames, "state": start_state()}),
+        );
+        let horizon = started["horizon"].as_u64().unwrap() as usize;
+        (frames, horizon)
+    }
+
+    /// The control a fresh `reproduce` gives at `step` for `motion`, whose last state is the
+    /// current one, with the frames of each step from `frames_at`.
+    fn fresh_control(
+        service: &Service,
+        horizon: usize,
+        frames_at: impl Fn(usize) -> Vec<taskc_runtime::frames::Frame>,
+        motion: &[Vec<f64>],
+        step: usize,
+    ) -> Vec<f64> {
+        let poses: Vec<_> = (0..horizon).map(frames_at).collect();
+        let situation = Situation {
+            frames: (0..poses[0].len())
+                .map(|i| FramePoses::Varying(poses.iter().map(|at| at[i].clone()).collect()))
+                .collect(),
+            observed: motion
+                .iter()
+                .map(|s| DVector::from_vec(s.clone()))
+                .collect(),
+        };
+        let fresh =
+            skill::reproduce(&service.program, &service.model, &situation, horizon).unwrap();
+        let current = DVector::from_vec(motion.last().unwrap().clone());
+        let command = fresh.command(&service.program, step, &current).unwrap();
+        command.control.unwrap().iter().copied().collect()
+    }
+
     /// A frame that moves at step 30 replans from there: the command is that of a fresh
     /// reproduction of the motion so far, with the frame's old pose before step 30 and its
     /// new one from then on.
@@ -402,12 +439,7 @@ mod in_process {
     fn a_moved_frame_replans_from_the_current_step() {
         let service = service();
         let mut session = Session::new(&service);
-        let frames = valve_frames(5);
-        let started = send(
-            &mut session,
-            json!({"type": "start", "frames": frames, "state": start_state()}),
-        );
-        let horizon = started["horizon"].as_u64().unwrap() as usize;
+        let (frames, horizon) = open(&mut session);
         let (mut motion, state) = run_to(&mut session, start_state(), 0, 30);
         // The same frames again change nothing.
         let same = send(
@@ -424,39 +456,14 @@ mod in_process {
             json!({"type": "state", "step": 31, "state": state, "frames": {"valve_goal": goal}}),
         );
         assert_eq!(moved["replanned"], "frames", "{moved}");
-        motion.push(state.clone());
+        motion.push(state);
 
         let old = super::frames_of(&service, &frames);
         let mut new_frames = frames.clone();
         new_frames["valve_goal"] = goal;
         let new = super::frames_of(&service, &new_frames);
-        let situation = Situation {
-            frames: (0..2)
-                .map(|i| {
-                    FramePoses::Varying(
-                        (0..horizon)
-                            .map(|t| {
-                                if t < 31 {
-                                    old[i].clone()
-                                } else {
-                                    new[i].clone()
-                                }
-                            })
-                            .collect(),
-                    )
-                })
-                .collect(),
-            observed: motion
-                .iter()
-                .map(|s| DVector::from_vec(s.clone()))
-                .collect(),
-        };
-        let fresh =
-            skill::reproduce(&service.program, &service.model, &situation, horizon).unwrap();
-        let command = fresh
-            .command(&service.program, 31, &DVector::from_vec(state))
-            .unwrap();
-        let expected: Vec<f64> = command.control.unwrap().iter().copied().collect();
+        let frames_at = |t: usize| if t < 31 { old.clone() } else { new.clone() };
+        let expected = fresh_control(&service, horizon, frames_at, &motion, 31);
         let difference = super::largest_difference(&numbers(&moved["command"]), &expected);
         assert!(difference < 1e-12, "{difference}");
         assert_ne!(numbers(&same["command"]).len(), 0);
@@ -469,12 +476,7 @@ mod in_process {
     fn a_frame_moved_again_and_back_replans_with_every_pose_it_held() {
         let service = service();
         let mut session = Session::new(&service);
-        let frames = valve_frames(5);
-        let started = send(
-            &mut session,
-            json!({"type": "start", "frames": frames, "state": start_state()}),
-        );
-        let horizon = started["horizon"].as_u64().unwrap() as usize;
+        let (frames, horizon) = open(&mut session);
         let (mut motion, mut state) = run_to(&mut session, start_state(), 0, 31);
         let goal_at = |dx: f64| {
             let mut goal = frames["valve_goal"].clone();
@@ -491,6 +493,19 @@ mod in_process {
                 .find(|(from, _)| *from <= t.min(now))
                 .map_or(0.0, |(_, dx)| *dx)
         };
+        // The frames for each offset the goal takes, read once.
+        let poses: Vec<(f64, Vec<_>)> = [0.0, 0.05, -0.03]
+            .into_iter()
+            .map(|dx| {
+                let mut moved = frames.clone();
+                moved["valve_goal"] = goal_at(dx);
+                (dx, super::frames_of(&service, &moved))
+            })
+            .collect();
+        let poses_of = |dx: f64| {
+            let (_, poses) = poses.iter().find(|(offset, _)| *offset == dx).unwrap();
+            poses.clone()
+        };
         for step in 31..37 {
             let mut message = json!({"type": "state", "step": step, "state": state});
             let moved = moves.iter().any(|(from, _)| *from == step);
@@ -502,36 +517,8 @@ mod in_process {
             motion.push(state.clone());
             if moved {
                 assert_eq!(reply["replanned"], "frames", "{reply}");
-                let poses = |dx: f64| {
-                    let mut moved = frames.clone();
-                    moved["valve_goal"] = goal_at(dx);
-                    super::frames_of(&service, &moved)
-                };
-                let situation = Situation {
-                    frames: (0..2)
-                        .map(|i| {
-                            FramePoses::Varying(
-                                (0..horizon)
-                                    .map(|t| poses(offset_at(t, step))[i].clone())
-                                    .collect(),
-                            )
-                        })
-                        .collect(),
-                    observed: motion
-                        .iter()
-                        .map(|s| DVector::from_vec(s.clone()))
-                        .collect(),
-                };
-                let fresh = skill::reproduce(&service.program, &service.model, &situation, horizon)
-                    .unwrap();
-                let expected: Vec<f64> = fresh
-                    .command(&service.program, step, &DVector::from_vec(state.clone()))
-                    .unwrap()
-                    .control
-                    .unwrap()
-                    .iter()
-                    .copied()
-                    .collect();
+                let frames_at = |t: usize| poses_of(offset_at(t, step));
+                let expected = fresh_control(&service, horizon, frames_at, &motion, step);
                 let difference = super::largest_difference(&numbers(&reply["command"]), &expected);
                 assert!(difference < 1e-12, "step {step}: {difference}");
             }
